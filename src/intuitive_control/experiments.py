@@ -1,0 +1,342 @@
+"""Scenarios: plants, controller settings and run length, described as data (TOML).
+
+Built-in scenarios ship in ``intuitive_control/scenarios/*.toml``; users write their own in the
+same schema (documented in ``docs/scenarios.md``)::
+
+    name = "my-plant"            # required
+    case = "unknown-ab"          # "known-b" or "unknown-ab"
+    t_final = 8.0                # optional; default: until identified, plus settle_time
+
+    [plant]                      # the simulated truth (the controller never sees A for
+    A = [[...]]                  # known-b, nor A and B for unknown-ab)
+    B = [[...]]
+    x0 = [...]
+
+    [reference]
+    Am = [[...]]                 # Hurwitz
+    Bm = [[...]]                 # unknown-ab (default: Bm = B for known-b)
+    sign_L = 1                   # unknown-ab: sgn(L*) with B L* = Bm
+    gamma = 10.0
+    N = [[...]]                  # optional, Lyapunov right-hand side (identity)
+
+    [[weights]]                  # one table per optimize phase
+    Q = [[...]]                  # or a scalar (times I) or a list (diagonal)
+    R = [[...]]
+
+    [stabilize]    sigma, T, settle_ratio, max_time
+    [optimize]     window, oversampling, max_condition, max_windows, tol, max_iterations,
+                   divergence_factor, hold
+    [excitation]   amplitude, n_sines, max_frequency, seed
+    [simulation]   sample_rate, t_max, settle_time, substeps
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .controller import (
+    ControllerSettings,
+    ExcitationSettings,
+    HybridController,
+    WeightPair,
+)
+from .optimize import OptimizeSettings
+from .plants import LinearPlant
+from .reference import ReferenceModel
+from .simulation import SimulationResult, simulate
+from .stabilize import StabilizeSettings
+from .validation import ConfigError, as_matrix, as_vector
+
+__all__ = [
+    "CASES",
+    "Scenario",
+    "builtin_names",
+    "load_scenario",
+    "parse_scenario",
+    "build_controller",
+    "RunResult",
+    "run_scenario",
+]
+
+CASES = ("known-b", "unknown-ab")
+
+_TOP = {"name", "case", "description", "t_final", "plant", "reference", "weights", "stabilize",
+        "optimize", "excitation", "simulation"}
+_TABLES = {
+    "plant": {"A", "B", "x0"},
+    "reference": {"Am", "Bm", "sign_L", "gamma", "N", "xm0"},
+    "stabilize": {"sigma", "T", "settle_ratio", "max_time"},
+    "optimize": {"window", "oversampling", "max_condition", "max_windows", "tol",
+                 "max_iterations", "divergence_factor", "hold"},
+    "excitation": {"amplitude", "n_sines", "max_frequency", "seed"},
+    "simulation": {"sample_rate", "t_max", "settle_time", "substeps"},
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete experiment: the true plant, what the controller is told, and the run.
+
+    Attributes
+    ----------
+    name, case, description : str
+        Identification of the scenario; ``case`` is one of :data:`CASES`.
+    plant : LinearPlant
+        The simulated truth.
+    x0 : ndarray
+        Initial state.
+    reference : ReferenceModel
+        MRAC reference model.
+    sign_L : float
+        ``sgn(L*)`` (unknown-ab).
+    weights : tuple of WeightPair
+        One pair per optimize phase.
+    settings : ControllerSettings
+        Controller tuning.
+    t_final : float or None
+        Fixed duration, or ``None`` to stop ``settle_time`` after the final stage.
+    t_max, settle_time : float
+        Longest run, and time simulated after the final stage.
+    substeps : int
+        Runge-Kutta steps per sample for nonlinear plants.
+    source : str
+        Where the scenario came from (built-in name or file path).
+    """
+
+    name: str
+    case: str
+    plant: LinearPlant
+    x0: np.ndarray
+    reference: ReferenceModel
+    weights: tuple
+    settings: ControllerSettings = field(default_factory=ControllerSettings)
+    sign_L: float = 1.0
+    description: str = ""
+    t_final: float | None = None
+    t_max: float = 120.0
+    settle_time: float = 2.0
+    substeps: int = 10
+    source: str = ""
+
+    def with_settings(self, **changes) -> Scenario:
+        """A copy with fields replaced (``settings=...``, ``t_final=...``, ...)."""
+        return replace(self, **changes)
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    root = resources.files("intuitive_control") / "scenarios"
+    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown name, a missing or unreadable file, or invalid content.
+    """
+    text_source = str(name_or_path)
+    path = Path(text_source)
+    if path.suffix == ".toml" or path.exists() or "/" in text_source:
+        if not path.is_file():
+            raise ConfigError(f"scenario file not found: {text_source}")
+        text = path.read_text(encoding="utf-8")
+        source = str(path)
+    else:
+        if text_source not in builtin_names():
+            raise ConfigError(
+                f"unknown scenario '{text_source}'; built-in scenarios: "
+                + ", ".join(builtin_names())
+            )
+        res = resources.files("intuitive_control") / "scenarios" / f"{text_source}.toml"
+        text = res.read_text(encoding="utf-8")
+        source = text_source
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    return parse_scenario(data, source=source)
+
+
+def _weight(value, name: str, size: int) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number, a list or a matrix") from None
+    if arr.ndim == 0:
+        return float(arr) * np.eye(size)
+    if arr.ndim == 1:
+        if arr.size != size:
+            raise ConfigError(f"{name} as a diagonal needs {size} entries, got {arr.size}")
+        return np.diag(arr)
+    return as_matrix(arr, name, (size, size))
+
+
+def _number(table: dict, key: str, where: str, kind=float):
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{where}.{key} must be a number")
+    if kind is int:
+        if float(value) != int(value):
+            raise ConfigError(f"{where}.{key} must be a whole number")
+        return int(value)
+    return float(value)
+
+
+def _check_keys(table, allowed, where):
+    if not isinstance(table, dict):
+        raise ConfigError(f"[{where}] must be a table")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ConfigError(
+            f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
+            f"{', '.join(sorted(allowed))})"
+        )
+
+
+def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
+    """Build a :class:`Scenario` from parsed TOML data (see the module docstring)."""
+    try:
+        return _parse(data, source)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _parse(data: dict, source: str) -> Scenario:
+    _check_keys(data, _TOP, "top level")
+    for key in ("name", "case", "plant", "reference", "weights"):
+        if key not in data:
+            raise ConfigError(f"missing required key '{key}'")
+    case = data["case"]
+    if case not in CASES:
+        raise ConfigError(f"case must be one of {', '.join(CASES)}, got '{case}'")
+    plant_t = data["plant"]
+    _check_keys(plant_t, _TABLES["plant"], "plant")
+    for key in ("A", "B", "x0"):
+        if key not in plant_t:
+            raise ConfigError(f"[plant] needs '{key}'")
+    plant = LinearPlant(plant_t["A"], plant_t["B"], name=str(data["name"]))
+    n, m = plant.n_states, plant.n_inputs
+    x0 = as_vector(plant_t["x0"], "x0", n)
+
+    ref_t = data["reference"]
+    _check_keys(ref_t, _TABLES["reference"], "reference")
+    if "Am" not in ref_t:
+        raise ConfigError("[reference] needs 'Am'")
+    Am = as_matrix(ref_t["Am"], "Am", (n, n))
+    if "Bm" in ref_t:
+        Bm = as_matrix(ref_t["Bm"], "Bm", (n, m))
+    elif case == "known-b":
+        Bm = plant.B
+    else:
+        raise ConfigError("case 'unknown-ab' needs [reference] Bm")
+    sign_L = float(ref_t.get("sign_L", 1))
+    if sign_L not in (1.0, -1.0):
+        raise ConfigError("sign_L must be 1 or -1")
+    N = as_matrix(ref_t["N"], "N", (n, n)) if "N" in ref_t else None
+    xm0 = as_vector(ref_t["xm0"], "xm0", n) if "xm0" in ref_t else None
+    reference = ReferenceModel(Am, Bm, N, xm0)
+
+    weights_t = data["weights"]
+    if not isinstance(weights_t, list) or not weights_t:
+        raise ConfigError("give at least one [[weights]] table with Q and R")
+    weights = []
+    for i, w in enumerate(weights_t, 1):
+        _check_keys(w, {"Q", "R"}, f"weights {i}")
+        if "Q" not in w or "R" not in w:
+            raise ConfigError(f"[[weights]] {i} needs both Q and R")
+        weights.append(WeightPair(_weight(w["Q"], f"Q{i}", n), _weight(w["R"], f"R{i}", m)))
+
+    stab_kw = {}
+    st = data.get("stabilize", {})
+    _check_keys(st, _TABLES["stabilize"], "stabilize")
+    if "gamma" in ref_t:
+        stab_kw["gamma"] = _number(ref_t, "gamma", "reference")
+    for key, attr in (("sigma", "sigma"), ("T", "check_interval"),
+                      ("settle_ratio", "settle_ratio"), ("max_time", "max_time")):
+        if key in st:
+            stab_kw[attr] = _number(st, key, "stabilize")
+    opt = data.get("optimize", {})
+    _check_keys(opt, _TABLES["optimize"], "optimize")
+    ints = {"max_windows", "max_iterations", "hold"}
+    opt_kw = {k: _number(opt, k, "optimize", int if k in ints else float) for k in opt}
+    ex = data.get("excitation", {})
+    _check_keys(ex, _TABLES["excitation"], "excitation")
+    ex_kw = {k: _number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float)
+             for k in ex}
+    sim = data.get("simulation", {})
+    _check_keys(sim, _TABLES["simulation"], "simulation")
+    settings_kw = {}
+    if "sample_rate" in sim:
+        settings_kw["sample_rate"] = _number(sim, "sample_rate", "simulation")
+    settings = ControllerSettings(
+        stabilize=StabilizeSettings(**stab_kw),
+        optimize=OptimizeSettings(**opt_kw),
+        excitation=ExcitationSettings(**ex_kw),
+        **settings_kw,
+    )
+    t_final = None
+    if "t_final" in data:
+        t_final = _number(data, "t_final", "top level")
+        if not t_final > 0:
+            raise ConfigError("t_final must be > 0")
+    extra = {}
+    for key in ("t_max", "settle_time"):
+        if key in sim:
+            extra[key] = _number(sim, key, "simulation")
+            if not extra[key] > 0:
+                raise ConfigError(f"simulation.{key} must be > 0")
+    if "substeps" in sim:
+        extra["substeps"] = _number(sim, "substeps", "simulation", int)
+        if extra["substeps"] < 1:
+            raise ConfigError("simulation.substeps must be >= 1")
+    return Scenario(
+        name=str(data["name"]), case=case, plant=plant, x0=x0, reference=reference,
+        weights=tuple(weights), settings=settings, sign_L=sign_L,
+        description=str(data.get("description", "")), t_final=t_final, source=source,
+        **extra,
+    )
+
+
+def build_controller(scenario: Scenario) -> HybridController:
+    """The controller of a scenario, given only what its case allows it to know.
+
+    ``known-b`` passes ``B``; ``unknown-ab`` passes neither ``A`` nor ``B``.
+    """
+    known_B = scenario.plant.B if scenario.case == "known-b" else None
+    return HybridController(
+        reference=scenario.reference,
+        weights=scenario.weights,
+        settings=scenario.settings,
+        B=known_B,
+        sign_L=scenario.sign_L,
+    )
+
+
+@dataclass
+class RunResult:
+    """A finished scenario run: the scenario, the controller after the run, the time series."""
+
+    scenario: Scenario
+    controller: HybridController
+    simulation: SimulationResult
+    wall_seconds: float
+
+
+def run_scenario(scenario: Scenario) -> RunResult:
+    """Simulate a scenario's plant under its controller."""
+    controller = build_controller(scenario)
+    start = time.perf_counter()
+    sim = simulate(
+        scenario.plant, controller, scenario.x0, t_final=scenario.t_final, t_max=scenario.t_max,
+        settle_time=scenario.settle_time, substeps=scenario.substeps,
+    )
+    return RunResult(scenario, controller, sim, time.perf_counter() - start)

@@ -1,0 +1,105 @@
+"""Stage 3, Identify: the plant's matrices from learned Riccati solutions (seed Sec. 3.5, 4.4).
+
+Each optimize phase ``i`` yields ``P_i`` and ``K_i`` satisfying the algebraic Riccati equation
+``A'P_i + P_i A = P_i B R_i^-1 B'P_i - Q_i``. For a known (or estimated) ``B`` this is linear
+in ``A``; with column-major ``vec`` and the commutation matrix ``Pi`` (``vec(A') = Pi vec(A)``)
+::
+
+    [(P_i kron I) Pi + (I kron P_i)] vec(A) = vec(P_i B R_i^-1 B'P_i - Q_i)      (Eq. 3.31)
+
+One phase gives only ``n(n+1)/2`` independent equations (the equation is symmetric), so phases
+are stacked into ``H vec(A) = Y`` and solved by least squares once ``rank(H) = n^2``
+(Eq. 3.34). When ``B`` is unknown it is estimated first from ``K_i = R_i^-1 B'P_i`` as
+``B_hat = mean_i P_i^-1 K_i' R_i`` (Eq. 4.35).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Identification", "commutation_matrix", "riccati_operator", "estimate_B", "identify"]
+
+
+def commutation_matrix(n: int) -> np.ndarray:
+    """The ``n^2 x n^2`` permutation ``Pi`` with ``vec(M') = Pi vec(M)`` (column-major vec)."""
+    Pi = np.zeros((n * n, n * n))
+    for i in range(n):
+        for j in range(n):
+            # vec(M)[i + j n] = M[i, j];  vec(M')[j + i n] = M[i, j]
+            Pi[j + i * n, i + j * n] = 1.0
+    return Pi
+
+
+def riccati_operator(P: np.ndarray) -> np.ndarray:
+    """``H = (P kron I) Pi + (I kron P)``: the matrix of ``A -> A'P + P A`` on ``vec(A)``."""
+    n = P.shape[0]
+    eye = np.eye(n)
+    return np.kron(P, eye) @ commutation_matrix(n) + np.kron(eye, P)
+
+
+def estimate_B(P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray],
+               R_list: Sequence[np.ndarray]) -> np.ndarray:
+    """``B_hat = mean_i P_i^-1 K_i' R_i`` (seed Eq. 4.35)."""
+    ests = [np.linalg.solve(P, K.T @ R) for P, K, R in zip(P_list, K_list, R_list, strict=True)]
+    return np.mean(ests, axis=0)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Result of the Kronecker least squares.
+
+    Attributes
+    ----------
+    A, B : ndarray
+        Estimates (``B`` is the given matrix when it was known).
+    rank : int
+        Numerical rank of ``H``; identification needs ``n^2``.
+    condition : float
+        Condition number of ``H``.
+    residual : float
+        Relative residual ``||H vec(A) - Y|| / ||Y||``; zero for exact data, so the rank test
+        ``rank([H Y]) = n^2`` of the seed becomes "small residual" for measured data.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    rank: int
+    condition: float
+    residual: float
+
+    @property
+    def complete(self) -> bool:
+        """``True`` when ``rank(H) = n^2`` (``A`` is determined)."""
+        return self.rank == self.A.shape[0] ** 2
+
+
+def identify(P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray],
+             Q_list: Sequence[np.ndarray], R_list: Sequence[np.ndarray], *,
+             B: np.ndarray | None = None, rank_tol: float = 1e-10) -> Identification:
+    """Identify ``A`` (and ``B`` when it is not given) from the phases' ``P_i, K_i``.
+
+    Parameters
+    ----------
+    P_list, K_list, Q_list, R_list : sequence of ndarray
+        Learned cost matrices and gains, and the weights they belong to.
+    B : ndarray, optional
+        The known input matrix; estimated by Eq. 4.35 when omitted.
+    rank_tol : float
+        Singular values below ``rank_tol * s_max`` count as zero in the rank test.
+    """
+    B_hat = estimate_B(P_list, K_list, R_list) if B is None else np.asarray(B, dtype=float)
+    H = np.vstack([riccati_operator(P) for P in P_list])
+    Y = np.concatenate([
+        (P @ B_hat @ np.linalg.solve(R, B_hat.T) @ P - Q).ravel(order="F")
+        for P, Q, R in zip(P_list, Q_list, R_list, strict=True)
+    ])
+    n = P_list[0].shape[0]
+    s = np.linalg.svd(H, compute_uv=False)
+    rank = int(np.sum(s > rank_tol * s[0]))
+    vecA, *_ = np.linalg.lstsq(H, Y, rcond=None)
+    residual = float(np.linalg.norm(H @ vecA - Y) / max(np.linalg.norm(Y), np.finfo(float).tiny))
+    condition = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+    return Identification(vecA.reshape(n, n, order="F"), B_hat, rank, condition, residual)

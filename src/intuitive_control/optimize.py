@@ -1,0 +1,338 @@
+"""Stage 2, Optimize: learn LQR solutions from measured data, without the model.
+
+Both variants rest on one identity. For any gain ``K`` with cost matrix ``P`` solving
+``(A - BK)'P + P(A - BK) = -(Q + K'RK)`` and *any* input ``u``, along the plant's trajectories ::
+
+    d/dt (x'P x) = -x'(Q + K'RK)x + 2 (u + K x)' B'P x.
+
+* **Off-policy iteration** (A and B unknown; Jiang & Jiang 2012, seed Eqs. 4.22-4.30). With
+  ``K_next = R^-1 B'P`` the last term is ``2 (u + Kx)' R K_next x``, linear in the unknowns
+  ``(P, K_next)``. One batch of data ``(delta_xx, I_xx, I_xu)`` collected under an exploring
+  input serves every iteration.
+* **Integral policy iteration** (B known; Vrabie et al. 2009, seed Eqs. 3.19-3.20). The only
+  unknown is ``P``; ``K_next = R^-1 B'P`` uses the known B. The correction term
+  ``2 (u + Kx)'B'P x`` vanishes for the on-policy input ``u = -Kx`` of the seed, and keeps the
+  equation exact when the input is held between samples or exploration is added.
+
+Integrals are computed by the controller from its own samples (see :class:`WindowRecorder`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .validation import ConfigError
+
+__all__ = [
+    "OptimizeSettings",
+    "WindowData",
+    "WindowRecorder",
+    "IterationResult",
+    "off_policy_iteration",
+    "policy_evaluation",
+    "regression_condition",
+    "sym_from_reduced",
+]
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """Settings of the optimize stage.
+
+    Parameters
+    ----------
+    window : float
+        Length of one data window in seconds (the seed's ``T`` of Eq. 4.24).
+    oversampling : float
+        Data collection runs at least until there are ``oversampling`` times as many windows as
+        unknowns.
+    max_condition : float
+        Collection goes on until the column-scaled regression matrix has at most this
+        condition number (and the rank condition holds).
+    max_windows : int
+        Give up collecting after this many windows and use what there is (reported).
+    tol : float
+        An iteration ends when ``||P_k - P_k-1||_F <= tol * ||P_k||_F``.
+    max_iterations : int
+        Upper bound on iterations per phase.
+    divergence_factor : float
+        The gain handed to a phase is declared non-stabilizing when ``|x|`` exceeds this factor
+        times the largest ``|x|`` seen before the phase began.
+    hold : int
+        Samples over which the learning input is held (1, 2 or 4); see :class:`WindowRecorder`.
+    """
+
+    window: float = 0.01
+    oversampling: float = 2.0
+    max_condition: float = 1e4
+    max_windows: int = 5000
+    tol: float = 1e-8
+    max_iterations: int = 50
+    divergence_factor: float = 100.0
+    hold: int = 2
+
+    def __post_init__(self):
+        if not self.window > 0:
+            raise ConfigError("the data window must be > 0 s")
+        if not self.oversampling >= 1:
+            raise ConfigError("oversampling must be >= 1")
+        if not self.max_condition > 1:
+            raise ConfigError("max_condition must be > 1")
+        if self.max_windows < 1:
+            raise ConfigError("max_windows must be >= 1")
+        if not 0 < self.tol < 1:
+            raise ConfigError("the convergence tolerance must lie in (0, 1)")
+        if self.max_iterations < 1:
+            raise ConfigError("max_iterations must be >= 1")
+        if not self.divergence_factor > 1:
+            raise ConfigError("divergence_factor must be > 1")
+        if self.hold not in (1, 2, 4):
+            raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
+
+
+def _triu(n: int):
+    return np.triu_indices(n)
+
+
+def sym_from_reduced(pbar: np.ndarray, n: int) -> np.ndarray:
+    """Symmetric ``P`` from ``Pbar = [p11, 2 p12, ..., p22, 2 p23, ..., pnn]`` (Eq. 4.22)."""
+    iu = _triu(n)
+    P = np.zeros((n, n))
+    P[iu] = pbar
+    off = ~np.eye(n, dtype=bool)
+    P[off] *= 0.5
+    return np.triu(P) + np.triu(P, 1).T
+
+
+def _reduced_coeffs(M: np.ndarray) -> np.ndarray:
+    """Coefficients ``c`` with ``sum(P * M) = c . Pbar`` for symmetric ``P`` (batch of M)."""
+    n = M.shape[-1]
+    iu = _triu(n)
+    S = 0.5 * (M + np.swapaxes(M, -1, -2))
+    return S[..., iu[0], iu[1]]
+
+
+@dataclass
+class WindowData:
+    """Data of ``l`` windows: ``dxx`` (l, n(n+1)/2), ``Ixx`` (l, n, n) = int x x',
+    ``Iux`` (l, m, n) = int u x'."""
+
+    dxx: np.ndarray
+    Ixx: np.ndarray
+    Iux: np.ndarray
+
+    @property
+    def n_windows(self) -> int:
+        """Number of windows ``l``."""
+        return self.dxx.shape[0]
+
+
+#: Newton-Cotes weights (times the sample interval) for an input held over ``q`` samples.
+NEWTON_COTES = {
+    2: np.array([1.0, 4.0, 1.0]) / 3.0,
+    4: np.array([7.0, 32.0, 12.0, 32.0, 7.0]) * 2.0 / 45.0,
+}
+
+
+class WindowRecorder:
+    """Accumulates the integrals of Eqs. 4.24-4.26 from samples, window by window.
+
+    The input is held constant over blocks of ``hold`` samples; inside a block the state is
+    smooth, so the block's integrals use a closed Newton-Cotes rule (Simpson for ``hold=2``,
+    Boole for ``hold=4``), exact to fourth or sixth order in the sample time. With ``hold=1``
+    the input changes at every sample and the state has a kink there; the rule is then the
+    exact integral of the product of the linear interpolants (second order). Measured on the
+    Harrier at 1 kHz: ``||P - P*||_F`` about 3e-4 (hold 1), 3e-9 (hold 2), 5e-13 (hold 4).
+
+    Parameters
+    ----------
+    n, m : int
+        State and input dimensions.
+    window : float
+        Window length in seconds (rounded to whole blocks).
+    hold : int
+        Samples per input block: 1, 2 or 4.
+    """
+
+    def __init__(self, n: int, m: int, window: float, hold: int = 2):
+        if hold not in (1, 2, 4):
+            raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
+        self.n, self.m, self.window, self.hold = n, m, window, hold
+        self._iu = _triu(n)
+        self._rows_dxx: list[np.ndarray] = []
+        self._rows_xx: list[np.ndarray] = []
+        self._rows_ux: list[np.ndarray] = []
+
+    def start(self, t: float, x: np.ndarray) -> None:
+        """Begin the first window at sample ``(t, x)``; discards earlier data."""
+        self._rows_dxx.clear()
+        self._rows_xx.clear()
+        self._rows_ux.clear()
+        self._open(t, np.array(x, dtype=float))
+
+    def _open(self, t, x):
+        self._t_window_start = t
+        self._xbar0 = np.outer(x, x)[self._iu]
+        self._Sxx = np.zeros((self.n, self.n))
+        self._Sux = np.zeros((self.m, self.n))
+        self._block_x = [x]
+        self._block_t0 = t
+
+    @property
+    def block_start(self) -> bool:
+        """``True`` when the next input may change (the last sample closed a block)."""
+        return len(self._block_x) == 1
+
+    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
+        """Add the sample ``(t, x)``; ``u_held`` was applied since the previous sample.
+
+        Returns ``True`` when this sample closed a window.
+        """
+        x = np.array(x, dtype=float)
+        self._block_x.append(x)
+        if len(self._block_x) <= self.hold:
+            return False
+        X = np.array(self._block_x)
+        h = (t - self._block_t0) / self.hold
+        if self.hold == 1:
+            a, b = X
+            d = b - a
+            self._Sxx += 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
+            self._Sux += 0.5 * h * np.outer(u_held, a + b)
+        else:
+            w = NEWTON_COTES[self.hold] * h
+            self._Sxx += (X.T * w) @ X
+            self._Sux += np.outer(u_held, w @ X)
+        self._block_x = [x]
+        self._block_t0 = t
+        if t - self._t_window_start + 1e-6 * self.window < self.window:
+            return False
+        self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
+        self._rows_xx.append(self._Sxx)
+        self._rows_ux.append(self._Sux)
+        self._open(t, x)
+        return True
+
+    @property
+    def n_windows(self) -> int:
+        """Number of completed windows."""
+        return len(self._rows_dxx)
+
+    def data(self) -> WindowData:
+        """The completed windows as arrays."""
+        return WindowData(
+            np.array(self._rows_dxx).reshape(-1, len(self._iu[0])),
+            np.array(self._rows_xx).reshape(-1, self.n, self.n),
+            np.array(self._rows_ux).reshape(-1, self.m, self.n),
+        )
+
+
+def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
+    """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
+
+    The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
+    columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
+    (enough when B is known).
+    """
+    cols = [_reduced_coeffs(data.Ixx)]
+    if with_input:
+        cols.append(data.Iux.reshape(data.n_windows, -1))
+    M = np.hstack(cols)
+    norms = np.linalg.norm(M, axis=0)
+    if np.any(norms == 0) or M.shape[0] < M.shape[1]:
+        return int(np.linalg.matrix_rank(M)) if M.size else 0, np.inf
+    s = np.linalg.svd(M / norms, compute_uv=False)
+    rank = int(np.sum(s > s[0] * max(M.shape) * np.finfo(float).eps))
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+    return rank, cond
+
+
+@dataclass
+class IterationResult:
+    """Outcome of one phase's iteration.
+
+    Attributes
+    ----------
+    P, K : ndarray
+        Final cost matrix and the gain derived from it (``R^-1 B'P``).
+    P_history, K_history : list of ndarray
+        ``P_k`` and ``K_k`` for every iteration (``K_history[0]`` is the starting gain).
+    converged : bool
+        Whether ``||P_k - P_k-1||_F <= tol ||P_k||_F`` was reached.
+    condition : float
+        Condition number of the column-scaled regression at the first iteration.
+    """
+
+    P: np.ndarray
+    K: np.ndarray
+    P_history: list = field(default_factory=list)
+    K_history: list = field(default_factory=list)
+    converged: bool = False
+    condition: float = np.nan
+
+    @property
+    def iterations(self) -> int:
+        """Number of policy evaluations."""
+        return len(self.P_history)
+
+
+def _lstsq(Theta: np.ndarray, Xi: np.ndarray) -> tuple[np.ndarray, float]:
+    norms = np.linalg.norm(Theta, axis=0)
+    norms[norms == 0] = 1.0
+    sol, *_ = np.linalg.lstsq(Theta / norms, Xi, rcond=None)
+    s = np.linalg.svd(Theta / norms, compute_uv=False)
+    return sol / norms, float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+
+
+def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.ndarray, *,
+                         tol: float = 1e-8, max_iterations: int = 50) -> IterationResult:
+    """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
+
+    For each ``k`` it solves, in the least-squares sense over all windows, ::
+
+        dxx Pbar_k - 2 [R (I_ux + K_k I_xx)] : K_k+1 = -<Q + K_k'R K_k, I_xx>
+
+    for ``Pbar_k`` and ``K_k+1`` and stops on ``||P_k - P_k-1||_F <= tol ||P_k||_F``.
+    """
+    n = data.Ixx.shape[-1]
+    m = data.Iux.shape[1]
+    K = np.array(K0, dtype=float)
+    result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
+    P_prev = None
+    for k in range(max_iterations):
+        Qk = Q + K.T @ R @ K
+        C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
+        Theta = np.hstack([data.dxx, -2.0 * C.reshape(data.n_windows, m * n)])
+        Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
+        sol, cond = _lstsq(Theta, Xi)
+        if k == 0:
+            result.condition = cond
+        P = sym_from_reduced(sol[: n * (n + 1) // 2], n)
+        K = sol[n * (n + 1) // 2:].reshape(m, n)
+        result.P_history.append(P)
+        result.K_history.append(K.copy())
+        result.P, result.K = P, K
+        if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
+            result.converged = True
+            break
+        P_prev = P
+    return result
+
+
+def policy_evaluation(data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray,
+                      B: np.ndarray) -> tuple[np.ndarray, float]:
+    """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
+
+    Solves ``(dxx - 2 c(B)) Pbar = -<Q + K'RK, I_xx>`` where ``c(B)`` carries the correction
+    ``2 (u + K x)'B'P x`` (zero for on-policy data). Returns ``(P, condition)``.
+    """
+    n = data.Ixx.shape[-1]
+    Qk = Q + K.T @ R @ K
+    # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
+    M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
+    Theta = data.dxx - 2.0 * _reduced_coeffs(M)
+    Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
+    sol, cond = _lstsq(Theta, Xi)
+    return sym_from_reduced(sol, n), cond

@@ -1,0 +1,127 @@
+"""Simulation of a plant under a sampled controller.
+
+The controller is called at the sample times ``t_k = k / sample_rate`` with the measured
+state and its input is held until the next sample (zero-order hold), as on real hardware.
+Between samples the plant is integrated accurately: exactly (matrix exponential) for a linear
+plant, by fixed-step fourth-order Runge-Kutta with ``substeps`` steps for any other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference import zoh_discretize
+from .validation import ConfigError, as_vector
+
+__all__ = ["SimulationResult", "simulate"]
+
+
+@dataclass
+class SimulationResult:
+    """Sampled time series of a run.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times.
+    x : ndarray, shape (N, n)
+        True plant state at the samples.
+    u : ndarray, shape (N, m)
+        Input applied from each sample to the next.
+    stage : ndarray of str, shape (N,)
+        Controller stage when the input was computed.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    stage: np.ndarray
+
+
+def _rk4_step(f, t, x, u, h):
+    k1 = f(t, x, u)
+    k2 = f(t + h / 2, x + h / 2 * k1, u)
+    k3 = f(t + h / 2, x + h / 2 * k2, u)
+    k4 = f(t + h, x + h * k3, u)
+    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def simulate(plant, controller, x0, *, t_final: float | None = None, t_max: float = 120.0,
+             settle_time: float = 2.0, sample_rate: float | None = None, substeps: int = 10,
+             measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
+             stop: Callable[[object], bool] | None = None) -> SimulationResult:
+    """Run ``controller`` on ``plant`` from ``x0``.
+
+    Parameters
+    ----------
+    plant : object
+        Has ``dynamics(t, x, u)``, ``n_states``, ``n_inputs`` and ``is_linear`` (with ``A``,
+        ``B`` when linear).
+    controller : object
+        Has ``step(t, y) -> u``; a ``stage`` attribute is recorded when present.
+    x0 : array_like, shape (n,)
+        Initial state.
+    t_final : float, optional
+        Simulated duration. When omitted the run ends ``settle_time`` seconds after the
+        controller reaches a final stage (``identified`` or ``failed``), or at ``t_max``.
+    t_max : float
+        Longest run when ``t_final`` is omitted.
+    settle_time : float
+        Seconds simulated after the final stage is reached.
+    sample_rate : float, optional
+        Samples per second; by default ``controller.settings.sample_rate``.
+    substeps : int
+        Runge-Kutta steps per sample interval for a nonlinear plant.
+    measure : callable, optional
+        ``measure(t, x) -> y`` turns the true state into what the controller sees.
+    stop : callable, optional
+        ``stop(controller) -> bool`` ends the run early when it returns ``True``.
+    """
+    n, m = plant.n_states, plant.n_inputs
+    x = as_vector(x0, "x0", n).copy()
+    if sample_rate is None:
+        sample_rate = controller.settings.sample_rate
+    if not sample_rate > 0:
+        raise ConfigError("sample_rate must be > 0")
+    if t_final is not None and not t_final > 0:
+        raise ConfigError("t_final must be > 0")
+    h = 1.0 / sample_rate
+    n_max = int(round((t_final if t_final is not None else t_max) * sample_rate))
+    if plant.is_linear:
+        Phi, Gam = zoh_discretize(plant.A, plant.B, h)
+    T = np.empty(n_max + 1)
+    X = np.empty((n_max + 1, n))
+    U = np.empty((n_max + 1, m))
+    S = np.empty(n_max + 1, dtype=object)
+    final = ("identified", "failed")
+    k_end = None
+    k = 0
+    for k in range(n_max + 1):
+        t = k * h
+        y = x if measure is None else measure(t, x)
+        u = np.asarray(controller.step(t, y), dtype=float)
+        if not np.all(np.isfinite(x)):
+            raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
+        T[k], X[k], U[k] = t, x, u
+        stage = getattr(controller, "stage", "")
+        S[k] = getattr(stage, "value", stage)
+        if t_final is None:
+            if k_end is None and S[k] in final:
+                k_end = k + int(round(settle_time * sample_rate))
+            if k_end is not None and k >= k_end:
+                break
+        if stop is not None and stop(controller):
+            break
+        if k == n_max:
+            break
+        if plant.is_linear:
+            x = Phi @ x + Gam @ u
+        else:
+            hs = h / substeps
+            for j in range(substeps):
+                x = _rk4_step(plant.dynamics, t + j * hs, x, u, hs)
+    k += 1
+    return SimulationResult(T[:k], X[:k], U[:k], S[:k].astype(str))

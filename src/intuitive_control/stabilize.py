@@ -1,0 +1,204 @@
+"""Stage 1, Stabilize: model reference adaptive control (MRAC) with a data-driven exit test.
+
+Plant ``xdot = A x + B u``, control ``u = -K_hat x + L_hat r``, reference model
+``xm' = Am xm + Bm r``, error ``e = x - xm``. With ``Am = A - B K*`` and ``Bm = B L*`` the error
+obeys ``e' = Am e - B (K_hat - K*) x + B (L_hat - L*) r``.
+
+Adaptive laws (derived here, not copied from the seed, whose printed signs are wrong)
+------------------------------------------------------------------------------------
+*B known* (seed Ch. 3). ``V = e'P e + tr(K~' Gamma^-1 K~)`` with ``K~ = K_hat - K*`` and
+``Am' P + P Am = -N``. Then ``V' = -e'N e - 2 tr(K~' B'P e x') + 2 tr(K~' Gamma^-1 K~')``,
+and the choice ::
+
+    dK_hat/dt = +Gamma B' P e x'
+
+cancels the cross term, leaving ``V' = -e'N e <= 0``.
+
+*B unknown* (seed Ch. 4). Write ``B = Bm Lambda`` with ``Lambda = L*^-1``. When ``L*`` is
+symmetric and sign definite, ``s Lambda`` is positive definite for ``s = sgn(L*)``, and
+``V = e'P e + tr(K~' s Lambda K~)/gamma + tr(L~' s Lambda L~)/gamma`` is a Lyapunov function
+for ::
+
+    dK_hat/dt = +gamma s Bm' P e x'
+    dL_hat/dt = -gamma s Bm' P e r'
+
+again with ``V' = -e'N e``. Only ``Bm`` and ``s`` are used, never ``B``.
+
+The sampled controller integrates these laws with the trapezoidal rule over each sample
+interval; :meth:`MRAC.gain_rates` exposes the continuous-time right-hand side for checks.
+
+Exit test
+---------
+Every ``check_interval`` seconds the stage evaluates ``J = integral |e|^2 dt`` since it
+started (seed Eq. 4.13) and ends when the first of these holds:
+
+1. ``J >= sigma`` (the seed's test; only when ``sigma`` is set);
+2. *settled*: the growth of ``J`` over the last interval is at most ``settle_ratio * J`` -- the
+   error has decayed, so adaptation has effectively stopped (this is what ends an already
+   stable plant, or an initial error too small to ever reach ``sigma``);
+3. *at rest*: ``J`` is zero to rounding (no error to adapt on, e.g. ``x0 = 0``); the initial
+   gain is handed on and the optimize stage's checks catch it if it does not stabilize;
+4. ``max_time`` has passed with ``J`` still growing: stabilization has *failed*.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference import ReferenceModel, zoh_discretize
+from .validation import ConfigError
+
+__all__ = ["StabilizeSettings", "MRAC"]
+
+
+@dataclass(frozen=True)
+class StabilizeSettings:
+    """Settings of the MRAC stage.
+
+    Parameters
+    ----------
+    gamma : float
+        Adaptation gain (``Gamma = gamma I``).
+    check_interval : float
+        Seconds between exit tests (the seed's ``T``).
+    sigma : float or None
+        Threshold of the seed's exit test ``integral |e|^2 dt >= sigma``; ``None`` uses only the
+        scale-free *settled* rule.
+    settle_ratio : float
+        The stage also ends once ``J`` grew by at most this fraction over the last interval.
+    max_time : float
+        Seconds after which a still-growing error means stabilization failed.
+    """
+
+    gamma: float = 10.0
+    check_interval: float = 1.0
+    sigma: float | None = None
+    settle_ratio: float = 0.05
+    max_time: float = 60.0
+
+    def __post_init__(self):
+        if not self.gamma > 0:
+            raise ConfigError("gamma must be > 0")
+        if not self.check_interval > 0:
+            raise ConfigError("the stabilization check interval T must be > 0")
+        if self.sigma is not None and not self.sigma > 0:
+            raise ConfigError("sigma must be > 0")
+        if not 0 < self.settle_ratio < 1:
+            raise ConfigError("settle_ratio must lie in (0, 1)")
+        if not self.max_time >= self.check_interval:
+            raise ConfigError("max_time must be at least one check interval")
+
+
+class MRAC:
+    """Sampled model reference adaptive controller.
+
+    Parameters
+    ----------
+    reference : ReferenceModel
+        Reference model; its ``P`` is the Lyapunov matrix of the adaptive law.
+    adapt_matrix : ndarray, shape (n, m)
+        ``B`` when B is known, ``sgn(L*) Bm`` otherwise.
+    settings : StabilizeSettings
+        Gains and exit test.
+    K0 : ndarray, shape (m, n), optional
+        Initial feedback gain (zero by default).
+    reference_input : callable, optional
+        ``r(t) -> ndarray (m,)``; zero (regulation) by default.
+    """
+
+    def __init__(self, reference: ReferenceModel, adapt_matrix: np.ndarray, settings, *,
+                 K0=None, reference_input=None):
+        n, m = adapt_matrix.shape
+        if n != reference.n_states:
+            raise ConfigError("the reference model and the input matrix disagree on n")
+        self.reference = reference
+        self.settings = settings
+        self._G = settings.gamma * adapt_matrix.T @ reference.P  # m x n
+        self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
+        self.L = np.zeros((m, m))
+        self._r = reference_input
+        self._disc_dt = None
+        self.t_start = None
+
+    def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
+        """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``."""
+        Ge = self._G @ e
+        return np.outer(Ge, x), -np.outer(Ge, r)
+
+    def _ref_input(self, t: float) -> np.ndarray:
+        m = self.K.shape[0]
+        return np.zeros(m) if self._r is None else np.asarray(self._r(t), dtype=float)
+
+    def reset(self, t: float, x: np.ndarray) -> None:
+        """Start (or restart) adapting at time ``t`` from the current gains."""
+        self.t_start = t
+        self._next_check = t + self.settings.check_interval
+        self._J = 0.0
+        self._J_at_check = 0.0
+        self.xm = self.reference.xm0.copy()
+        self._t = t
+        self._x = np.array(x, dtype=float)
+        self._rv = self._ref_input(t)
+        self._e = self._x - self.xm
+
+    @property
+    def error_integral(self) -> float:
+        """``integral |e|^2 dt`` since the stage (re)started."""
+        return self._J
+
+    def _propagate_reference(self, dt: float, r: np.ndarray) -> None:
+        ref = self.reference
+        if ref.Bm is None:
+            if self._disc_dt != dt:
+                self._Phi, _ = zoh_discretize(ref.Am, np.zeros((ref.n_states, 1)), dt)
+                self._disc_dt = dt
+            self.xm = self._Phi @ self.xm
+        else:
+            if self._disc_dt != dt:
+                self._Phi, self._Gam = zoh_discretize(ref.Am, ref.Bm, dt)
+                self._disc_dt = dt
+            self.xm = self._Phi @ self.xm + self._Gam @ r
+
+    def advance(self, t: float, x: np.ndarray) -> str | None:
+        """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
+
+        A reason starting with ``"failed"`` means the error never settled.
+        """
+        dt = t - self._t
+        self._propagate_reference(dt, self._rv)
+        r = self._ref_input(t)
+        e = x - self.xm
+        dK0, dL0 = self.gain_rates(self._e, self._x, self._rv)
+        dK1, dL1 = self.gain_rates(e, x, r)
+        self.K += 0.5 * dt * (dK0 + dK1)
+        self.L += 0.5 * dt * (dL0 + dL1)
+        self._J += 0.5 * dt * (self._e @ self._e + e @ e)
+        self._t, self._x, self._e, self._rv = t, x, e, r
+        if t + 1e-9 < self._next_check:
+            return None
+        self._next_check += self.settings.check_interval
+        return self._exit_reason(t)
+
+    def _exit_reason(self, t: float) -> str | None:
+        s = self.settings
+        J, growth = self._J, self._J - self._J_at_check
+        self._J_at_check = J
+        scale = float(self._x @ self._x) + float(self.xm @ self.xm)
+        if s.sigma is not None and J >= s.sigma:
+            return f"integral |e|^2 = {J:.4g} >= sigma = {s.sigma:.4g}"
+        if J <= 1e-24 * max(scale, 1e-300) or J == 0.0:
+            return "no tracking error to adapt on (the plant is at rest); handing on the gain"
+        if growth <= s.settle_ratio * J:
+            return (
+                f"tracking error settled: integral |e|^2 = {J:.4g} grew by "
+                f"{growth / J:.2%} <= {s.settle_ratio:.0%} in the last interval"
+            )
+        if t - self.t_start >= s.max_time - 1e-9:
+            return f"failed: tracking error still growing after {s.max_time:g} s"
+        return None
+
+    def control(self, t: float, x: np.ndarray) -> np.ndarray:
+        """Control ``u = -K_hat x + L_hat r`` for the current sample."""
+        return -self.K @ x + self.L @ self._rv

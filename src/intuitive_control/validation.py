@@ -1,0 +1,147 @@
+"""Input checks shared by every module.
+
+Every public constructor funnels its matrices through these helpers so that bad input fails
+early with one readable sentence (a :class:`ConfigError`) instead of a NumPy traceback or a
+silently wrong answer deep inside a simulation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "ConfigError",
+    "as_matrix",
+    "as_vector",
+    "check_hurwitz",
+    "check_positive_definite",
+    "check_positive_semidefinite",
+    "check_stabilizable",
+    "symmetric_part_error",
+]
+
+
+class ConfigError(ValueError):
+    """A setting, matrix or file that the library cannot work with.
+
+    The message is a single sentence meant for the user; the command-line interface prints it
+    without a traceback.
+    """
+
+
+def as_matrix(value, name: str, shape: tuple[int | None, int | None] | None = None) -> np.ndarray:
+    """Return ``value`` as a finite 2-D float array, or raise :class:`ConfigError`.
+
+    Parameters
+    ----------
+    value : array_like
+        Nested lists, an array, or a scalar (taken as a 1 x 1 matrix).
+    name : str
+        Name used in the error message.
+    shape : tuple of (int or None), optional
+        Required shape; ``None`` in a position accepts any size there.
+    """
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name} must be a matrix of numbers ({exc})") from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    if arr.ndim != 2:
+        raise ConfigError(f"{name} must be a 2-D matrix, got an array with {arr.ndim} dimensions")
+    if arr.size == 0:
+        raise ConfigError(f"{name} must not be empty")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} contains NaN or infinite entries")
+    if shape is not None:
+        for axis, (want, got) in enumerate(zip(shape, arr.shape, strict=True)):
+            if want is not None and want != got:
+                raise ConfigError(
+                    f"{name} has shape {arr.shape[0]}x{arr.shape[1]}, expected "
+                    f"{_fmt_shape(shape, arr.shape)} (axis {axis} must be {want})"
+                )
+    return arr
+
+
+def as_vector(value, name: str, size: int | None = None) -> np.ndarray:
+    """Return ``value`` as a finite 1-D float array of the given size."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name} must be a vector of numbers ({exc})") from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim == 2 and 1 in arr.shape:
+        arr = arr.reshape(-1)
+    if arr.ndim != 1:
+        raise ConfigError(f"{name} must be a vector, got an array of shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(f"{name} contains NaN or infinite entries")
+    if size is not None and arr.size != size:
+        raise ConfigError(f"{name} has {arr.size} entries, expected {size}")
+    return arr
+
+
+def _fmt_shape(shape, got) -> str:
+    return "x".join(str(w if w is not None else g) for w, g in zip(shape, got, strict=True))
+
+
+def symmetric_part_error(M: np.ndarray) -> float:
+    """Relative size of the skew-symmetric part of ``M``."""
+    scale = max(np.linalg.norm(M), np.finfo(float).tiny)
+    return float(np.linalg.norm(M - M.T) / scale)
+
+
+def check_positive_semidefinite(M: np.ndarray, name: str, *, tol: float = 1e-10) -> np.ndarray:
+    """Raise unless ``M`` is symmetric positive semidefinite; return its symmetric part."""
+    if M.shape[0] != M.shape[1]:
+        raise ConfigError(f"{name} must be square, got {M.shape[0]}x{M.shape[1]}")
+    if symmetric_part_error(M) > 1e-9:
+        raise ConfigError(f"{name} must be symmetric")
+    S = 0.5 * (M + M.T)
+    lam = np.linalg.eigvalsh(S)
+    if lam.min() < -tol * max(1.0, abs(lam).max()):
+        raise ConfigError(
+            f"{name} must be positive semidefinite (smallest eigenvalue {lam.min():.3g})"
+        )
+    return S
+
+
+def check_positive_definite(M: np.ndarray, name: str) -> np.ndarray:
+    """Raise unless ``M`` is symmetric positive definite; return its symmetric part."""
+    if M.shape[0] != M.shape[1]:
+        raise ConfigError(f"{name} must be square, got {M.shape[0]}x{M.shape[1]}")
+    if symmetric_part_error(M) > 1e-9:
+        raise ConfigError(f"{name} must be symmetric")
+    S = 0.5 * (M + M.T)
+    lam = np.linalg.eigvalsh(S)
+    if lam.min() <= 1e-12 * max(1.0, abs(lam).max()):
+        raise ConfigError(f"{name} must be positive definite (smallest eigenvalue {lam.min():.3g})")
+    return S
+
+
+def check_hurwitz(M: np.ndarray, name: str) -> None:
+    """Raise unless every eigenvalue of ``M`` has a negative real part."""
+    lam = np.linalg.eigvals(M)
+    worst = lam.real.max()
+    if worst >= 0:
+        raise ConfigError(
+            f"{name} must be Hurwitz (all eigenvalues in the open left half-plane); "
+            f"its largest real part is {worst:.4g}"
+        )
+
+
+def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> None:
+    """Raise unless every unstable mode of ``A`` is controllable through ``B`` (PBH test)."""
+    n = A.shape[0]
+    scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
+    for lam in np.linalg.eigvals(A):
+        if lam.real < -1e-9 * scale:
+            continue
+        M = np.hstack([lam * np.eye(n) - A, B.astype(complex)])
+        sv = np.linalg.svd(M, compute_uv=False)
+        if sv[-1] <= 1e-9 * scale:
+            raise ConfigError(
+                f"the pair {name} is not stabilizable: the mode at {lam:.4g} cannot be "
+                "moved by any input"
+            )
