@@ -220,6 +220,8 @@ class HybridController:
                                      max_frequency=ex.max_frequency, seed=ex.seed)
         opt = self.settings.optimize
         self._recorder = WindowRecorder(self.n, self.m, opt.window, opt.hold)
+        self._min_windows = max(opt.min_windows or 0, int(np.ceil(opt.oversampling
+                                                                  * self.n_unknowns)))
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
@@ -345,7 +347,7 @@ class HybridController:
                 t, x, f"state grew to |x| = {xn:.3g} under the gain of phase {self._phase_index}"
             )
         self._x_scale = max(self._x_scale, xn)
-        if closed and rec.n_windows >= self.settings.optimize.oversampling * self.n_unknowns:
+        if closed and rec.n_windows >= self._min_windows:
             done = self._try_learn(t, x)
             if done is not None:
                 return done

@@ -8,7 +8,8 @@ same schema (documented in ``docs/scenarios.md``)::
     t_final = 8.0                # optional; default: until identified, plus settle_time
 
     [plant]                      # the simulated truth (the controller never sees A for
-    A = [[...]]                  # known-b, nor A and B for unknown-ab)
+    model = "linear"             # known-b, nor A and B for unknown-ab); other models
+    A = [[...]]                  # register in PLANT_MODELS and define their own keys
     B = [[...]]
     x0 = [...]
 
@@ -32,8 +33,10 @@ same schema (documented in ``docs/scenarios.md``)::
 
 from __future__ import annotations
 
+import importlib
 import time
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -55,6 +58,8 @@ from .validation import ConfigError, as_matrix, as_vector
 
 __all__ = [
     "CASES",
+    "PLANT_MODELS",
+    "PlantSpec",
     "Scenario",
     "builtin_names",
     "load_scenario",
@@ -69,7 +74,6 @@ CASES = ("known-b", "unknown-ab")
 _TOP = {"name", "case", "description", "t_final", "plant", "reference", "weights", "stabilize",
         "optimize", "excitation", "simulation"}
 _TABLES = {
-    "plant": {"A", "B", "x0"},
     "reference": {"Am", "Bm", "sign_L", "gamma", "N", "xm0"},
     "stabilize": {"sigma", "T", "settle_ratio", "max_time"},
     "optimize": {"window", "oversampling", "max_condition", "max_windows", "tol",
@@ -87,10 +91,17 @@ class Scenario:
     ----------
     name, case, description : str
         Identification of the scenario; ``case`` is one of :data:`CASES`.
-    plant : LinearPlant
-        The simulated truth.
+    plant : object
+        The simulated plant (``dynamics(t, x, u)``, ``n_states``, ``n_inputs``,
+        ``is_linear``).
+    truth : LinearPlant
+        The linear model that learned ``P``, ``A`` and ``B`` are compared against (the plant
+        itself when it is linear).
     x0 : ndarray
-        Initial state.
+        Initial state of the simulated plant.
+    measure : callable or None
+        Factory returning a fresh ``measure(t, x) -> y`` for each run (what the controller
+        sees), or ``None`` when it sees the state itself.
     reference : ReferenceModel
         MRAC reference model.
     sign_L : float
@@ -111,7 +122,8 @@ class Scenario:
 
     name: str
     case: str
-    plant: LinearPlant
+    plant: object
+    truth: LinearPlant
     x0: np.ndarray
     reference: ReferenceModel
     weights: tuple
@@ -123,10 +135,62 @@ class Scenario:
     settle_time: float = 2.0
     substeps: int = 10
     source: str = ""
+    measure: Callable | None = None
 
     def with_settings(self, **changes) -> Scenario:
         """A copy with fields replaced (``settings=...``, ``t_final=...``, ...)."""
         return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """What a ``[plant]`` table describes: the simulated plant and its linear truth.
+
+    Attributes
+    ----------
+    plant : object
+        The simulated plant.
+    truth : LinearPlant
+        Linear model the learned quantities are compared against; its shape is what the
+        controller works with.
+    x0 : ndarray
+        Initial state of the simulated plant.
+    measure : callable or None
+        Factory of a fresh measurement function ``measure(t, x) -> y`` per run.
+    """
+
+    plant: object
+    truth: LinearPlant
+    x0: np.ndarray
+    measure: Callable | None = None
+
+
+def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
+    _check_keys(table, {"model", "A", "B", "x0"}, "plant")
+    for key in ("A", "B", "x0"):
+        if key not in table:
+            raise ConfigError(f"[plant] needs '{key}'")
+    plant = LinearPlant(table["A"], table["B"])
+    return PlantSpec(plant, plant, as_vector(table["x0"], "x0", plant.n_states))
+
+
+#: Parsers of ``[plant]`` tables by ``model`` name: a function ``(table, case) -> PlantSpec``,
+#: or ``"module:function"`` imported on first use.
+PLANT_MODELS: dict[str, Callable | str] = {
+    "linear": _parse_linear_plant,
+}
+
+
+def _plant_parser(model: str) -> Callable:
+    entry = PLANT_MODELS.get(model)
+    if entry is None:
+        raise ConfigError(
+            f"unknown plant model '{model}' (known: {', '.join(sorted(PLANT_MODELS))})"
+        )
+    if isinstance(entry, str):
+        module, func = entry.split(":")
+        entry = getattr(importlib.import_module(module), func)
+    return entry
 
 
 def builtin_names() -> list[str]:
@@ -219,13 +283,11 @@ def _parse(data: dict, source: str) -> Scenario:
     if case not in CASES:
         raise ConfigError(f"case must be one of {', '.join(CASES)}, got '{case}'")
     plant_t = data["plant"]
-    _check_keys(plant_t, _TABLES["plant"], "plant")
-    for key in ("A", "B", "x0"):
-        if key not in plant_t:
-            raise ConfigError(f"[plant] needs '{key}'")
-    plant = LinearPlant(plant_t["A"], plant_t["B"], name=str(data["name"]))
-    n, m = plant.n_states, plant.n_inputs
-    x0 = as_vector(plant_t["x0"], "x0", n)
+    if not isinstance(plant_t, dict):
+        raise ConfigError("[plant] must be a table")
+    spec = _plant_parser(str(plant_t.get("model", "linear")))(plant_t, case)
+    truth = spec.truth
+    n, m = truth.n_states, truth.n_inputs
 
     ref_t = data["reference"]
     _check_keys(ref_t, _TABLES["reference"], "reference")
@@ -235,7 +297,7 @@ def _parse(data: dict, source: str) -> Scenario:
     if "Bm" in ref_t:
         Bm = as_matrix(ref_t["Bm"], "Bm", (n, m))
     elif case == "known-b":
-        Bm = plant.B
+        Bm = truth.B
     else:
         raise ConfigError("case 'unknown-ab' needs [reference] Bm")
     sign_L = float(ref_t.get("sign_L", 1))
@@ -299,7 +361,8 @@ def _parse(data: dict, source: str) -> Scenario:
         if extra["substeps"] < 1:
             raise ConfigError("simulation.substeps must be >= 1")
     return Scenario(
-        name=str(data["name"]), case=case, plant=plant, x0=x0, reference=reference,
+        name=str(data["name"]), case=case, plant=spec.plant, truth=truth, x0=spec.x0,
+        measure=spec.measure, reference=reference,
         weights=tuple(weights), settings=settings, sign_L=sign_L,
         description=str(data.get("description", "")), t_final=t_final, source=source,
         **extra,
@@ -311,7 +374,7 @@ def build_controller(scenario: Scenario) -> HybridController:
 
     ``known-b`` passes ``B``; ``unknown-ab`` passes neither ``A`` nor ``B``.
     """
-    known_B = scenario.plant.B if scenario.case == "known-b" else None
+    known_B = scenario.truth.B if scenario.case == "known-b" else None
     return HybridController(
         reference=scenario.reference,
         weights=scenario.weights,
@@ -338,5 +401,6 @@ def run_scenario(scenario: Scenario) -> RunResult:
     sim = simulate(
         scenario.plant, controller, scenario.x0, t_final=scenario.t_final, t_max=scenario.t_max,
         settle_time=scenario.settle_time, substeps=scenario.substeps,
+        measure=None if scenario.measure is None else scenario.measure(),
     )
     return RunResult(scenario, controller, sim, time.perf_counter() - start)

@@ -48,6 +48,9 @@ class OptimizeSettings:
     oversampling : float
         Data collection runs at least until there are ``oversampling`` times as many windows as
         unknowns.
+    min_windows : int or None
+        Collect at least this many windows (the seed's ``N`` of Ch. 8); overrides
+        ``oversampling`` when larger.
     max_condition : float
         Collection goes on until the column-scaled regression matrix has at most this
         condition number (and the rank condition holds).
@@ -66,6 +69,7 @@ class OptimizeSettings:
 
     window: float = 0.01
     oversampling: float = 2.0
+    min_windows: int | None = None
     max_condition: float = 1e4
     max_windows: int = 5000
     tol: float = 1e-8
@@ -78,6 +82,8 @@ class OptimizeSettings:
             raise ConfigError("the data window must be > 0 s")
         if not self.oversampling >= 1:
             raise ConfigError("oversampling must be >= 1")
+        if self.min_windows is not None and self.min_windows < 1:
+            raise ConfigError("min_windows must be >= 1")
         if not self.max_condition > 1:
             raise ConfigError("max_condition must be > 1")
         if self.max_windows < 1:

@@ -15,15 +15,32 @@ from scipy.linalg import solve_continuous_are
 
 from .experiments import RunResult
 
-__all__ = ["result_to_dict", "summary", "write_json", "write_series", "write_plots"]
+__all__ = ["plain", "result_to_dict", "summary", "write_json", "write_series", "write_plots"]
 
 
 def _m(a) -> list:
     return np.asarray(a, dtype=float).tolist()
 
 
+def plain(obj):
+    """``obj`` with NumPy scalars made Python ones and non-finite floats made ``None``."""
+    if isinstance(obj, dict):
+        return {k: plain(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return plain(obj.tolist())
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating | float):
+        return float(obj) if np.isfinite(obj) else None
+    return obj
+
+
 def _true_P(result: RunResult, Q, R):
-    plant = result.scenario.plant
+    plant = result.scenario.truth
     try:
         return solve_continuous_are(plant.A, plant.B, Q, R)
     except (ValueError, np.linalg.LinAlgError):
@@ -40,7 +57,7 @@ def result_to_dict(result: RunResult) -> dict:
     rank test, errors against the truth).
     """
     sc, ctl, sim = result.scenario, result.controller, result.simulation
-    plant = sc.plant
+    plant = sc.truth
     out: dict = {
         "scenario": {"name": sc.name, "case": sc.case, "source": sc.source,
                      "description": sc.description},
@@ -90,7 +107,7 @@ def result_to_dict(result: RunResult) -> dict:
             "B_error_relative": B_err / float(np.linalg.norm(plant.B)),
             "A_true": _m(plant.A), "B_true": _m(plant.B),
         }
-    return out
+    return plain(out)
 
 
 def write_json(result: RunResult, path) -> Path:
