@@ -33,7 +33,6 @@ from .optimize import (
     WindowRecorder,
     off_policy_iteration,
     policy_evaluation,
-    regression_condition,
 )
 from .reference import ReferenceModel
 from .stabilize import MRAC, StabilizeSettings
@@ -214,7 +213,7 @@ class HybridController:
         self.weights: list[WeightPair] = pairs
         self.reference = reference
         self._mrac = MRAC(reference, adapt, self.settings.stabilize,
-                          reference_input=reference_input)
+                          sample_rate=self.settings.sample_rate, reference_input=reference_input)
         ex = self.settings.excitation
         self.excitation = SumOfSines(self.m, amplitude=ex.amplitude, n_sines=ex.n_sines,
                                      max_frequency=ex.max_frequency, seed=ex.seed)
@@ -281,7 +280,7 @@ class HybridController:
             elif self.stage == Stage.OPTIMIZE:
                 u = self._optimize_step(t, x)
             elif self.stage == Stage.IDENTIFIED:
-                u = -self.K_identified @ x
+                u = self._identified_step(t, x)
             else:
                 u = np.zeros(self.m)
         self._t = t
@@ -306,6 +305,14 @@ class HybridController:
             return self._optimize_input(t, x)
         return self._mrac.control(t, x)
 
+    def _identified_step(self, t, x):
+        xn = float(np.linalg.norm(x))
+        if xn > self.settings.optimize.divergence_factor * self._x_scale:
+            self._log(t, Stage.FAILED, None,
+                      f"state grew to |x| = {xn:.3g} under the identified model's LQR gain")
+            return np.zeros(self.m)
+        return -self.K_identified @ x
+
     def _restabilize(self, t, x, reason):
         self._restarts += 1
         if self._restarts > self.settings.max_restarts:
@@ -326,6 +333,7 @@ class HybridController:
         self._K_apply = self._K_start.copy()
         self._t_phase = float(t)
         self._P_hist: list[np.ndarray] = []
+        self._se_hist: list[float] = []
         self._K_hist: list[np.ndarray] = [self._K_start.copy()]
         self._phase_scale = self._x_scale
         self._recorder.start(t, x)
@@ -343,9 +351,17 @@ class HybridController:
         if rec.n_windows <= 1:
             self._phase_scale = max(self._phase_scale, xn)
         elif xn > self.settings.optimize.divergence_factor * self._phase_scale:
-            return self._restabilize(
-                t, x, f"state grew to |x| = {xn:.3g} under the gain of phase {self._phase_index}"
-            )
+            what = f"state grew to |x| = {xn:.3g} under the gain of phase {self._phase_index}"
+            if rec.hold > 1:
+                # A loop stable at the sample rate can be unstable when the input is held over
+                # several samples: retry once with the input updated every sample.
+                self._recorder = WindowRecorder(self.n, self.m, self.settings.optimize.window, 1)
+                self._begin_phase(t, x, self._K_start,
+                                  f"{what} with the learning input held over {rec.hold} "
+                                  "samples; learning again with the input updated every sample",
+                                  added=self._phase_added)
+                return self._optimize_input(t, x)
+            return self._restabilize(t, x, what)
         self._x_scale = max(self._x_scale, xn)
         if closed and rec.n_windows >= self._min_windows:
             done = self._try_learn(t, x)
@@ -356,18 +372,19 @@ class HybridController:
     def _try_learn(self, t, x):
         """At a window boundary with enough data: learn if the data are informative."""
         opt = self.settings.optimize
-        data = self._recorder.data()
-        rank, cond = regression_condition(data, with_input=self.known_B is None)
-        full = rank == (self.n_unknowns if self.known_B is None else self.n * (self.n + 1) // 2)
-        if not (full and cond <= opt.max_condition) and data.n_windows < opt.max_windows:
+        rank, cond = self._recorder.condition(with_input=self.known_B is None)
+        if not (rank == self.n_unknowns and cond <= opt.max_condition) and (
+            self._recorder.n_windows < opt.max_windows
+        ):
             return None
+        data = self._recorder.data()
         w = self.weights[self._phase_index - 1]
         if self.known_B is None:
             res = off_policy_iteration(data, w.Q, w.R, self._K_start, tol=opt.tol,
                                        max_iterations=opt.max_iterations)
             P0 = res.P_history[0]
         else:
-            P0, _ = policy_evaluation(data, w.Q, w.R, self._K_apply, self.known_B)
+            P0, _, se = policy_evaluation(data, w.Q, w.R, self._K_apply, self.known_B)
         if not _is_positive_definite(P0):
             what = "the starting gain" if not self._P_hist else "an iterated gain"
             return self._restabilize(
@@ -378,13 +395,17 @@ class HybridController:
             return self._finish_phase(t, x, res, data.n_windows, cond)
         # integral policy iteration: one evaluation per batch of fresh on-policy data
         self._P_hist.append(P0)
+        self._se_hist.append(se)
         K_next = np.linalg.solve(w.R, self.known_B.T @ P0)
         self._K_hist.append(K_next)
-        # Fresh data in every evaluation put a floor under ||P_k - P_k-1||: besides the
-        # tolerance, the phase ends once the steps stop shrinking (Newton steps shrink fast).
-        steps = [np.linalg.norm(a - b) for a, b in zip(self._P_hist[1:], self._P_hist[:-1])]
-        converged = bool(steps) and steps[-1] <= opt.tol * np.linalg.norm(P0)
-        floor = len(steps) >= 3 and steps[-1] > 0.5 * steps[-2]
+        # Fresh data in every evaluation put a noise floor under ||P_k - P_k-1||: besides the
+        # tolerance, the phase ends once a step is within three standard errors of the
+        # difference of two independent estimates.
+        converged = floor = False
+        if len(self._P_hist) >= 2:
+            step = float(np.linalg.norm(P0 - self._P_hist[-2]))
+            converged = step <= opt.tol * np.linalg.norm(P0)
+            floor = step <= 3.0 * float(np.hypot(se, self._se_hist[-2]))
         if converged or floor or len(self._P_hist) >= opt.max_iterations:
             res = IterationResult(P=P0, K=K_next, P_history=list(self._P_hist),
                                   K_history=list(self._K_hist), converged=converged or floor,

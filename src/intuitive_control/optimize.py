@@ -170,12 +170,15 @@ class WindowRecorder:
         self._rows_dxx: list[np.ndarray] = []
         self._rows_xx: list[np.ndarray] = []
         self._rows_ux: list[np.ndarray] = []
+        nr = n * (n + 1) // 2
+        self._gram = np.zeros((nr + n * m, nr + n * m))
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin the first window at sample ``(t, x)``; discards earlier data."""
         self._rows_dxx.clear()
         self._rows_xx.clear()
         self._rows_ux.clear()
+        self._gram[:] = 0.0
         self._open(t, np.array(x, dtype=float))
 
     def _open(self, t, x):
@@ -218,8 +221,15 @@ class WindowRecorder:
         self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
         self._rows_xx.append(self._Sxx)
         self._rows_ux.append(self._Sux)
+        row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
+        self._gram += np.outer(row, row)
         self._open(t, x)
         return True
+
+    def condition(self, *, with_input: bool = True) -> tuple[int, float]:
+        """:func:`regression_condition` of the windows so far, in O(1) per call."""
+        k = self._gram.shape[0] if with_input else self.n * (self.n + 1) // 2
+        return gram_condition(self._gram[:k, :k])
 
     @property
     def n_windows(self) -> int:
@@ -235,24 +245,35 @@ class WindowRecorder:
         )
 
 
+def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:
+    """Rows of ``[I_xx (reduced), I_xu]`` for the rank test (batch over windows)."""
+    cols = [_reduced_coeffs(Ixx)]
+    if with_input:
+        cols.append(Iux.reshape(Iux.shape[0], -1))
+    return np.hstack(cols)
+
+
+def gram_condition(G: np.ndarray) -> tuple[int, float]:
+    """Rank and condition number of a data matrix ``M`` from its Gram matrix ``G = M'M``,
+    after scaling every column of ``M`` to unit norm."""
+    d = np.sqrt(np.diag(G))
+    if np.any(d == 0) or not np.all(np.isfinite(d)):
+        return int(np.sum(d > 0)), np.inf
+    lam = np.linalg.eigvalsh(G / np.outer(d, d))
+    rank = int(np.sum(lam > lam[-1] * len(lam) * np.finfo(float).eps))
+    cond = float(np.sqrt(lam[-1] / lam[0])) if lam[0] > 0 else np.inf
+    return rank, cond
+
+
 def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
     """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
 
     The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
     columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
-    (enough when B is known).
+    (enough when B is known). Ranks count singular values above about ``1e-7`` of the largest.
     """
-    cols = [_reduced_coeffs(data.Ixx)]
-    if with_input:
-        cols.append(data.Iux.reshape(data.n_windows, -1))
-    M = np.hstack(cols)
-    norms = np.linalg.norm(M, axis=0)
-    if np.any(norms == 0) or M.shape[0] < M.shape[1]:
-        return int(np.linalg.matrix_rank(M)) if M.size else 0, np.inf
-    s = np.linalg.svd(M / norms, compute_uv=False)
-    rank = int(np.sum(s > s[0] * max(M.shape) * np.finfo(float).eps))
-    cond = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
-    return rank, cond
+    M = _regressors(data.Ixx, data.Iux, with_input)
+    return gram_condition(M.T @ M)
 
 
 @dataclass
@@ -284,12 +305,30 @@ class IterationResult:
         return len(self.P_history)
 
 
-def _lstsq(Theta: np.ndarray, Xi: np.ndarray) -> tuple[np.ndarray, float]:
+def _lstsq(Theta: np.ndarray, Xi: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+    """Column-scaled least squares; returns ``(solution, condition, standard errors)``.
+
+    The standard errors come from the residual: ``sigma^2 (Theta'Theta)^-1`` with
+    ``sigma^2 = |r|^2 / (rows - columns)``.
+    """
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
-    sol, *_ = np.linalg.lstsq(Theta / norms, Xi, rcond=None)
-    s = np.linalg.svd(Theta / norms, compute_uv=False)
-    return sol / norms, float(s[0] / s[-1]) if s[-1] > 0 else np.inf
+    U, sv, Vt = np.linalg.svd(Theta / norms, full_matrices=False)
+    keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
+    z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
+    dof = Theta.shape[0] - int(keep.sum())
+    resid = Theta @ (z / norms) - Xi
+    sigma2 = float(resid @ resid) / dof if dof > 0 else np.inf
+    var = sigma2 * ((Vt[keep].T / sv[keep]) ** 2).sum(axis=1)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    return z / norms, cond, np.sqrt(var) / norms
+
+
+def _frobenius_se(se_pbar: np.ndarray, n: int) -> float:
+    """Standard error of ``||P||_F`` terms from standard errors of ``Pbar`` entries."""
+    iu = _triu(n)
+    w = np.where(iu[0] == iu[1], 1.0, 0.5)  # Pbar off-diagonals are 2 p_ij, counted twice
+    return float(np.sqrt(np.sum(w * se_pbar**2)))
 
 
 def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.ndarray, *,
@@ -312,7 +351,7 @@ def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.
         C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
         Theta = np.hstack([data.dxx, -2.0 * C.reshape(data.n_windows, m * n)])
         Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-        sol, cond = _lstsq(Theta, Xi)
+        sol, cond, _ = _lstsq(Theta, Xi)
         if k == 0:
             result.condition = cond
         P = sym_from_reduced(sol[: n * (n + 1) // 2], n)
@@ -328,11 +367,12 @@ def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.
 
 
 def policy_evaluation(data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray,
-                      B: np.ndarray) -> tuple[np.ndarray, float]:
+                      B: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
     Solves ``(dxx - 2 c(B)) Pbar = -<Q + K'RK, I_xx>`` where ``c(B)`` carries the correction
-    ``2 (u + K x)'B'P x`` (zero for on-policy data). Returns ``(P, condition)``.
+    ``2 (u + K x)'B'P x`` (zero for on-policy data). Returns ``(P, condition, se)`` where
+    ``se`` estimates the standard error of ``P`` in the Frobenius norm from the residual.
     """
     n = data.Ixx.shape[-1]
     Qk = Q + K.T @ R @ K
@@ -340,5 +380,5 @@ def policy_evaluation(data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndar
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx - 2.0 * _reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond = _lstsq(Theta, Xi)
-    return sym_from_reduced(sol, n), cond
+    sol, cond, se = _lstsq(Theta, Xi)
+    return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)

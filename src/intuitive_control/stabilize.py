@@ -59,8 +59,17 @@ class StabilizeSettings:
 
     Parameters
     ----------
-    gamma : float
-        Adaptation gain (``Gamma = gamma I``).
+    gamma : float or None
+        Adaptation gain (``Gamma = gamma I``). ``None`` chooses it at every (re)start from what
+        the controller knows -- the reference model, the adaptation direction ``G`` (``B`` or
+        ``sgn(L*) Bm``) and the current error -- so that the initial adaptation rate
+        ``gamma * lambda_max(G'P G) * |e|^2`` is ``rate_ratio`` times the reference model's
+        fastest mode, and at most ``max_rate_fraction`` of the sample rate. This keeps the
+        sampled adaptive law stable when plants, units or time scales differ.
+    rate_ratio : float
+        Target adaptation rate relative to the reference bandwidth (``gamma=None`` only).
+    max_rate_fraction : float
+        Cap of the adaptation rate as a fraction of the sample rate (``gamma=None`` only).
     check_interval : float
         Seconds between exit tests (the seed's ``T``).
     sigma : float or None
@@ -72,15 +81,19 @@ class StabilizeSettings:
         Seconds after which a still-growing error means stabilization failed.
     """
 
-    gamma: float = 10.0
+    gamma: float | None = None
+    rate_ratio: float = 10.0
+    max_rate_fraction: float = 0.5
     check_interval: float = 1.0
     sigma: float | None = None
     settle_ratio: float = 0.05
     max_time: float = 60.0
 
     def __post_init__(self):
-        if not self.gamma > 0:
+        if self.gamma is not None and not self.gamma > 0:
             raise ConfigError("gamma must be > 0")
+        if not self.rate_ratio > 0 or not 0 < self.max_rate_fraction <= 1:
+            raise ConfigError("rate_ratio must be > 0 and max_rate_fraction in (0, 1]")
         if not self.check_interval > 0:
             raise ConfigError("the stabilization check interval T must be > 0")
         if self.sigma is not None and not self.sigma > 0:
@@ -109,13 +122,17 @@ class MRAC:
     """
 
     def __init__(self, reference: ReferenceModel, adapt_matrix: np.ndarray, settings, *,
-                 K0=None, reference_input=None):
+                 sample_rate: float = 1000.0, K0=None, reference_input=None):
         n, m = adapt_matrix.shape
         if n != reference.n_states:
             raise ConfigError("the reference model and the input matrix disagree on n")
         self.reference = reference
         self.settings = settings
-        self._G = settings.gamma * adapt_matrix.T @ reference.P  # m x n
+        self.sample_rate = sample_rate
+        self._GP = adapt_matrix.T @ reference.P  # m x n
+        self._lam = float(np.linalg.eigvalsh(self._GP @ adapt_matrix).max())
+        self._bandwidth = float(np.abs(np.linalg.eigvals(reference.Am)).max())
+        self.gamma = settings.gamma
         self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
         self.L = np.zeros((m, m))
         self._r = reference_input
@@ -124,7 +141,7 @@ class MRAC:
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
         """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``."""
-        Ge = self._G @ e
+        Ge = self.gamma * (self._GP @ e)
         return np.outer(Ge, x), -np.outer(Ge, r)
 
     def _ref_input(self, t: float) -> np.ndarray:
@@ -142,6 +159,15 @@ class MRAC:
         self._x = np.array(x, dtype=float)
         self._rv = self._ref_input(t)
         self._e = self._x - self.xm
+        if self.settings.gamma is None:
+            self.gamma = self.automatic_gamma(self._e)
+
+    def automatic_gamma(self, e: np.ndarray) -> float:
+        """The adaptation gain chosen for the error ``e`` when ``settings.gamma`` is ``None``."""
+        s = self.settings
+        rate = min(s.rate_ratio * self._bandwidth, s.max_rate_fraction * self.sample_rate)
+        scale = self._lam * float(e @ e)
+        return rate / scale if scale > 0 else 1.0
 
     @property
     def error_integral(self) -> float:
