@@ -38,7 +38,8 @@ started (seed Eq. 4.13) and ends when the first of these holds:
    stable plant, or an initial error too small to ever reach ``sigma``);
 3. *at rest*: ``J`` is zero to rounding (no error to adapt on, e.g. ``x0 = 0``); the initial
    gain is handed on and the optimize stage's checks catch it if it does not stabilize;
-4. ``max_time`` has passed with ``J`` still growing: stabilization has *failed*.
+4. ``max_time`` has passed with ``J`` still growing, or ``|e|`` has grown beyond
+   ``failure_factor`` times its initial size: stabilization has *failed*.
 """
 
 from __future__ import annotations
@@ -79,15 +80,19 @@ class StabilizeSettings:
         The stage also ends once ``J`` grew by at most this fraction over the last interval.
     max_time : float
         Seconds after which a still-growing error means stabilization failed.
+    failure_factor : float
+        Stabilization has failed as soon as ``|e|`` exceeds this factor times its size when the
+        stage (re)started.
     """
 
     gamma: float | None = None
-    rate_ratio: float = 10.0
+    rate_ratio: float = 3.0
     max_rate_fraction: float = 0.5
     check_interval: float = 1.0
     sigma: float | None = None
     settle_ratio: float = 0.05
     max_time: float = 60.0
+    failure_factor: float = 1e3
 
     def __post_init__(self):
         if self.gamma is not None and not self.gamma > 0:
@@ -102,6 +107,8 @@ class StabilizeSettings:
             raise ConfigError("settle_ratio must lie in (0, 1)")
         if not self.max_time >= self.check_interval:
             raise ConfigError("max_time must be at least one check interval")
+        if not self.failure_factor > 1:
+            raise ConfigError("failure_factor must be > 1")
 
 
 class MRAC:
@@ -159,6 +166,8 @@ class MRAC:
         self._x = np.array(x, dtype=float)
         self._rv = self._ref_input(t)
         self._e = self._x - self.xm
+        e0 = float(self._e @ self._e)
+        self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
         if self.settings.gamma is None:
             self.gamma = self.automatic_gamma(self._e)
 
@@ -200,8 +209,12 @@ class MRAC:
         dK1, dL1 = self.gain_rates(e, x, r)
         self.K += 0.5 * dt * (dK0 + dK1)
         self.L += 0.5 * dt * (dL0 + dL1)
-        self._J += 0.5 * dt * (self._e @ self._e + e @ e)
+        ee = float(e @ e)
+        self._J += 0.5 * dt * (float(self._e @ self._e) + ee)
         self._t, self._x, self._e, self._rv = t, x, e, r
+        if ee > self._e_limit:
+            return (f"failed: the tracking error grew to {np.sqrt(ee):.3g}, more than "
+                    f"{self.settings.failure_factor:g} times its initial size")
         if t + 1e-9 < self._next_check:
             return None
         self._next_check += self.settings.check_interval

@@ -1,0 +1,94 @@
+"""Learning LQR solutions from sampled data: exactness, accuracy, and the convergence study."""
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+
+from intuitive_control.excitation import SumOfSines
+from intuitive_control.optimize import (
+    WindowRecorder,
+    off_policy_iteration,
+    policy_evaluation,
+    regression_condition,
+    sym_from_reduced,
+)
+from intuitive_control.plants import HARRIER_A, HARRIER_B
+from intuitive_control.reference import zoh_discretize
+
+K0 = np.array([[0.0049, 2.1728, 0.3314, 3.1665], [0.2112, 0.5760, -1.9938, 1.9219]])
+Q, R = np.eye(4), np.eye(2)
+
+
+def collect(rate, *, hold=2, windows=50, window=0.04, amplitude=0.1, K=K0, seed=3):
+    """Run the Harrier under u = -K x + d with exact plant integration; return the data."""
+    h = 1.0 / rate
+    Phi, Gam = zoh_discretize(HARRIER_A, HARRIER_B, h)
+    d = SumOfSines(2, amplitude=amplitude, seed=seed)
+    x, t = np.array([0.1, 0.2, -0.1, 0.5]), 0.0
+    rec = WindowRecorder(4, 2, window, hold)
+    rec.start(t, x)
+    u = np.zeros(2)
+    while rec.n_windows < windows:
+        if rec.block_start:
+            u = -K @ x + d(t)
+        x = Phi @ x + Gam @ u
+        t += h
+        rec.add(t, x, u)
+    return rec
+
+
+def test_reduced_representation():
+    rng = np.random.default_rng(np.random.SeedSequence(5))
+    M = rng.normal(size=(4, 4))
+    P = M @ M.T
+    iu = np.triu_indices(4)
+    pbar = np.where(iu[0] == iu[1], P[iu], 2 * P[iu])  # Eq. 4.22
+    assert np.allclose(sym_from_reduced(pbar, 4), P)
+    x = rng.normal(size=4)
+    assert np.isclose(x @ P @ x, pbar @ np.outer(x, x)[iu])  # x'Px = Pbar . xbar
+
+
+def test_recorder_condition_matches_full_svd():
+    rec = collect(1000.0, windows=40)
+    rank, cond = rec.condition()
+    rank_svd, cond_svd = regression_condition(rec.data())
+    assert rank == rank_svd == 18
+    assert cond == pytest.approx(cond_svd, rel=1e-6)
+
+
+def test_off_policy_iteration_learns_the_riccati_solution():
+    res = off_policy_iteration(collect(1000.0).data(), Q, R, K0)
+    P_star = solve_continuous_are(HARRIER_A, HARRIER_B, Q, R)
+    assert res.converged
+    assert np.linalg.norm(res.P - P_star) < 1e-7
+    assert np.linalg.norm(res.K - np.linalg.solve(R, HARRIER_B.T @ P_star)) < 1e-6
+    # the first iterate evaluates K0: the Lyapunov solution of A - B K0
+    Ak = HARRIER_A - HARRIER_B @ K0
+    P0 = solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0))
+    assert np.linalg.norm(res.P_history[0] - P0) < 1e-6
+
+
+def test_policy_evaluation_with_known_B_needs_its_correction_term():
+    data = collect(1000.0).data()
+    Ak = HARRIER_A - HARRIER_B @ K0
+    P0 = solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0))
+    P, cond, se = policy_evaluation(data, Q, R, K0, HARRIER_B)
+    assert np.linalg.norm(P - P0) < 1e-6
+    assert se < 1e-5
+    # without the term 2 (u + Kx)'B'P x the exploring data give a biased answer
+    P_biased, _, _ = policy_evaluation(data, Q, R, K0, np.zeros_like(HARRIER_B))
+    assert np.linalg.norm(P_biased - P0) > 1e-2
+
+
+def _error(rate, hold):
+    res = off_policy_iteration(collect(rate, hold=hold).data(), Q, R, K0)
+    return np.linalg.norm(res.P - solve_continuous_are(HARRIER_A, HARRIER_B, Q, R))
+
+
+def test_convergence_study_errors_fall_as_the_sample_rate_rises():
+    """Second order with the input changing every sample; far smaller when it is held."""
+    e1 = [_error(rate, 1) for rate in (500.0, 1000.0, 2000.0)]
+    assert e1[0] > 3 * e1[1] > 9 * e1[2]
+    e2 = [_error(rate, 2) for rate in (500.0, 1000.0)]
+    assert e2[0] > 8 * e2[1]
+    assert e2[1] < 1e-3 * e1[1]
