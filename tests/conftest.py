@@ -18,13 +18,16 @@ def scenario_dict(name, A, B, x0, Am, *, Bm=None, case="unknown-ab", weights=Non
     """A scenario as parsed TOML data (matrices as nested lists)."""
     n = np.shape(A)[0]
     if weights is None:
-        weights = [{"Q": 1.0, "R": 1.0},
-                   {"Q": np.linspace(1.0, 5.0, n).tolist(), "R": 0.5}]
+        weights = [{"Q": 1.0, "R": 1.0}, {"Q": np.linspace(1.0, 5.0, n).tolist(), "R": 0.5}]
     d = {
-        "name": name, "case": case,
+        "name": name,
+        "case": case,
         "plant": {"A": np.asarray(A).tolist(), "B": np.asarray(B).tolist(), "x0": list(x0)},
-        "reference": {"Am": np.asarray(Am).tolist(),
-                      "Bm": np.asarray(B if Bm is None else Bm).tolist(), "sign_L": 1},
+        "reference": {
+            "Am": np.asarray(Am).tolist(),
+            "Bm": np.asarray(B if Bm is None else Bm).tolist(),
+            "sign_L": 1,
+        },
         "weights": weights,
     }
     d.update(extra)
@@ -62,8 +65,12 @@ def _toml_value(v):
 
 def to_toml(d: dict) -> str:
     """A small TOML writer for scenario dicts (scalars, arrays, tables, arrays of tables)."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in d.items() if not isinstance(v, dict | list)
-             or (isinstance(v, list) and not (v and isinstance(v[0], dict)))]
+    lines = [
+        f"{k} = {_toml_value(v)}"
+        for k, v in d.items()
+        if not isinstance(v, dict | list)
+        or (isinstance(v, list) and not (v and isinstance(v[0], dict)))
+    ]
     for k, v in d.items():
         if isinstance(v, dict):
             lines.append(f"\n[{k}]")

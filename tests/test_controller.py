@@ -74,8 +74,15 @@ def test_stage_log_has_times_and_reasons(harrier_unknown_ab):
 
 def test_non_stabilizing_handover_is_detected_and_stabilization_resumes():
     """From rest the exit test hands on K = 0, which does not stabilize the Harrier."""
-    d = scenario_dict("rest", HARRIER_A, HARRIER_B, [0, 0, 0, 0], HARRIER_AM, Bm=HARRIER_BM,
-                      weights=[{"Q": 1.0, "R": 1.0}, {"Q": 4.0, "R": 0.5}])
+    d = scenario_dict(
+        "rest",
+        HARRIER_A,
+        HARRIER_B,
+        [0, 0, 0, 0],
+        HARRIER_AM,
+        Bm=HARRIER_BM,
+        weights=[{"Q": 1.0, "R": 1.0}, {"Q": 4.0, "R": 0.5}],
+    )
     d["reference"]["gamma"] = 10.0
     out = run_dict(d)
     reasons = [e["reason"] for e in out["stages"]]
@@ -86,8 +93,15 @@ def test_non_stabilizing_handover_is_detected_and_stabilization_resumes():
 
 
 def test_controller_adds_a_weight_pair_when_identification_lacks_rank():
-    d = scenario_dict("proportional", HARRIER_A, HARRIER_B, [0, 0, 0, 2.0], HARRIER_AM,
-                      Bm=HARRIER_BM, weights=[{"Q": 1.0, "R": 1.0}, {"Q": 3.0, "R": 3.0}])
+    d = scenario_dict(
+        "proportional",
+        HARRIER_A,
+        HARRIER_B,
+        [0, 0, 0, 2.0],
+        HARRIER_AM,
+        Bm=HARRIER_BM,
+        weights=[{"Q": 1.0, "R": 1.0}, {"Q": 3.0, "R": 3.0}],
+    )
     d["reference"]["gamma"] = 10.0
     out = run_dict(d)
     assert len(out["optimize"]) == 3 and out["optimize"][2]["added_by_controller"]
@@ -113,19 +127,22 @@ def test_real_time_loop_with_jittered_sample_times():
     rng = np.random.default_rng(np.random.SeedSequence(11))
     x, t = sc.x0.copy(), 0.0
     from intuitive_control.reference import zoh_discretize
+
     while t < 3.0:
         u = ctl.step(t, x)
         h = 1e-3 * (1 + 0.05 * rng.uniform(-1, 1))
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
         x, t = Phi @ x + Gam @ u, t + h
     assert ctl.stage in (Stage.OPTIMIZE, Stage.IDENTIFIED)
-    assert ctl.phases and np.all(np.linalg.eigvals(plant.A - plant.B @ ctl.phases[0].result.K)
-                                 .real < 0)
+    assert ctl.phases and np.all(
+        np.linalg.eigvals(plant.A - plant.B @ ctl.phases[0].result.K).real < 0
+    )
 
 
 def test_parse_rejects_unknown_keys():
     d = scenario_dict("typo", HARRIER_A, HARRIER_B, [0, 0, 0, 1.0], HARRIER_AM, Bm=HARRIER_BM)
     d["optimize"] = {"windw": 0.02}
     from intuitive_control import ConfigError
+
     with pytest.raises(ConfigError, match="windw"):
         parse_scenario(d)

@@ -55,15 +55,21 @@ def _other_plants():
     M = rng.normal(size=(5, 5))  # stable and slow, 5 x 2
     A = -0.1 * np.eye(5) + 0.05 * (M - M.T)
     B = rng.normal(size=(5, 2))
-    out.append(("slow5", scenario_dict("slow5", A, B, [1.0, -1.0, 0.5, 0.0, 1.0],
-                                       -np.eye(5)), False))
+    out.append(
+        ("slow5", scenario_dict("slow5", A, B, [1.0, -1.0, 0.5, 0.0, 1.0], -np.eye(5)), False)
+    )
     S = np.diag([100.0, 1.0, 0.01, 10.0])  # the Harrier, 5x faster, in other units
     Si = np.linalg.inv(S)
     Qs = Si.T @ Si
-    d = scenario_dict("harrier-scaled", 5 * S @ HARRIER_A @ Si, 5 * S @ HARRIER_B,
-                      (S @ [0, 0, 0, 2.0]).tolist(), 5 * S @ HARRIER_AM @ Si,
-                      Bm=5 * S @ HARRIER_BM,
-                      weights=[{"Q": Qs.tolist(), "R": 1.0}, {"Q": (4 * Qs).tolist(), "R": 0.5}])
+    d = scenario_dict(
+        "harrier-scaled",
+        5 * S @ HARRIER_A @ Si,
+        5 * S @ HARRIER_B,
+        (S @ [0, 0, 0, 2.0]).tolist(),
+        5 * S @ HARRIER_AM @ Si,
+        Bm=5 * S @ HARRIER_BM,
+        weights=[{"Q": Qs.tolist(), "R": 1.0}, {"Q": (4 * Qs).tolist(), "R": 0.5}],
+    )
     out.append(("harrier-scaled", d, True))
     w = 50.0  # a fast lightly damped oscillator, 2 x 1
     A = np.array([[0.0, 1.0], [-w * w, -0.2 * w]])
@@ -73,8 +79,11 @@ def _other_plants():
     return out
 
 
-CASES = [(name, case, d) for name, d, both in _other_plants()
-         for case in (("unknown-ab", "known-b") if both else ("unknown-ab",))]
+CASES = [
+    (name, case, d)
+    for name, d, both in _other_plants()
+    for case in (("unknown-ab", "known-b") if both else ("unknown-ab",))
+]
 
 
 @pytest.mark.parametrize("name,case,d", CASES, ids=[f"{n}-{c}" for n, c, _ in CASES])

@@ -34,14 +34,14 @@ def _lyapunov_history(A, B, adapt, K_star, weight, gamma, x0, sign=1.0, t_end=2.
     zero_r = np.zeros(m)
 
     def f(z):
-        x, xm, K = z[:n], z[n:2 * n], z[2 * n:].reshape(m, n)
+        x, xm, K = z[:n], z[n : 2 * n], z[2 * n :].reshape(m, n)
         e = x - xm
         dK, _ = mrac.gain_rates(e, x, zero_r)
         return np.concatenate([A @ x - B @ K @ x, ref.Am @ xm, dK.ravel()])
 
     def V(z):
-        e = z[:n] - z[n:2 * n]
-        Kt = z[2 * n:].reshape(m, n) - K_star
+        e = z[:n] - z[n : 2 * n]
+        Kt = z[2 * n :].reshape(m, n) - K_star
         return e @ P @ e + np.trace(Kt.T @ weight @ Kt) / gamma
 
     z = np.concatenate([x0, np.zeros(n), np.zeros(m * n)])
@@ -76,8 +76,9 @@ def test_lyapunov_function_never_rises_unknown_B(seed):
 def test_printed_seed_sign_makes_V_rise():
     """The check above can fail: the seed's printed sign (Eq. 4.4) increases V."""
     A, B, Am, Bm, L, K_star = _matched_problem(1)
-    V = _lyapunov_history(A, B, Bm, K_star, np.linalg.inv(L), 2.0, np.array([1.0, -1.0, 0.5]),
-                          sign=-1.0, t_end=1.0)
+    V = _lyapunov_history(
+        A, B, Bm, K_star, np.linalg.inv(L), 2.0, np.array([1.0, -1.0, 0.5]), sign=-1.0, t_end=1.0
+    )
     assert np.diff(V).max() > 1e-4 * V[0]
     assert V[-1] > V[0]
 
@@ -108,9 +109,11 @@ def test_sampled_controller_approaches_continuous_gain_as_rate_rises():
     errs = []
     for rate in (1000.0, 4000.0):
         ctl = HybridController(
-            reference=ReferenceModel(HARRIER_AM, HARRIER_BM), weights=[(np.eye(4), np.eye(2))],
-            settings=ControllerSettings(sample_rate=rate,
-                                        stabilize=StabilizeSettings(gamma=10.0, check_interval=10)),
+            reference=ReferenceModel(HARRIER_AM, HARRIER_BM),
+            weights=[(np.eye(4), np.eye(2))],
+            settings=ControllerSettings(
+                sample_rate=rate, stabilize=StabilizeSettings(gamma=10.0, check_interval=10)
+            ),
         )
         simulate(LinearPlant(HARRIER_A, HARRIER_B), ctl, [0, 0, 0, 2.0], t_final=2.0)
         errs.append(np.abs(ctl.gain - SEED_K_TS).max())
@@ -120,7 +123,8 @@ def test_sampled_controller_approaches_continuous_gain_as_rate_rises():
 
 def _controller(**stab):
     return HybridController(
-        reference=ReferenceModel(HARRIER_AM, HARRIER_BM), weights=[(np.eye(4), np.eye(2))],
+        reference=ReferenceModel(HARRIER_AM, HARRIER_BM),
+        weights=[(np.eye(4), np.eye(2))],
         settings=ControllerSettings(stabilize=StabilizeSettings(**stab)),
     )
 
@@ -145,9 +149,11 @@ def test_plant_at_rest_does_not_stabilize_forever():
 def test_stable_plant_with_tiny_error_ends_by_settling():
     A = np.array([[-1.0, 0.2], [0.0, -2.0]])
     B = np.array([[0.0], [1.0]])
-    ctl = HybridController(reference=ReferenceModel(-2 * np.eye(2), B),
-                           weights=[(np.eye(2), np.eye(1))],
-                           settings=ControllerSettings(stabilize=StabilizeSettings(sigma=1e3)))
+    ctl = HybridController(
+        reference=ReferenceModel(-2 * np.eye(2), B),
+        weights=[(np.eye(2), np.eye(1))],
+        settings=ControllerSettings(stabilize=StabilizeSettings(sigma=1e3)),
+    )
     simulate(LinearPlant(A, B), ctl, [1e-6, 0.0], t_final=5.0)
     assert ctl.events[1].stage.value == "optimize"
     assert "settled" in ctl.events[1].reason
@@ -159,7 +165,8 @@ def test_wrong_sign_fails_instead_of_handing_on():
     B = np.array([[0.0], [1.0]])
     ctl = HybridController(
         reference=ReferenceModel(np.array([[0.0, 1.0], [-4.0, -4.0]]), B),
-        weights=[(np.eye(2), np.eye(1))], sign_L=-1,
+        weights=[(np.eye(2), np.eye(1))],
+        sign_L=-1,
         settings=ControllerSettings(stabilize=StabilizeSettings(gamma=1.0, max_time=3.0)),
     )
     try:

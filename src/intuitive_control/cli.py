@@ -54,8 +54,7 @@ def _cmd_run(args) -> int:
         for path in write_plots(result, args.plot):
             print(f"wrote {path}")
     if result.controller.stage.value == "failed":
-        print(f"icf: the controller failed: {result.controller.events[-1].reason}",
-              file=sys.stderr)
+        print(f"icf: the controller failed: {result.controller.events[-1].reason}", file=sys.stderr)
         return 1
     return 0
 

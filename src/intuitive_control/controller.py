@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 
-class Stage(str, enum.Enum):
+class Stage(enum.StrEnum):
     """Stages of the hybrid controller."""
 
     STABILIZE = "stabilize"
@@ -187,8 +187,16 @@ class HybridController:
         ``r(t)`` for the MRAC stage; zero (regulation) by default.
     """
 
-    def __init__(self, *, reference: ReferenceModel, weights: Sequence, settings=None,
-                 B=None, sign_L: float = 1.0, reference_input: Callable | None = None):
+    def __init__(
+        self,
+        *,
+        reference: ReferenceModel,
+        weights: Sequence,
+        settings=None,
+        B=None,
+        sign_L: float = 1.0,
+        reference_input: Callable | None = None,
+    ):
         self.settings = settings or ControllerSettings()
         n = reference.n_states
         self.known_B = None if B is None else as_matrix(B, "B", (n, None))
@@ -212,15 +220,26 @@ class HybridController:
                 )
         self.weights: list[WeightPair] = pairs
         self.reference = reference
-        self._mrac = MRAC(reference, adapt, self.settings.stabilize,
-                          sample_rate=self.settings.sample_rate, reference_input=reference_input)
+        self._mrac = MRAC(
+            reference,
+            adapt,
+            self.settings.stabilize,
+            sample_rate=self.settings.sample_rate,
+            reference_input=reference_input,
+        )
         ex = self.settings.excitation
-        self.excitation = SumOfSines(self.m, amplitude=ex.amplitude, n_sines=ex.n_sines,
-                                     max_frequency=ex.max_frequency, seed=ex.seed)
+        self.excitation = SumOfSines(
+            self.m,
+            amplitude=ex.amplitude,
+            n_sines=ex.n_sines,
+            max_frequency=ex.max_frequency,
+            seed=ex.seed,
+        )
         opt = self.settings.optimize
         self._recorder = WindowRecorder(self.n, self.m, opt.window, opt.hold)
-        self._min_windows = max(opt.min_windows or 0, int(np.ceil(opt.oversampling
-                                                                  * self.n_unknowns)))
+        self._min_windows = max(
+            opt.min_windows or 0, int(np.ceil(opt.oversampling * self.n_unknowns))
+        )
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
@@ -308,16 +327,24 @@ class HybridController:
     def _identified_step(self, t, x):
         xn = float(np.linalg.norm(x))
         if xn > self.settings.optimize.divergence_factor * self._x_scale:
-            self._log(t, Stage.FAILED, None,
-                      f"state grew to |x| = {xn:.3g} under the identified model's LQR gain")
+            self._log(
+                t,
+                Stage.FAILED,
+                None,
+                f"state grew to |x| = {xn:.3g} under the identified model's LQR gain",
+            )
             return np.zeros(self.m)
         return -self.K_identified @ x
 
     def _restabilize(self, t, x, reason):
         self._restarts += 1
         if self._restarts > self.settings.max_restarts:
-            self._log(t, Stage.FAILED, None,
-                      f"{reason}; gave up after {self.settings.max_restarts} restarts")
+            self._log(
+                t,
+                Stage.FAILED,
+                None,
+                f"{reason}; gave up after {self.settings.max_restarts} restarts",
+            )
             return np.zeros(self.m)
         self._mrac.reset(t, x)
         self._log(t, Stage.STABILIZE, None, f"{reason}; back to stabilizing")
@@ -326,7 +353,7 @@ class HybridController:
     def _begin_phase(self, t, x, K_start, reason, *, added=False):
         index = len(self.phases) + 1
         if index > len(self.weights):
-            raise RuntimeError("no weight pair for phase %d" % index)
+            raise RuntimeError(f"no weight pair for phase {index}")
         self._phase_index = index
         self._phase_added = added
         self._K_start = np.array(K_start, dtype=float)
@@ -356,10 +383,14 @@ class HybridController:
                 # A loop stable at the sample rate can be unstable when the input is held over
                 # several samples: retry once with the input updated every sample.
                 self._recorder = WindowRecorder(self.n, self.m, self.settings.optimize.window, 1)
-                self._begin_phase(t, x, self._K_start,
-                                  f"{what} with the learning input held over {rec.hold} "
-                                  "samples; learning again with the input updated every sample",
-                                  added=self._phase_added)
+                self._begin_phase(
+                    t,
+                    x,
+                    self._K_start,
+                    f"{what} with the learning input held over {rec.hold} "
+                    "samples; learning again with the input updated every sample",
+                    added=self._phase_added,
+                )
                 return self._optimize_input(t, x)
             return self._restabilize(t, x, what)
         self._x_scale = max(self._x_scale, xn)
@@ -380,16 +411,19 @@ class HybridController:
         data = self._recorder.data()
         w = self.weights[self._phase_index - 1]
         if self.known_B is None:
-            res = off_policy_iteration(data, w.Q, w.R, self._K_start, tol=opt.tol,
-                                       max_iterations=opt.max_iterations)
+            res = off_policy_iteration(
+                data, w.Q, w.R, self._K_start, tol=opt.tol, max_iterations=opt.max_iterations
+            )
             P0 = res.P_history[0]
         else:
             P0, _, se = policy_evaluation(data, w.Q, w.R, self._K_apply, self.known_B)
         if not _is_positive_definite(P0):
             what = "the starting gain" if not self._P_hist else "an iterated gain"
             return self._restabilize(
-                t, x, f"policy evaluation of {what} in phase {self._phase_index} gave a P that "
-                "is not positive definite (the gain does not stabilize)"
+                t,
+                x,
+                f"policy evaluation of {what} in phase {self._phase_index} gave a P that "
+                "is not positive definite (the gain does not stabilize)",
             )
         if self.known_B is None:
             return self._finish_phase(t, x, res, data.n_windows, cond)
@@ -407,9 +441,14 @@ class HybridController:
             converged = step <= opt.tol * np.linalg.norm(P0)
             floor = step <= 3.0 * float(np.hypot(se, self._se_hist[-2]))
         if converged or floor or len(self._P_hist) >= opt.max_iterations:
-            res = IterationResult(P=P0, K=K_next, P_history=list(self._P_hist),
-                                  K_history=list(self._K_hist), converged=converged or floor,
-                                  condition=cond)
+            res = IterationResult(
+                P=P0,
+                K=K_next,
+                P_history=list(self._P_hist),
+                K_history=list(self._K_hist),
+                converged=converged or floor,
+                condition=cond,
+            )
             return self._finish_phase(t, x, res, data.n_windows, cond)
         self._K_apply = K_next
         self._recorder.start(t, x)
@@ -418,30 +457,49 @@ class HybridController:
     def _finish_phase(self, t, x, res: IterationResult, n_windows, cond):
         index = self._phase_index
         w = self.weights[index - 1]
-        self.phases.append(PhaseRecord(index, w, self._K_start, res, self._t_phase, float(t),
-                                       n_windows, cond, self._phase_added))
+        self.phases.append(
+            PhaseRecord(
+                index,
+                w,
+                self._K_start,
+                res,
+                self._t_phase,
+                float(t),
+                n_windows,
+                cond,
+                self._phase_added,
+            )
+        )
         if index < len(self.weights):
-            self._begin_phase(t, x, res.K,
-                              f"phase {index} done after {res.iterations} iterations; "
-                              f"next weights")
+            self._begin_phase(
+                t, x, res.K, f"phase {index} done after {res.iterations} iterations; next weights"
+            )
             return self._optimize_input(t, x)
-        ident = identify([p.result.P for p in self.phases], [p.result.K for p in self.phases],
-                         [p.weights.Q for p in self.phases], [p.weights.R for p in self.phases],
-                         B=self.known_B)
+        ident = identify(
+            [p.result.P for p in self.phases],
+            [p.result.K for p in self.phases],
+            [p.weights.Q for p in self.phases],
+            [p.weights.R for p in self.phases],
+            B=self.known_B,
+        )
         if not ident.complete:
             extra = sum(p.added for p in self.phases)
             if extra < self.settings.max_extra_phases:
                 self.weights.append(_extra_weights(self.weights[0], extra))
                 self._begin_phase(
-                    t, x, res.K,
-                    f"rank(H) = {ident.rank} < n^2 = {self.n ** 2}: adding a weight pair",
+                    t,
+                    x,
+                    res.K,
+                    f"rank(H) = {ident.rank} < n^2 = {self.n**2}: adding a weight pair",
                     added=True,
                 )
                 return self._optimize_input(t, x)
         self.identification = ident
         w0 = self.weights[0]
-        reason = (f"identified A{'' if self.known_B is not None else ', B'} from "
-                  f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})")
+        reason = (
+            f"identified A{'' if self.known_B is not None else ', B'} from "
+            f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+        )
         try:
             if not ident.complete:
                 raise ValueError("rank deficient")

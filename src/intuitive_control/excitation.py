@@ -54,11 +54,7 @@ class SumOfSines:
             raise ConfigError("excitation max_frequency must be > 0 Hz")
         rng = np.random.default_rng(np.random.SeedSequence(self.seed))
         f = rng.uniform(-self.max_frequency, self.max_frequency, (self.n_channels, self.n_sines))
-        ph = (
-            rng.uniform(0.0, 2 * np.pi, f.shape)
-            if self.random_phase
-            else np.zeros_like(f)
-        )
+        ph = rng.uniform(0.0, 2 * np.pi, f.shape) if self.random_phase else np.zeros_like(f)
         object.__setattr__(self, "omega", 2 * np.pi * f)
         object.__setattr__(self, "phase", ph)
 

@@ -71,13 +71,32 @@ __all__ = [
 
 CASES = ("known-b", "unknown-ab")
 
-_TOP = {"name", "case", "description", "t_final", "plant", "reference", "weights", "stabilize",
-        "optimize", "excitation", "simulation"}
+_TOP = {
+    "name",
+    "case",
+    "description",
+    "t_final",
+    "plant",
+    "reference",
+    "weights",
+    "stabilize",
+    "optimize",
+    "excitation",
+    "simulation",
+}
 _TABLES = {
     "reference": {"Am", "Bm", "sign_L", "gamma", "N", "xm0"},
     "stabilize": {"sigma", "T", "settle_ratio", "max_time"},
-    "optimize": {"window", "oversampling", "max_condition", "max_windows", "tol",
-                 "max_iterations", "divergence_factor", "hold"},
+    "optimize": {
+        "window",
+        "oversampling",
+        "max_condition",
+        "max_windows",
+        "tol",
+        "max_iterations",
+        "divergence_factor",
+        "hold",
+    },
     "excitation": {"amplitude", "n_sines", "max_frequency", "seed"},
     "simulation": {"sample_rate", "t_max", "settle_time", "substeps"},
 }
@@ -322,8 +341,12 @@ def _parse(data: dict, source: str) -> Scenario:
     _check_keys(st, _TABLES["stabilize"], "stabilize")
     if "gamma" in ref_t:
         stab_kw["gamma"] = _number(ref_t, "gamma", "reference")
-    for key, attr in (("sigma", "sigma"), ("T", "check_interval"),
-                      ("settle_ratio", "settle_ratio"), ("max_time", "max_time")):
+    for key, attr in (
+        ("sigma", "sigma"),
+        ("T", "check_interval"),
+        ("settle_ratio", "settle_ratio"),
+        ("max_time", "max_time"),
+    ):
         if key in st:
             stab_kw[attr] = _number(st, key, "stabilize")
     opt = data.get("optimize", {})
@@ -332,8 +355,9 @@ def _parse(data: dict, source: str) -> Scenario:
     opt_kw = {k: _number(opt, k, "optimize", int if k in ints else float) for k in opt}
     ex = data.get("excitation", {})
     _check_keys(ex, _TABLES["excitation"], "excitation")
-    ex_kw = {k: _number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float)
-             for k in ex}
+    ex_kw = {
+        k: _number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float) for k in ex
+    }
     sim = data.get("simulation", {})
     _check_keys(sim, _TABLES["simulation"], "simulation")
     settings_kw = {}
@@ -361,10 +385,19 @@ def _parse(data: dict, source: str) -> Scenario:
         if extra["substeps"] < 1:
             raise ConfigError("simulation.substeps must be >= 1")
     return Scenario(
-        name=str(data["name"]), case=case, plant=spec.plant, truth=truth, x0=spec.x0,
-        measure=spec.measure, reference=reference,
-        weights=tuple(weights), settings=settings, sign_L=sign_L,
-        description=str(data.get("description", "")), t_final=t_final, source=source,
+        name=str(data["name"]),
+        case=case,
+        plant=spec.plant,
+        truth=truth,
+        x0=spec.x0,
+        measure=spec.measure,
+        reference=reference,
+        weights=tuple(weights),
+        settings=settings,
+        sign_L=sign_L,
+        description=str(data.get("description", "")),
+        t_final=t_final,
+        source=source,
         **extra,
     )
 
@@ -399,8 +432,13 @@ def run_scenario(scenario: Scenario) -> RunResult:
     controller = build_controller(scenario)
     start = time.perf_counter()
     sim = simulate(
-        scenario.plant, controller, scenario.x0, t_final=scenario.t_final, t_max=scenario.t_max,
-        settle_time=scenario.settle_time, substeps=scenario.substeps,
+        scenario.plant,
+        controller,
+        scenario.x0,
+        t_final=scenario.t_final,
+        t_max=scenario.t_max,
+        settle_time=scenario.settle_time,
+        substeps=scenario.substeps,
         measure=None if scenario.measure is None else scenario.measure(),
     )
     return RunResult(scenario, controller, sim, time.perf_counter() - start)

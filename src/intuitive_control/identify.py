@@ -40,8 +40,9 @@ def riccati_operator(P: np.ndarray) -> np.ndarray:
     return np.kron(P, eye) @ commutation_matrix(n) + np.kron(eye, P)
 
 
-def estimate_B(P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray],
-               R_list: Sequence[np.ndarray]) -> np.ndarray:
+def estimate_B(
+    P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray], R_list: Sequence[np.ndarray]
+) -> np.ndarray:
     """``B_hat = mean_i P_i^-1 K_i' R_i`` (seed Eq. 4.35)."""
     ests = [np.linalg.solve(P, K.T @ R) for P, K, R in zip(P_list, K_list, R_list, strict=True)]
     return np.mean(ests, axis=0)
@@ -76,9 +77,15 @@ class Identification:
         return self.rank == self.A.shape[0] ** 2
 
 
-def identify(P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray],
-             Q_list: Sequence[np.ndarray], R_list: Sequence[np.ndarray], *,
-             B: np.ndarray | None = None, rank_tol: float = 1e-10) -> Identification:
+def identify(
+    P_list: Sequence[np.ndarray],
+    K_list: Sequence[np.ndarray],
+    Q_list: Sequence[np.ndarray],
+    R_list: Sequence[np.ndarray],
+    *,
+    B: np.ndarray | None = None,
+    rank_tol: float = 1e-10,
+) -> Identification:
     """Identify ``A`` (and ``B`` when it is not given) from the phases' ``P_i, K_i``.
 
     Parameters
@@ -92,10 +99,12 @@ def identify(P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray],
     """
     B_hat = estimate_B(P_list, K_list, R_list) if B is None else np.asarray(B, dtype=float)
     H = np.vstack([riccati_operator(P) for P in P_list])
-    Y = np.concatenate([
-        (P @ B_hat @ np.linalg.solve(R, B_hat.T) @ P - Q).ravel(order="F")
-        for P, Q, R in zip(P_list, Q_list, R_list, strict=True)
-    ])
+    Y = np.concatenate(
+        [
+            (P @ B_hat @ np.linalg.solve(R, B_hat.T) @ P - Q).ravel(order="F")
+            for P, Q, R in zip(P_list, Q_list, R_list, strict=True)
+        ]
+    )
     n = P_list[0].shape[0]
     s = np.linalg.svd(H, compute_uv=False)
     rank = int(np.sum(s > rank_tol * s[0]))

@@ -331,8 +331,15 @@ def _frobenius_se(se_pbar: np.ndarray, n: int) -> float:
     return float(np.sqrt(np.sum(w * se_pbar**2)))
 
 
-def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.ndarray, *,
-                         tol: float = 1e-8, max_iterations: int = 50) -> IterationResult:
+def off_policy_iteration(
+    data: WindowData,
+    Q: np.ndarray,
+    R: np.ndarray,
+    K0: np.ndarray,
+    *,
+    tol: float = 1e-8,
+    max_iterations: int = 50,
+) -> IterationResult:
     """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
 
     For each ``k`` it solves, in the least-squares sense over all windows, ::
@@ -355,7 +362,7 @@ def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.
         if k == 0:
             result.condition = cond
         P = sym_from_reduced(sol[: n * (n + 1) // 2], n)
-        K = sol[n * (n + 1) // 2:].reshape(m, n)
+        K = sol[n * (n + 1) // 2 :].reshape(m, n)
         result.P_history.append(P)
         result.K_history.append(K.copy())
         result.P, result.K = P, K
@@ -366,8 +373,9 @@ def off_policy_iteration(data: WindowData, Q: np.ndarray, R: np.ndarray, K0: np.
     return result
 
 
-def policy_evaluation(data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray,
-                      B: np.ndarray) -> tuple[np.ndarray, float, float]:
+def policy_evaluation(
+    data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray, B: np.ndarray
+) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
     Solves ``(dxx - 2 c(B)) Pbar = -<Q + K'RK, I_xx>`` where ``c(B)`` carries the correction

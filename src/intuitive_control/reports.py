@@ -59,14 +59,20 @@ def result_to_dict(result: RunResult) -> dict:
     sc, ctl, sim = result.scenario, result.controller, result.simulation
     plant = sc.truth
     out: dict = {
-        "scenario": {"name": sc.name, "case": sc.case, "source": sc.source,
-                     "description": sc.description},
+        "scenario": {
+            "name": sc.name,
+            "case": sc.case,
+            "source": sc.source,
+            "description": sc.description,
+        },
         "final_stage": ctl.stage.value,
         "t_end": float(sim.t[-1]),
         "sample_rate": sc.settings.sample_rate,
         "wall_seconds": result.wall_seconds,
-        "stages": [{"t": e.t, "stage": e.stage.value, "phase": e.phase, "reason": e.reason}
-                   for e in ctl.events],
+        "stages": [
+            {"t": e.t, "stage": e.stage.value, "phase": e.phase, "reason": e.reason}
+            for e in ctl.events
+        ],
     }
     if ctl.stabilizing_gain is not None:
         K0 = ctl.stabilizing_gain
@@ -80,11 +86,19 @@ def result_to_dict(result: RunResult) -> dict:
     phases = []
     for p in ctl.phases:
         entry = {
-            "phase": p.index, "Q": _m(p.weights.Q), "R": _m(p.weights.R),
-            "P": _m(p.result.P), "K": _m(p.result.K), "K_start": _m(p.K_start),
-            "iterations": p.result.iterations, "converged": p.result.converged,
-            "t_start": p.t_start, "t_end": p.t_end, "n_windows": p.n_windows,
-            "condition": p.condition, "added_by_controller": p.added,
+            "phase": p.index,
+            "Q": _m(p.weights.Q),
+            "R": _m(p.weights.R),
+            "P": _m(p.result.P),
+            "K": _m(p.result.K),
+            "K_start": _m(p.K_start),
+            "iterations": p.result.iterations,
+            "converged": p.result.converged,
+            "t_start": p.t_start,
+            "t_end": p.t_end,
+            "n_windows": p.n_windows,
+            "condition": p.condition,
+            "added_by_controller": p.added,
         }
         Ps = _true_P(result, p.weights.Q, p.weights.R)
         if Ps is not None:
@@ -99,13 +113,19 @@ def result_to_dict(result: RunResult) -> dict:
         A_err = float(np.linalg.norm(ident.A - plant.A))
         B_err = float(np.linalg.norm(ident.B - plant.B))
         out["identified"] = {
-            "A": _m(ident.A), "B": _m(ident.B), "K": _m(ctl.K_identified),
+            "A": _m(ident.A),
+            "B": _m(ident.B),
+            "K": _m(ctl.K_identified),
             "B_known": sc.case == "known-b",
-            "rank": ident.rank, "condition": ident.condition, "residual": ident.residual,
-            "A_error": A_err, "B_error": B_err,
+            "rank": ident.rank,
+            "condition": ident.condition,
+            "residual": ident.residual,
+            "A_error": A_err,
+            "B_error": B_err,
             "A_error_relative": A_err / float(np.linalg.norm(plant.A)),
             "B_error_relative": B_err / float(np.linalg.norm(plant.B)),
-            "A_true": _m(plant.A), "B_true": _m(plant.B),
+            "A_true": _m(plant.A),
+            "B_true": _m(plant.B),
         }
     return plain(out)
 
@@ -136,38 +156,59 @@ def _fmt_matrix(M, indent: str = "    ") -> str:
 def summary(result: RunResult) -> str:
     """A readable multi-line report of the run."""
     d = result_to_dict(result)
-    lines = [f"scenario {d['scenario']['name']} ({d['scenario']['case']}), "
-             f"{d['sample_rate']:g} Hz, simulated {d['t_end']:.3f} s in "
-             f"{d['wall_seconds']:.2f} s", "", "stages:"]
+    lines = [
+        f"scenario {d['scenario']['name']} ({d['scenario']['case']}), "
+        f"{d['sample_rate']:g} Hz, simulated {d['t_end']:.3f} s in "
+        f"{d['wall_seconds']:.2f} s",
+        "",
+        "stages:",
+    ]
     for e in d["stages"]:
         ph = f" {e['phase']}" if e["phase"] else ""
         lines.append(f"  t = {e['t']:8.3f} s  {e['stage']}{ph}: {e['reason']}")
     if "stabilize" in d:
-        eig = ", ".join(f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}"
-                        for re, im in d["stabilize"]["true_closed_loop_eigenvalues"])
-        lines += ["", f"stabilizing gain K0 (t = {d['stabilize']['t_end']:.3f} s):",
-                  _fmt_matrix(d["stabilize"]["K"]), f"  true eig(A - B K0): {eig}"]
+        eig = ", ".join(
+            f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}"
+            for re, im in d["stabilize"]["true_closed_loop_eigenvalues"]
+        )
+        lines += [
+            "",
+            f"stabilizing gain K0 (t = {d['stabilize']['t_end']:.3f} s):",
+            _fmt_matrix(d["stabilize"]["K"]),
+            f"  true eig(A - B K0): {eig}",
+        ]
     for p in d["optimize"]:
         extra = " (added by the controller)" if p["added_by_controller"] else ""
-        lines += ["", f"phase {p['phase']}{extra}: t = {p['t_start']:.3f} .. {p['t_end']:.3f} s,"
-                  f" {p['iterations']} iterations, {p['n_windows']} windows, "
-                  f"data condition {p['condition']:.3g}"]
+        lines += [
+            "",
+            f"phase {p['phase']}{extra}: t = {p['t_start']:.3f} .. {p['t_end']:.3f} s,"
+            f" {p['iterations']} iterations, {p['n_windows']} windows, "
+            f"data condition {p['condition']:.3g}",
+        ]
         lines += ["  P:", _fmt_matrix(p["P"]), "  K:", _fmt_matrix(p["K"])]
         if "P_error" in p:
-            lines.append(f"  ||P - P*||_F = {p['P_error']:.3e} "
-                         f"(relative {p['P_error_relative']:.3e})")
+            lines.append(
+                f"  ||P - P*||_F = {p['P_error']:.3e} (relative {p['P_error_relative']:.3e})"
+            )
     if "identified" in d:
         ident = d["identified"]
-        lines += ["", f"identified (rank(H) = {ident['rank']}, cond(H) = "
-                  f"{ident['condition']:.3g}, residual {ident['residual']:.2e}):",
-                  "  A_hat:", _fmt_matrix(ident["A"])]
+        lines += [
+            "",
+            f"identified (rank(H) = {ident['rank']}, cond(H) = "
+            f"{ident['condition']:.3g}, residual {ident['residual']:.2e}):",
+            "  A_hat:",
+            _fmt_matrix(ident["A"]),
+        ]
         lines.append("  B (known):" if ident["B_known"] else "  B_hat:")
         lines.append(_fmt_matrix(ident["B"]))
-        lines.append(f"  ||A_hat - A||_F = {ident['A_error']:.3e} "
-                     f"(relative {ident['A_error_relative']:.3e})")
+        lines.append(
+            f"  ||A_hat - A||_F = {ident['A_error']:.3e} (relative {ident['A_error_relative']:.3e})"
+        )
         if not ident["B_known"]:
-            lines.append(f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
-                         f"(relative {ident['B_error_relative']:.3e})")
+            lines.append(
+                f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
+                f"(relative {ident['B_error_relative']:.3e})"
+            )
     lines += ["", f"final stage: {d['final_stage']}"]
     return "\n".join(lines)
 
@@ -212,7 +253,7 @@ def write_plots(result: RunResult, out_dir) -> list[Path]:
         fig, ax = plt.subplots(figsize=(6, 4))
         ax.semilogy(range(1, len(errs) + 1), errs, "o-")
         ax.set_xlabel("iteration k")
-        ax.set_ylabel(r"$\|P_{%d,k} - P_%d^*\|_F$" % (p.index, p.index))
+        ax.set_ylabel(rf"$\|P_{{{p.index},k}} - P_{p.index}^*\|_F$")
         ax.set_title(f"phase {p.index}: error against the true plant's ARE")
         ax.grid(alpha=0.3, which="both")
         fig.tight_layout()

@@ -49,10 +49,19 @@ def _rk4_step(f, t, x, u, h):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def simulate(plant, controller, x0, *, t_final: float | None = None, t_max: float = 120.0,
-             settle_time: float = 2.0, sample_rate: float | None = None, substeps: int = 10,
-             measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
-             stop: Callable[[object], bool] | None = None) -> SimulationResult:
+def simulate(
+    plant,
+    controller,
+    x0,
+    *,
+    t_final: float | None = None,
+    t_max: float = 120.0,
+    settle_time: float = 2.0,
+    sample_rate: float | None = None,
+    substeps: int = 10,
+    measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
+    stop: Callable[[object], bool] | None = None,
+) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``x0``.
 
     Parameters

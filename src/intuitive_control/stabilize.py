@@ -128,8 +128,16 @@ class MRAC:
         ``r(t) -> ndarray (m,)``; zero (regulation) by default.
     """
 
-    def __init__(self, reference: ReferenceModel, adapt_matrix: np.ndarray, settings, *,
-                 sample_rate: float = 1000.0, K0=None, reference_input=None):
+    def __init__(
+        self,
+        reference: ReferenceModel,
+        adapt_matrix: np.ndarray,
+        settings,
+        *,
+        sample_rate: float = 1000.0,
+        K0=None,
+        reference_input=None,
+    ):
         n, m = adapt_matrix.shape
         if n != reference.n_states:
             raise ConfigError("the reference model and the input matrix disagree on n")
@@ -213,8 +221,10 @@ class MRAC:
         self._J += 0.5 * dt * (float(self._e @ self._e) + ee)
         self._t, self._x, self._e, self._rv = t, x, e, r
         if ee > self._e_limit:
-            return (f"failed: the tracking error grew to {np.sqrt(ee):.3g}, more than "
-                    f"{self.settings.failure_factor:g} times its initial size")
+            return (
+                f"failed: the tracking error grew to {np.sqrt(ee):.3g}, more than "
+                f"{self.settings.failure_factor:g} times its initial size"
+            )
         if t + 1e-9 < self._next_check:
             return None
         self._next_check += self.settings.check_interval
