@@ -183,8 +183,18 @@ class HybridController:
         B as unknown (Ch. 4) and uses only ``Bm`` and ``sign_L``.
     sign_L : {1, -1}
         ``sgn(L*)`` where ``B L* = Bm`` (unknown-B case).
+    known_A : array_like, optional
+        A state matrix known from physics (``A = 0`` for rigid-body rates, seed Ch. 6): the
+        identification estimates only ``B`` and one phase suffices.
     reference_input : callable, optional
         ``r(t)`` for the MRAC stage; zero (regulation) by default.
+
+    Notes
+    -----
+    For a plant with a Lipschitz perturbation of known constant ``alpha`` (seed Ch. 5) pass a
+    reference model built with ``alpha``: the controller then learns the worst-case LQR of
+    ``(A + alpha I, B)`` (Eq. 5.23), identifies ``A`` as the solution minus ``alpha I``
+    (Sec. 5.6) and finally applies the worst-case LQR of the identified model.
     """
 
     def __init__(
@@ -195,11 +205,14 @@ class HybridController:
         settings=None,
         B=None,
         sign_L: float = 1.0,
+        known_A=None,
         reference_input: Callable | None = None,
     ):
         self.settings = settings or ControllerSettings()
         n = reference.n_states
         self.known_B = None if B is None else as_matrix(B, "B", (n, None))
+        self.known_A = None if known_A is None else as_matrix(known_A, "known A", (n, n))
+        self.alpha = reference.alpha
         if self.known_B is None:
             if reference.Bm is None:
                 raise ConfigError("the unknown-B adaptive law needs the reference model's Bm")
@@ -412,11 +425,19 @@ class HybridController:
         w = self.weights[self._phase_index - 1]
         if self.known_B is None:
             res = off_policy_iteration(
-                data, w.Q, w.R, self._K_start, tol=opt.tol, max_iterations=opt.max_iterations
+                data,
+                w.Q,
+                w.R,
+                self._K_start,
+                tol=opt.tol,
+                max_iterations=opt.max_iterations,
+                shift=self.alpha,
             )
             P0 = res.P_history[0]
         else:
-            P0, _, se = policy_evaluation(data, w.Q, w.R, self._K_apply, self.known_B)
+            P0, _, se = policy_evaluation(
+                data, w.Q, w.R, self._K_apply, self.known_B, shift=self.alpha
+            )
         if not _is_positive_definite(P0):
             what = "the starting gain" if not self._P_hist else "an iterated gain"
             return self._restabilize(
@@ -481,6 +502,8 @@ class HybridController:
             [p.weights.Q for p in self.phases],
             [p.weights.R for p in self.phases],
             B=self.known_B,
+            A=self.known_A,
+            shift=self.alpha,
         )
         if not ident.complete:
             extra = sum(p.added for p in self.phases)
@@ -496,16 +519,22 @@ class HybridController:
                 return self._optimize_input(t, x)
         self.identification = ident
         w0 = self.weights[0]
-        reason = (
-            f"identified A{'' if self.known_B is not None else ', B'} from "
-            f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
-        )
+        if self.known_A is not None:
+            reason = f"identified B from {len(self.phases)} phase(s) (A known)"
+        else:
+            reason = (
+                f"identified A{'' if self.known_B is not None else ', B'} from "
+                f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+            )
         try:
             if not ident.complete:
                 raise ValueError("rank deficient")
-            P = solve_continuous_are(ident.A, ident.B, w0.Q, w0.R)
+            A_design = ident.A + self.alpha * np.eye(self.n)
+            P = solve_continuous_are(A_design, ident.B, w0.Q, w0.R)
             self.K_identified = np.linalg.solve(w0.R, ident.B.T @ P)
             reason += "; LQR of the identified model for the first weights"
+            if self.alpha:
+                reason += f" (worst case A + {self.alpha:g} I)"
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.K_identified = res.K.copy()
             reason += f"; the identified model gives no LQR ({exc}), keeping the learned gain"

@@ -4,7 +4,7 @@ Built-in scenarios ship in ``intuitive_control/scenarios/*.toml``; users write t
 same schema (documented in ``docs/scenarios.md``)::
 
     name = "my-plant"            # required
-    case = "unknown-ab"          # "known-b" or "unknown-ab"
+    case = "unknown-ab"          # "known-b", "unknown-ab", "lipschitz" or "rigid-body"
     t_final = 8.0                # optional; default: until identified, plus settle_time
 
     [plant]                      # the simulated truth (the controller never sees A for
@@ -50,7 +50,7 @@ from .controller import (
     WeightPair,
 )
 from .optimize import OptimizeSettings
-from .plants import LinearPlant
+from .plants import LinearPlant, RigidBodyPlant, resolve_nonlinearity
 from .reference import ReferenceModel
 from .simulation import SimulationResult, simulate
 from .stabilize import StabilizeSettings
@@ -69,7 +69,9 @@ __all__ = [
     "run_scenario",
 ]
 
-CASES = ("known-b", "unknown-ab")
+#: What the controller is told: ``known-b`` (B), ``unknown-ab`` (nothing), ``lipschitz``
+#: (the Lipschitz constant alpha of the plant's perturbation), ``rigid-body`` (A = 0).
+CASES = ("known-b", "unknown-ab", "lipschitz", "rigid-body")
 
 _TOP = {
     "name",
@@ -137,6 +139,8 @@ class Scenario:
         Runge-Kutta steps per sample for nonlinear plants.
     source : str
         Where the scenario came from (built-in name or file path).
+    warnings : tuple of str
+        Doubts about the settings that do not stop the run (e.g. weights that bias ``J_hat``).
     """
 
     name: str
@@ -152,9 +156,10 @@ class Scenario:
     t_final: float | None = None
     t_max: float = 120.0
     settle_time: float = 2.0
-    substeps: int = 10
+    substeps: int = 2
     source: str = ""
     measure: Callable | None = None
+    warnings: tuple = ()
 
     def with_settings(self, **changes) -> Scenario:
         """A copy with fields replaced (``settings=...``, ``t_final=...``, ...)."""
@@ -176,27 +181,54 @@ class PlantSpec:
         Initial state of the simulated plant.
     measure : callable or None
         Factory of a fresh measurement function ``measure(t, x) -> y`` per run.
+    alpha : float
+        Lipschitz constant of the plant's perturbation, told to the controller (``lipschitz``).
     """
 
     plant: object
     truth: LinearPlant
     x0: np.ndarray
     measure: Callable | None = None
+    alpha: float = 0.0
 
 
 def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
-    _check_keys(table, {"model", "A", "B", "x0"}, "plant")
+    """``A``, ``B``, ``x0``; for case ``lipschitz`` also ``alpha`` and the nonlinearity ``f``."""
+    _check_keys(table, {"model", "A", "B", "x0", "alpha", "f"}, "plant")
     for key in ("A", "B", "x0"):
         if key not in table:
             raise ConfigError(f"[plant] needs '{key}'")
-    plant = LinearPlant(table["A"], table["B"])
-    return PlantSpec(plant, plant, as_vector(table["x0"], "x0", plant.n_states))
+    truth = LinearPlant(table["A"], table["B"])
+    x0 = as_vector(table["x0"], "x0", truth.n_states)
+    if case != "lipschitz":
+        if "alpha" in table or "f" in table:
+            raise ConfigError("[plant] alpha and f belong to case 'lipschitz'")
+        return PlantSpec(truth, truth, x0)
+    for key in ("alpha", "f"):
+        if key not in table:
+            raise ConfigError(f"case 'lipschitz' needs [plant] '{key}'")
+    alpha = _number(table, "alpha", "plant")
+    if not alpha > 0:
+        raise ConfigError("alpha (the Lipschitz constant) must be > 0")
+    f = resolve_nonlinearity(table["f"], alpha, truth.n_states)
+    return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0, alpha=alpha)
+
+
+def _parse_rigid_body(table: dict, case: str) -> PlantSpec:
+    """``J`` (inertia tensor) and ``x0`` (initial angular velocity)."""
+    _check_keys(table, {"model", "J", "x0"}, "plant")
+    for key in ("J", "x0"):
+        if key not in table:
+            raise ConfigError(f"[plant] needs '{key}'")
+    plant = RigidBodyPlant(table["J"])
+    return PlantSpec(plant, plant.linear_part, as_vector(table["x0"], "x0", 3))
 
 
 #: Parsers of ``[plant]`` tables by ``model`` name: a function ``(table, case) -> PlantSpec``,
 #: or ``"module:function"`` imported on first use.
 PLANT_MODELS: dict[str, Callable | str] = {
     "linear": _parse_linear_plant,
+    "rigid-body": _parse_rigid_body,
 }
 
 
@@ -295,20 +327,28 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
 
 def _parse(data: dict, source: str) -> Scenario:
     _check_keys(data, _TOP, "top level")
-    for key in ("name", "case", "plant", "reference", "weights"):
+    for key in ("name", "case", "plant"):
         if key not in data:
             raise ConfigError(f"missing required key '{key}'")
     case = data["case"]
     if case not in CASES:
         raise ConfigError(f"case must be one of {', '.join(CASES)}, got '{case}'")
+    rigid = case == "rigid-body"
+    for key in () if rigid else ("reference", "weights"):
+        if key not in data:
+            raise ConfigError(f"missing required key '{key}'")
     plant_t = data["plant"]
     if not isinstance(plant_t, dict):
         raise ConfigError("[plant] must be a table")
-    spec = _plant_parser(str(plant_t.get("model", "linear")))(plant_t, case)
+    model = str(plant_t.get("model", "rigid-body" if rigid else "linear"))
+    if rigid and model != "rigid-body":
+        raise ConfigError("case 'rigid-body' needs the rigid-body plant model (J, x0)")
+    spec = _plant_parser(model)(plant_t, case)
     truth = spec.truth
     n, m = truth.n_states, truth.n_inputs
 
-    ref_t = data["reference"]
+    # rigid body defaults (seed Eq. 6.36): Am = -I, Bm = I, sgn(L*) = +1 since L* = J > 0
+    ref_t = data.get("reference", {"Am": -np.eye(n), "Bm": np.eye(n)} if rigid else {})
     _check_keys(ref_t, _TABLES["reference"], "reference")
     if "Am" not in ref_t:
         raise ConfigError("[reference] needs 'Am'")
@@ -318,15 +358,16 @@ def _parse(data: dict, source: str) -> Scenario:
     elif case == "known-b":
         Bm = truth.B
     else:
-        raise ConfigError("case 'unknown-ab' needs [reference] Bm")
+        raise ConfigError(f"case '{case}' needs [reference] Bm")
     sign_L = float(ref_t.get("sign_L", 1))
     if sign_L not in (1.0, -1.0):
         raise ConfigError("sign_L must be 1 or -1")
     N = as_matrix(ref_t["N"], "N", (n, n)) if "N" in ref_t else None
     xm0 = as_vector(ref_t["xm0"], "xm0", n) if "xm0" in ref_t else None
-    reference = ReferenceModel(Am, Bm, N, xm0)
+    reference = ReferenceModel(Am, Bm, N, xm0, alpha=spec.alpha)
 
-    weights_t = data["weights"]
+    # rigid body default: Q = 10 I, R = I gives P = sqrt(10) J, unbiased by the gyroscopic term
+    weights_t = data.get("weights", [{"Q": 10.0, "R": 1.0}] if rigid else None)
     if not isinstance(weights_t, list) or not weights_t:
         raise ConfigError("give at least one [[weights]] table with Q and R")
     weights = []
@@ -335,6 +376,7 @@ def _parse(data: dict, source: str) -> Scenario:
         if "Q" not in w or "R" not in w:
             raise ConfigError(f"[[weights]] {i} needs both Q and R")
         weights.append(WeightPair(_weight(w["Q"], f"Q{i}", n), _weight(w["R"], f"R{i}", m)))
+    warnings = [_gyroscopic_bias_warning(i, w) for i, w in enumerate(weights, 1) if rigid]
 
     stab_kw = {}
     st = data.get("stabilize", {})
@@ -398,22 +440,46 @@ def _parse(data: dict, source: str) -> Scenario:
         description=str(data.get("description", "")),
         t_final=t_final,
         source=source,
+        warnings=tuple(w for w in warnings if w),
         **extra,
+    )
+
+
+def _gyroscopic_bias_warning(i: int, w: WeightPair) -> str:
+    """Why a rigid-body weight pair biases ``J_hat``, or ``""`` when it does not.
+
+    Learning assumes linear dynamics; the gyroscopic term adds ``-2 w'P J^-1 (w x J w)`` to
+    ``d/dt w'Pw``, which vanishes for every ``w`` only when ``P`` is a multiple of ``J``. With
+    ``A = 0, B = J^-1`` the Riccati equation ``P J^-1 R^-1 J^-1 P = Q`` has the solution
+    ``P = c J`` exactly when ``Q = c^2 R^-1``, i.e. when ``Q R`` is a multiple of the identity
+    -- a test that needs no knowledge of ``J``.
+    """
+    QR = w.Q @ w.R
+    c2 = np.trace(QR) / QR.shape[0]
+    if c2 > 0 and np.linalg.norm(QR - c2 * np.eye(QR.shape[0])) <= 1e-9 * abs(c2) * 3:
+        return ""
+    return (
+        f"weights {i}: Q R is not a multiple of the identity, so the learned P is not a "
+        "multiple of J and the gyroscopic term biases J_hat (choose Q = c^2 R^-1, e.g. Q = 10 I, "
+        "R = I)"
     )
 
 
 def build_controller(scenario: Scenario) -> HybridController:
     """The controller of a scenario, given only what its case allows it to know.
 
-    ``known-b`` passes ``B``; ``unknown-ab`` passes neither ``A`` nor ``B``.
+    ``known-b`` passes ``B``; ``unknown-ab`` and ``lipschitz`` pass neither ``A`` nor ``B``
+    (``lipschitz`` has ``alpha`` in its reference model); ``rigid-body`` passes ``A = 0``.
     """
     known_B = scenario.truth.B if scenario.case == "known-b" else None
+    known_A = np.zeros((3, 3)) if scenario.case == "rigid-body" else None
     return HybridController(
         reference=scenario.reference,
         weights=scenario.weights,
         settings=scenario.settings,
         B=known_B,
         sign_L=scenario.sign_L,
+        known_A=known_A,
     )
 
 

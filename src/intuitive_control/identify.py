@@ -55,7 +55,8 @@ class Identification:
     Attributes
     ----------
     A, B : ndarray
-        Estimates (``B`` is the given matrix when it was known).
+        Estimates (``B`` is the given matrix when it was known; ``A`` the given one when ``A``
+        was known, e.g. ``A = 0`` for a rigid body).
     rank : int
         Numerical rank of ``H``; identification needs ``n^2``.
     condition : float
@@ -63,6 +64,9 @@ class Identification:
     residual : float
         Relative residual ``||H vec(A) - Y|| / ||Y||``; zero for exact data, so the rank test
         ``rank([H Y]) = n^2`` of the seed becomes "small residual" for measured data.
+    A_unshifted : ndarray or None
+        With ``shift``: the least-squares solution itself, an estimate of ``A + shift I``
+        (``A`` is then this minus ``shift I``, seed Sec. 5.6).
     """
 
     A: np.ndarray
@@ -70,6 +74,7 @@ class Identification:
     rank: int
     condition: float
     residual: float
+    A_unshifted: np.ndarray | None = None
 
     @property
     def complete(self) -> bool:
@@ -84,6 +89,8 @@ def identify(
     R_list: Sequence[np.ndarray],
     *,
     B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    shift: float = 0.0,
     rank_tol: float = 1e-10,
 ) -> Identification:
     """Identify ``A`` (and ``B`` when it is not given) from the phases' ``P_i, K_i``.
@@ -94,10 +101,19 @@ def identify(
         Learned cost matrices and gains, and the weights they belong to.
     B : ndarray, optional
         The known input matrix; estimated by Eq. 4.35 when omitted.
+    A : ndarray, optional
+        The known state matrix (e.g. zero for a rigid body): only ``B`` is estimated, and one
+        phase is enough.
+    shift : float
+        The phases solved the Riccati equation of ``(A + shift I, B)`` (Lipschitz worst case);
+        the estimate of ``A`` is the solution minus ``shift I``.
     rank_tol : float
         Singular values below ``rank_tol * s_max`` count as zero in the rank test.
     """
     B_hat = estimate_B(P_list, K_list, R_list) if B is None else np.asarray(B, dtype=float)
+    n = P_list[0].shape[0]
+    if A is not None:
+        return Identification(np.asarray(A, dtype=float), B_hat, n * n, 1.0, 0.0)
     H = np.vstack([riccati_operator(P) for P in P_list])
     Y = np.concatenate(
         [
@@ -105,10 +121,12 @@ def identify(
             for P, Q, R in zip(P_list, Q_list, R_list, strict=True)
         ]
     )
-    n = P_list[0].shape[0]
     s = np.linalg.svd(H, compute_uv=False)
     rank = int(np.sum(s > rank_tol * s[0]))
     vecA, *_ = np.linalg.lstsq(H, Y, rcond=None)
     residual = float(np.linalg.norm(H @ vecA - Y) / max(np.linalg.norm(Y), np.finfo(float).tiny))
     condition = float(s[0] / s[-1]) if s[-1] > 0 else np.inf
-    return Identification(vecA.reshape(n, n, order="F"), B_hat, rank, condition, residual)
+    M = vecA.reshape(n, n, order="F")
+    if shift:
+        return Identification(M - shift * np.eye(n), B_hat, rank, condition, residual, M)
+    return Identification(M, B_hat, rank, condition, residual)

@@ -339,24 +339,31 @@ def off_policy_iteration(
     *,
     tol: float = 1e-8,
     max_iterations: int = 50,
+    shift: float = 0.0,
 ) -> IterationResult:
     """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
 
     For each ``k`` it solves, in the least-squares sense over all windows, ::
 
-        dxx Pbar_k - 2 [R (I_ux + K_k I_xx)] : K_k+1 = -<Q + K_k'R K_k, I_xx>
+        (dxx + 2 shift <., I_xx>) Pbar_k - 2 [R (I_ux + K_k I_xx)] : K_k+1
+            = -<Q + K_k'R K_k, I_xx>
 
     for ``Pbar_k`` and ``K_k+1`` and stops on ``||P_k - P_k-1||_F <= tol ||P_k||_F``.
+
+    ``shift`` learns the LQR of ``(A + shift I, B)`` from data of ``(A, B)``: the Lyapunov
+    equation of the shifted closed loop adds ``2 shift x'Px`` to ``d/dt x'Px`` along the true
+    trajectories (the worst-case design of seed Eq. 5.23).
     """
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     K = np.array(K0, dtype=float)
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
+    dxx = data.dxx + 2.0 * shift * _reduced_coeffs(data.Ixx) if shift else data.dxx
     P_prev = None
     for k in range(max_iterations):
         Qk = Q + K.T @ R @ K
         C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
-        Theta = np.hstack([data.dxx, -2.0 * C.reshape(data.n_windows, m * n)])
+        Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
         Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
         sol, cond, _ = _lstsq(Theta, Xi)
         if k == 0:
@@ -374,19 +381,26 @@ def off_policy_iteration(
 
 
 def policy_evaluation(
-    data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray, B: np.ndarray
+    data: WindowData,
+    Q: np.ndarray,
+    R: np.ndarray,
+    K: np.ndarray,
+    B: np.ndarray,
+    *,
+    shift: float = 0.0,
 ) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
     Solves ``(dxx - 2 c(B)) Pbar = -<Q + K'RK, I_xx>`` where ``c(B)`` carries the correction
     ``2 (u + K x)'B'P x`` (zero for on-policy data). Returns ``(P, condition, se)`` where
     ``se`` estimates the standard error of ``P`` in the Frobenius norm from the residual.
+    ``shift`` evaluates ``K`` on ``(A + shift I, B)`` as in :func:`off_policy_iteration`.
     """
     n = data.Ixx.shape[-1]
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
-    Theta = data.dxx - 2.0 * _reduced_coeffs(M)
+    Theta = data.dxx + 2.0 * shift * _reduced_coeffs(data.Ixx) - 2.0 * _reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
     sol, cond, se = _lstsq(Theta, Xi)
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)

@@ -6,6 +6,7 @@ for unknown dynamics never sees it (it only receives sampled states).
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -13,7 +14,17 @@ import numpy as np
 
 from .validation import ConfigError, as_matrix, check_stabilizable
 
-__all__ = ["LinearPlant", "HARRIER_A", "HARRIER_B", "harrier"]
+__all__ = [
+    "LinearPlant",
+    "RigidBodyPlant",
+    "NONLINEARITIES",
+    "resolve_nonlinearity",
+    "check_inertia",
+    "random_inertia",
+    "HARRIER_A",
+    "HARRIER_B",
+    "harrier",
+]
 
 #: Harrier AV-8B lateral dynamics near hover (50 ft/s, 50 ft), seed Sec. 3.7.
 #: States: lateral velocity v [ft/s], roll rate p [deg/s], yaw rate r [deg/s], roll phi [deg].
@@ -110,3 +121,159 @@ class LinearPlant:
 def harrier() -> LinearPlant:
     """The Harrier AV-8B lateral model of the seed (open-loop unstable)."""
     return LinearPlant(HARRIER_A, HARRIER_B, name="Harrier AV-8B lateral")
+
+
+def _sin_first_state(alpha: float):
+    def f(x):
+        out = np.zeros_like(x)
+        out[0] = alpha * np.sin(x[0])
+        return out
+
+    return f
+
+
+def _sin_all_states(alpha: float):
+    def f(x):
+        return alpha * np.sin(x)
+
+    return f
+
+
+#: Built-in Lipschitz nonlinearities by name; each factory takes the Lipschitz constant
+#: ``alpha`` and returns ``f(x)`` with ``||f(x) - f(y)|| <= alpha ||x - y||``.
+NONLINEARITIES: dict[str, Callable[[float], Callable]] = {
+    "sin-x1": _sin_first_state,  # seed Eq. 5.24: alpha [sin(x1), 0, ..., 0]
+    "sin-all": _sin_all_states,  # alpha [sin(x1), ..., sin(xn)]
+}
+
+
+def resolve_nonlinearity(spec, alpha: float, n: int, *, seed: int = 0) -> Callable:
+    """Turn ``spec`` into a checked nonlinearity ``f(x) -> (n,)``.
+
+    Parameters
+    ----------
+    spec : str or callable
+        A built-in name (:data:`NONLINEARITIES`), a ``"module:function"`` reference, or a
+        callable ``f(x)``.
+    alpha : float
+        Lipschitz constant the controller is told; ``f`` is checked against it on seeded random
+        pairs of points.
+    n : int
+        State dimension.
+    seed : int
+        Seed of the ``numpy.random.SeedSequence`` that draws the check points.
+
+    Raises
+    ------
+    ConfigError
+        When ``f`` cannot be found, is not callable, returns the wrong shape or non-finite
+        values, or is visibly not Lipschitz with constant ``alpha``.
+    """
+    if isinstance(spec, str):
+        if spec in NONLINEARITIES:
+            f = NONLINEARITIES[spec](alpha)
+        elif ":" in spec:
+            module, _, name = spec.partition(":")
+            try:
+                f = getattr(importlib.import_module(module), name)
+            except (ImportError, AttributeError) as exc:
+                raise ConfigError(f"cannot load the nonlinearity '{spec}' ({exc})") from None
+        else:
+            raise ConfigError(
+                f"unknown nonlinearity '{spec}'; use one of {', '.join(sorted(NONLINEARITIES))} "
+                "or 'module:function'"
+            )
+    else:
+        f = spec
+    if not callable(f):
+        raise ConfigError("the nonlinearity f must be callable as f(x)")
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    worst = 0.0
+    for _ in range(64):
+        x, y = rng.normal(scale=2.0, size=(2, n))
+        fx, fy = (np.asarray(f(v), dtype=float) for v in (x, y))
+        if fx.shape != (n,) or fy.shape != (n,):
+            raise ConfigError(
+                f"the nonlinearity must return a vector of {n} entries, got shape {fx.shape}"
+            )
+        if not (np.all(np.isfinite(fx)) and np.all(np.isfinite(fy))):
+            raise ConfigError("the nonlinearity returned NaN or infinite values")
+        worst = max(worst, float(np.linalg.norm(fx - fy) / np.linalg.norm(x - y)))
+    if worst > alpha * (1 + 1e-9):
+        raise ConfigError(
+            f"the nonlinearity is not Lipschitz with constant alpha = {alpha:g}: "
+            f"||f(x) - f(y)|| / ||x - y|| reached {worst:.4g}"
+        )
+    return f
+
+
+def check_inertia(J) -> np.ndarray:
+    """Return ``J`` as a valid inertia tensor, or raise :class:`ConfigError`.
+
+    ``J`` must be a finite 3 x 3 symmetric positive definite matrix whose principal moments
+    satisfy the triangle inequality (each at most the sum of the other two).
+    """
+    J = as_matrix(J, "J", (3, 3))
+    if np.abs(J - J.T).max() > 1e-12 * max(1.0, np.abs(J).max()):
+        raise ConfigError("the inertia tensor J must be symmetric")
+    J = 0.5 * (J + J.T)
+    lam = np.linalg.eigvalsh(J)
+    if lam[0] <= 0:
+        raise ConfigError(f"the inertia tensor J must be positive definite (moments {lam})")
+    if lam[2] > lam[0] + lam[1] + 1e-12 * lam[2]:
+        raise ConfigError(
+            "the principal moments of J violate the triangle inequality "
+            f"({lam[2]:.4g} > {lam[0]:.4g} + {lam[1]:.4g}): no rigid body has this inertia"
+        )
+    return J
+
+
+@dataclass(frozen=True)
+class RigidBodyPlant:
+    """Rigid-body attitude rates: ``J omega' = -omega x (J omega) + tau`` (seed Ch. 6).
+
+    In the framework's form ``xdot = A x + B u + f(x)`` with ``A = 0``, ``B = J^-1`` and the
+    gyroscopic term ``f(omega) = -J^-1 (omega x J omega)``.
+
+    Parameters
+    ----------
+    J : array_like, shape (3, 3)
+        Inertia tensor (checked by :func:`check_inertia`).
+    name : str, optional
+        Label used in reports.
+    """
+
+    J: np.ndarray
+    name: str = "rigid body"
+
+    def __post_init__(self):
+        J = check_inertia(self.J)
+        J.setflags(write=False)
+        object.__setattr__(self, "J", J)
+        Jinv = np.linalg.inv(J)
+        Jinv.setflags(write=False)
+        object.__setattr__(self, "_Jinv", Jinv)
+
+    n_states = 3
+    n_inputs = 3
+    is_linear = False
+
+    @property
+    def linear_part(self) -> LinearPlant:
+        """``A = 0``, ``B = J^-1``: the model the learned quantities are compared against."""
+        return LinearPlant(np.zeros((3, 3)), self._Jinv, name=self.name)
+
+    def dynamics(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Angular acceleration for angular velocity ``x`` and torque ``u``."""
+        return self._Jinv @ (u - np.cross(x, self.J @ x))
+
+
+def random_inertia(seed: int) -> np.ndarray:
+    """A seeded random valid inertia tensor (moments in [1, 10], random orientation)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    while True:
+        lam = rng.uniform(1.0, 10.0, 3)
+        if lam.max() <= lam.sum() - lam.max():
+            break
+    Qm, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return Qm @ np.diag(lam) @ Qm.T

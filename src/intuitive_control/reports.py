@@ -40,11 +40,25 @@ def plain(obj):
 
 
 def _true_P(result: RunResult, Q, R):
+    """``P*`` of the true model for ``(Q, R)``; with a Lipschitz ``alpha`` the worst-case
+    Riccati equation of ``(A + alpha I, B)`` (seed Eq. 5.23)."""
     plant = result.scenario.truth
+    A = plant.A + result.scenario.reference.alpha * np.eye(plant.n_states)
     try:
-        return solve_continuous_are(plant.A, plant.B, Q, R)
+        return solve_continuous_are(A, plant.B, Q, R)
     except (ValueError, np.linalg.LinAlgError):
         return None
+
+
+def _errors(estimate, truth) -> tuple[float, float | None]:
+    """``||estimate - truth||_F`` and its ratio to ``||truth||_F`` (None for a zero truth)."""
+    err = float(np.linalg.norm(np.asarray(estimate) - truth))
+    scale = float(np.linalg.norm(truth))
+    return err, (err / scale if scale > 0 else None)
+
+
+def _g(value, spec: str = ".3e") -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def result_to_dict(result: RunResult) -> dict:
@@ -110,24 +124,48 @@ def result_to_dict(result: RunResult) -> dict:
     out["optimize"] = phases
     ident = ctl.identification
     if ident is not None:
-        A_err = float(np.linalg.norm(ident.A - plant.A))
-        B_err = float(np.linalg.norm(ident.B - plant.B))
-        out["identified"] = {
+        A_err, A_rel = _errors(ident.A, plant.A)
+        B_err, B_rel = _errors(ident.B, plant.B)
+        entry = {
             "A": _m(ident.A),
             "B": _m(ident.B),
             "K": _m(ctl.K_identified),
-            "B_known": sc.case == "known-b",
+            "A_known": ctl.known_A is not None,
+            "B_known": ctl.known_B is not None,
             "rank": ident.rank,
             "condition": ident.condition,
             "residual": ident.residual,
             "A_error": A_err,
             "B_error": B_err,
-            "A_error_relative": A_err / float(np.linalg.norm(plant.A)),
-            "B_error_relative": B_err / float(np.linalg.norm(plant.B)),
+            "A_error_relative": A_rel,
+            "B_error_relative": B_rel,
             "A_true": _m(plant.A),
             "B_true": _m(plant.B),
         }
+        if ident.A_unshifted is not None:
+            entry["alpha"] = ctl.alpha
+            entry["A_unshifted"] = _m(ident.A_unshifted)
+            entry["A_unshifted_error"], _ = _errors(ident.A_unshifted, plant.A)
+        if sc.case == "rigid-body":
+            entry.update(_inertia_estimate(ident.B, sc.plant.J))
+        out["identified"] = entry
+    out["warnings"] = list(sc.warnings)
     return plain(out)
+
+
+def _inertia_estimate(B_hat: np.ndarray, J: np.ndarray) -> dict:
+    """``J_hat = B_hat^-1`` (seed Eq. 6.35) with its symmetry and definiteness checked."""
+    J_raw = np.linalg.inv(B_hat)
+    J_hat = 0.5 * (J_raw + J_raw.T)
+    err, rel = _errors(J_hat, J)
+    return {
+        "J": _m(J_hat),
+        "J_asymmetry": float(np.linalg.norm(J_raw - J_raw.T) / np.linalg.norm(J_raw)),
+        "J_positive_definite": bool(np.linalg.eigvalsh(J_hat).min() > 0),
+        "J_error": err,
+        "J_error_relative": rel,
+        "J_true": _m(J),
+    }
 
 
 def write_json(result: RunResult, path) -> Path:
@@ -183,7 +221,7 @@ def summary(result: RunResult) -> str:
             "",
             f"phase {p['phase']}{extra}: t = {p['t_start']:.3f} .. {p['t_end']:.3f} s,"
             f" {p['iterations']} iterations, {p['n_windows']} windows, "
-            f"data condition {p['condition']:.3g}",
+            f"data condition {_g(p['condition'], '.3g')}",
         ]
         lines += ["  P:", _fmt_matrix(p["P"]), "  K:", _fmt_matrix(p["K"])]
         if "P_error" in p:
@@ -192,23 +230,42 @@ def summary(result: RunResult) -> str:
             )
     if "identified" in d:
         ident = d["identified"]
-        lines += [
-            "",
-            f"identified (rank(H) = {ident['rank']}, cond(H) = "
-            f"{ident['condition']:.3g}, residual {ident['residual']:.2e}):",
-            "  A_hat:",
-            _fmt_matrix(ident["A"]),
-        ]
+        if ident["A_known"]:
+            lines += ["", "identified (A known):", "  A:", _fmt_matrix(ident["A"])]
+        else:
+            lines += [
+                "",
+                f"identified (rank(H) = {ident['rank']}, cond(H) = "
+                f"{_g(ident['condition'], '.3g')}, residual {_g(ident['residual'], '.2e')}):",
+                "  A_hat:",
+                _fmt_matrix(ident["A"]),
+            ]
         lines.append("  B (known):" if ident["B_known"] else "  B_hat:")
         lines.append(_fmt_matrix(ident["B"]))
-        lines.append(
-            f"  ||A_hat - A||_F = {ident['A_error']:.3e} (relative {ident['A_error_relative']:.3e})"
-        )
+        if not ident["A_known"]:
+            lines.append(
+                f"  ||A_hat - A||_F = {ident['A_error']:.3e} "
+                f"(relative {_g(ident['A_error_relative'])})"
+            )
+        if "A_unshifted" in ident:
+            lines.append(
+                f"  without the worst-case shift (A_hat + {ident['alpha']:g} I): "
+                f"||. - A||_F = {ident['A_unshifted_error']:.3e}"
+            )
         if not ident["B_known"]:
             lines.append(
                 f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
-                f"(relative {ident['B_error_relative']:.3e})"
+                f"(relative {_g(ident['B_error_relative'])})"
             )
+        if "J" in ident:
+            lines += [
+                "  J_hat = B_hat^-1 (symmetric part):",
+                _fmt_matrix(ident["J"]),
+                f"  ||J_hat - J||_F = {ident['J_error']:.3e}, asymmetry "
+                f"{ident['J_asymmetry']:.1e}, positive definite: {ident['J_positive_definite']}",
+            ]
+    for w in d["warnings"]:
+        lines += ["", f"warning: {w}"]
     lines += ["", f"final stage: {d['final_stage']}"]
     return "\n".join(lines)
 

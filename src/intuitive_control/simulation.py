@@ -58,7 +58,7 @@ def simulate(
     t_max: float = 120.0,
     settle_time: float = 2.0,
     sample_rate: float | None = None,
-    substeps: int = 10,
+    substeps: int = 2,
     measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
     stop: Callable[[object], bool] | None = None,
 ) -> SimulationResult:

@@ -146,7 +146,7 @@ class MRAC:
         self.sample_rate = sample_rate
         self._GP = adapt_matrix.T @ reference.P  # m x n
         self._lam = float(np.linalg.eigvalsh(self._GP @ adapt_matrix).max())
-        self._bandwidth = float(np.abs(np.linalg.eigvals(reference.Am)).max())
+        self._bandwidth = float(np.abs(np.linalg.eigvals(reference.A_run)).max())
         self.gamma = settings.gamma
         self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
         self.L = np.zeros((m, m))
@@ -195,12 +195,12 @@ class MRAC:
         ref = self.reference
         if ref.Bm is None:
             if self._disc_dt != dt:
-                self._Phi, _ = zoh_discretize(ref.Am, np.zeros((ref.n_states, 1)), dt)
+                self._Phi, _ = zoh_discretize(ref.A_run, np.zeros((ref.n_states, 1)), dt)
                 self._disc_dt = dt
             self.xm = self._Phi @ self.xm
         else:
             if self._disc_dt != dt:
-                self._Phi, self._Gam = zoh_discretize(ref.Am, ref.Bm, dt)
+                self._Phi, self._Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
                 self._disc_dt = dt
             self.xm = self._Phi @ self.xm + self._Gam @ r
 
