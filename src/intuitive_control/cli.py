@@ -84,7 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of ``icf``; returns the exit status."""
+    """Entry point of ``icf``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (``sys.argv[1:]`` by default).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

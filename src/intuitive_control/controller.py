@@ -65,7 +65,19 @@ class Stage(enum.StrEnum):
 
 @dataclass(frozen=True)
 class StageEvent:
-    """One stage change: time, the stage entered, the phase (1-based, optimize only), why."""
+    """One stage change of the controller.
+
+    Parameters
+    ----------
+    t : float
+        Time of the change.
+    stage : Stage
+        The stage entered.
+    phase : int or None
+        1-based optimize phase, ``None`` outside the optimize stage.
+    reason : str
+        Why the controller changed stage.
+    """
 
     t: float
     stage: Stage
@@ -75,7 +87,15 @@ class StageEvent:
 
 @dataclass(frozen=True)
 class WeightPair:
-    """LQR weights ``(Q, R)`` of one optimize phase; ``Q >= 0``, ``R > 0``."""
+    """LQR weights of one optimize phase.
+
+    Parameters
+    ----------
+    Q : array_like, shape (n, n)
+        State weight, symmetric positive semidefinite.
+    R : array_like, shape (m, m)
+        Input weight, symmetric positive definite.
+    """
 
     Q: np.ndarray
     R: np.ndarray
@@ -89,7 +109,19 @@ class WeightPair:
 
 @dataclass(frozen=True)
 class ExcitationSettings:
-    """Exploration signal of the optimize stage (see :class:`SumOfSines`)."""
+    """Exploration signal of the optimize stage (see :class:`SumOfSines`).
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude of each sine (seed: 0.1).
+    n_sines : int
+        Sines per input channel (seed: 200).
+    max_frequency : float
+        Frequencies are drawn in ``[-max_frequency, max_frequency]`` hertz (seed: 25).
+    seed : int
+        Seed of the ``numpy.random.SeedSequence`` that draws the frequencies.
+    """
 
     amplitude: float = 0.1
     n_sines: int = 200

@@ -253,6 +253,11 @@ def builtin_names() -> list[str]:
 def load_scenario(name_or_path: str) -> Scenario:
     """Load a built-in scenario by name, or a TOML file by path.
 
+    Parameters
+    ----------
+    name_or_path : str
+        A built-in name (see :func:`builtin_names`) or a path to a ``.toml`` file.
+
     Raises
     ------
     ConfigError
@@ -318,7 +323,15 @@ def _check_keys(table, allowed, where):
 
 
 def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
-    """Build a :class:`Scenario` from parsed TOML data (see the module docstring)."""
+    """Build a :class:`Scenario` from parsed TOML data (see the module docstring).
+
+    Parameters
+    ----------
+    data : dict
+        Parsed TOML.
+    source : str
+        Where the data came from, prefixed to error messages.
+    """
     try:
         return _parse(data, source)
     except ConfigError as exc:
@@ -468,6 +481,13 @@ def _gyroscopic_bias_warning(i: int, w: WeightPair) -> str:
 def build_controller(scenario: Scenario) -> HybridController:
     """The controller of a scenario, given only what its case allows it to know.
 
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario whose controller to build.
+
+    Notes
+    -----
     ``known-b`` passes ``B``; ``unknown-ab`` and ``lipschitz`` pass neither ``A`` nor ``B``
     (``lipschitz`` has ``alpha`` in its reference model); ``rigid-body`` passes ``A = 0``.
     """
@@ -485,7 +505,19 @@ def build_controller(scenario: Scenario) -> HybridController:
 
 @dataclass
 class RunResult:
-    """A finished scenario run: the scenario, the controller after the run, the time series."""
+    """A finished scenario run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What was run.
+    controller : HybridController
+        The controller after the run (stage log, phases, identification).
+    simulation : SimulationResult
+        The sampled time series.
+    wall_seconds : float
+        Wall-clock time of the simulation.
+    """
 
     scenario: Scenario
     controller: HybridController
@@ -494,7 +526,13 @@ class RunResult:
 
 
 def run_scenario(scenario: Scenario) -> RunResult:
-    """Simulate a scenario's plant under its controller."""
+    """Simulate a scenario's plant under its controller.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to simulate.
+    """
     controller = build_controller(scenario)
     start = time.perf_counter()
     sim = simulate(

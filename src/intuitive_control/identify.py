@@ -24,7 +24,13 @@ __all__ = ["Identification", "commutation_matrix", "riccati_operator", "estimate
 
 
 def commutation_matrix(n: int) -> np.ndarray:
-    """The ``n^2 x n^2`` permutation ``Pi`` with ``vec(M') = Pi vec(M)`` (column-major vec)."""
+    """The ``n^2 x n^2`` permutation ``Pi`` with ``vec(M') = Pi vec(M)`` (column-major vec).
+
+    Parameters
+    ----------
+    n : int
+        Size of the square matrices.
+    """
     Pi = np.zeros((n * n, n * n))
     for i in range(n):
         for j in range(n):
@@ -34,7 +40,13 @@ def commutation_matrix(n: int) -> np.ndarray:
 
 
 def riccati_operator(P: np.ndarray) -> np.ndarray:
-    """``H = (P kron I) Pi + (I kron P)``: the matrix of ``A -> A'P + P A`` on ``vec(A)``."""
+    """``H = (P kron I) Pi + (I kron P)``: the matrix of ``A -> A'P + P A`` on ``vec(A)``.
+
+    Parameters
+    ----------
+    P : ndarray, shape (n, n)
+        Symmetric matrix.
+    """
     n = P.shape[0]
     eye = np.eye(n)
     return np.kron(P, eye) @ commutation_matrix(n) + np.kron(eye, P)
@@ -43,7 +55,13 @@ def riccati_operator(P: np.ndarray) -> np.ndarray:
 def estimate_B(
     P_list: Sequence[np.ndarray], K_list: Sequence[np.ndarray], R_list: Sequence[np.ndarray]
 ) -> np.ndarray:
-    """``B_hat = mean_i P_i^-1 K_i' R_i`` (seed Eq. 4.35)."""
+    """``B_hat = mean_i P_i^-1 K_i' R_i`` (seed Eq. 4.35).
+
+    Parameters
+    ----------
+    P_list, K_list, R_list : sequence of ndarray
+        Learned cost matrices and gains, and the input weights of their phases.
+    """
     ests = [np.linalg.solve(P, K.T @ R) for P, K, R in zip(P_list, K_list, R_list, strict=True)]
     return np.mean(ests, axis=0)
 

@@ -103,7 +103,15 @@ def _triu(n: int):
 
 
 def sym_from_reduced(pbar: np.ndarray, n: int) -> np.ndarray:
-    """Symmetric ``P`` from ``Pbar = [p11, 2 p12, ..., p22, 2 p23, ..., pnn]`` (Eq. 4.22)."""
+    """Symmetric ``P`` from ``Pbar = [p11, 2 p12, ..., p22, 2 p23, ..., pnn]`` (Eq. 4.22).
+
+    Parameters
+    ----------
+    pbar : ndarray, shape (n(n+1)/2,)
+        Reduced representation.
+    n : int
+        Size of ``P``.
+    """
     iu = _triu(n)
     P = np.zeros((n, n))
     P[iu] = pbar
@@ -122,8 +130,17 @@ def _reduced_coeffs(M: np.ndarray) -> np.ndarray:
 
 @dataclass
 class WindowData:
-    """Data of ``l`` windows: ``dxx`` (l, n(n+1)/2), ``Ixx`` (l, n, n) = int x x',
-    ``Iux`` (l, m, n) = int u x'."""
+    """Data of ``l`` windows (seed Eqs. 4.24-4.26).
+
+    Parameters
+    ----------
+    dxx : ndarray, shape (l, n(n+1)/2)
+        ``xbar(t_j) - xbar(t_j-1)`` per window.
+    Ixx : ndarray, shape (l, n, n)
+        ``integral x x' dt`` per window.
+    Iux : ndarray, shape (l, m, n)
+        ``integral u x' dt`` per window.
+    """
 
     dxx: np.ndarray
     Ixx: np.ndarray
@@ -268,6 +285,15 @@ def gram_condition(G: np.ndarray) -> tuple[int, float]:
 def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
     """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
 
+    Parameters
+    ----------
+    data : WindowData
+        Collected windows.
+    with_input : bool
+        Include the ``I_xu`` columns.
+
+    Notes
+    -----
     The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
     columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
     (enough when B is known). Ranks count singular values above about ``1e-7`` of the largest.
@@ -343,6 +369,23 @@ def off_policy_iteration(
 ) -> IterationResult:
     """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
 
+    Parameters
+    ----------
+    data : WindowData
+        Windows collected under an exploring input.
+    Q, R : ndarray
+        LQR weights of the phase.
+    K0 : ndarray, shape (m, n)
+        Stabilizing gain that starts the iteration.
+    tol : float
+        Relative tolerance on ``||P_k - P_k-1||_F``.
+    max_iterations : int
+        Upper bound on iterations.
+    shift : float
+        Learn the LQR of ``(A + shift I, B)`` (see below).
+
+    Notes
+    -----
     For each ``k`` it solves, in the least-squares sense over all windows, ::
 
         (dxx + 2 shift <., I_xx>) Pbar_k - 2 [R (I_ux + K_k I_xx)] : K_k+1
@@ -391,6 +434,21 @@ def policy_evaluation(
 ) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
+    Parameters
+    ----------
+    data : WindowData
+        Windows collected under the gain ``K`` (plus exploration, if any).
+    Q, R : ndarray
+        LQR weights.
+    K : ndarray, shape (m, n)
+        Gain to evaluate.
+    B : ndarray, shape (n, m)
+        The known input matrix.
+    shift : float
+        Evaluate on ``(A + shift I, B)``.
+
+    Notes
+    -----
     Solves ``(dxx - 2 c(B)) Pbar = -<Q + K'RK, I_xx>`` where ``c(B)`` carries the correction
     ``2 (u + K x)'B'P x`` (zero for on-policy data). Returns ``(P, condition, se)`` where
     ``se`` estimates the standard error of ``P`` in the Frobenius norm from the residual.

@@ -210,6 +210,13 @@ def resolve_nonlinearity(spec, alpha: float, n: int, *, seed: int = 0) -> Callab
 def check_inertia(J) -> np.ndarray:
     """Return ``J`` as a valid inertia tensor, or raise :class:`ConfigError`.
 
+    Parameters
+    ----------
+    J : array_like, shape (3, 3)
+        Candidate inertia tensor.
+
+    Notes
+    -----
     ``J`` must be a finite 3 x 3 symmetric positive definite matrix whose principal moments
     satisfy the triangle inequality (each at most the sum of the other two).
     """
@@ -269,7 +276,13 @@ class RigidBodyPlant:
 
 
 def random_inertia(seed: int) -> np.ndarray:
-    """A seeded random valid inertia tensor (moments in [1, 10], random orientation)."""
+    """A seeded random valid inertia tensor (moments in [1, 10], random orientation).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the ``numpy.random.SeedSequence``.
+    """
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     while True:
         lam = rng.uniform(1.0, 10.0, 3)

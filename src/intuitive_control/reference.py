@@ -26,6 +26,13 @@ __all__ = ["ReferenceModel", "zoh_discretize", "lipschitz_riccati"]
 def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact zero-order-hold discretization of ``xdot = A x + B u`` over ``dt``.
 
+    Parameters
+    ----------
+    A, B : ndarray
+        Continuous-time state and input matrices.
+    dt : float
+        Step length.
+
     Returns ``(Phi, Gamma)`` with ``x(t + dt) = Phi x(t) + Gamma u(t)`` for ``u`` held
     constant over the step.
     """
@@ -40,6 +47,15 @@ def zoh_discretize(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray,
 def lipschitz_riccati(Am: np.ndarray, M: np.ndarray) -> np.ndarray | None:
     """Stabilizing solution of ``Am' P + P Am + P^2 + M = 0``, or ``None`` when there is none.
 
+    Parameters
+    ----------
+    Am : ndarray
+        Hurwitz state matrix of the reference model.
+    M : ndarray
+        Constant term, ``N + alpha^2 I``.
+
+    Notes
+    -----
     Solved as a Riccati equation with ``B = I`` and ``R = -I``; the solution is accepted when
     it is symmetric positive definite, ``Am + P`` is Hurwitz and the residual is small.
     """

@@ -23,7 +23,13 @@ def _m(a) -> list:
 
 
 def plain(obj):
-    """``obj`` with NumPy scalars made Python ones and non-finite floats made ``None``."""
+    """``obj`` with NumPy scalars made Python ones and non-finite floats made ``None``.
+
+    Parameters
+    ----------
+    obj : object
+        Nested dicts, lists, arrays and scalars.
+    """
     if isinstance(obj, dict):
         return {k: plain(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
@@ -64,6 +70,13 @@ def _g(value, spec: str = ".3e") -> str:
 def result_to_dict(result: RunResult) -> dict:
     """The run as JSON-ready data (matrices as nested lists).
 
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+
+    Notes
+    -----
     Keys: ``scenario``, ``final_stage``, ``t_end``, ``wall_seconds``, ``stages`` (every stage
     change with time and reason), ``stabilize`` (``t_end``, ``K``), ``optimize`` (one entry per
     phase: ``Q``, ``R``, ``P``, ``K``, ``iterations``, ``t_start``, ``t_end``, convergence and
@@ -169,7 +182,15 @@ def _inertia_estimate(B_hat: np.ndarray, J: np.ndarray) -> dict:
 
 
 def write_json(result: RunResult, path) -> Path:
-    """Write :func:`result_to_dict` to ``path``."""
+    """Write :func:`result_to_dict` to ``path``.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+    path : str or Path
+        Output file.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result_to_dict(result), indent=2) + "\n", encoding="utf-8")
@@ -177,7 +198,15 @@ def write_json(result: RunResult, path) -> Path:
 
 
 def write_series(result: RunResult, path) -> Path:
-    """Write the sampled time series (``t``, ``x``, ``u``, ``stage``) to a NumPy ``.npz``."""
+    """Write the sampled time series (``t``, ``x``, ``u``, ``stage``) to a NumPy ``.npz``.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+    path : str or Path
+        Output ``.npz`` file.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     sim = result.simulation
@@ -192,7 +221,13 @@ def _fmt_matrix(M, indent: str = "    ") -> str:
 
 
 def summary(result: RunResult) -> str:
-    """A readable multi-line report of the run."""
+    """A readable multi-line report of the run.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+    """
     d = result_to_dict(result)
     lines = [
         f"scenario {d['scenario']['name']} ({d['scenario']['case']}), "
@@ -273,6 +308,15 @@ def summary(result: RunResult) -> str:
 def write_plots(result: RunResult, out_dir) -> list[Path]:
     """Write the seed's figures of a run as PNG files (Figs. 3.3-3.6 / 4.3-4.6).
 
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+    out_dir : str or Path
+        Folder for the PNG files (created if needed).
+
+    Notes
+    -----
     ``states.png`` and ``inputs.png`` (histories with stage boundaries), and one
     ``P_error_phase<i>.png`` per phase (``||P_k - P*||_F`` against the iteration ``k``).
     """

@@ -122,6 +122,8 @@ class MRAC:
         ``B`` when B is known, ``sgn(L*) Bm`` otherwise.
     settings : StabilizeSettings
         Gains and exit test.
+    sample_rate : float
+        Nominal sample rate, which caps the automatic adaptation gain.
     K0 : ndarray, shape (m, n), optional
         Initial feedback gain (zero by default).
     reference_input : callable, optional

@@ -64,7 +64,17 @@ def as_matrix(value, name: str, shape: tuple[int | None, int | None] | None = No
 
 
 def as_vector(value, name: str, size: int | None = None) -> np.ndarray:
-    """Return ``value`` as a finite 1-D float array of the given size."""
+    """Return ``value`` as a finite 1-D float array of the given size.
+
+    Parameters
+    ----------
+    value : array_like
+        A scalar, list or array.
+    name : str
+        Name used in the error message.
+    size : int, optional
+        Required number of entries.
+    """
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -87,13 +97,29 @@ def _fmt_shape(shape, got) -> str:
 
 
 def symmetric_part_error(M: np.ndarray) -> float:
-    """Relative size of the skew-symmetric part of ``M``."""
+    """Relative size of the skew-symmetric part of ``M``.
+
+    Parameters
+    ----------
+    M : ndarray
+        Square matrix.
+    """
     scale = max(np.linalg.norm(M), np.finfo(float).tiny)
     return float(np.linalg.norm(M - M.T) / scale)
 
 
 def check_positive_semidefinite(M: np.ndarray, name: str, *, tol: float = 1e-10) -> np.ndarray:
-    """Raise unless ``M`` is symmetric positive semidefinite; return its symmetric part."""
+    """Raise unless ``M`` is symmetric positive semidefinite; return its symmetric part.
+
+    Parameters
+    ----------
+    M : ndarray
+        Matrix to check.
+    name : str
+        Name used in the error message.
+    tol : float
+        Relative tolerance on negative eigenvalues.
+    """
     if M.shape[0] != M.shape[1]:
         raise ConfigError(f"{name} must be square, got {M.shape[0]}x{M.shape[1]}")
     if symmetric_part_error(M) > 1e-9:
@@ -108,7 +134,15 @@ def check_positive_semidefinite(M: np.ndarray, name: str, *, tol: float = 1e-10)
 
 
 def check_positive_definite(M: np.ndarray, name: str) -> np.ndarray:
-    """Raise unless ``M`` is symmetric positive definite; return its symmetric part."""
+    """Raise unless ``M`` is symmetric positive definite; return its symmetric part.
+
+    Parameters
+    ----------
+    M : ndarray
+        Matrix to check.
+    name : str
+        Name used in the error message.
+    """
     if M.shape[0] != M.shape[1]:
         raise ConfigError(f"{name} must be square, got {M.shape[0]}x{M.shape[1]}")
     if symmetric_part_error(M) > 1e-9:
@@ -121,7 +155,15 @@ def check_positive_definite(M: np.ndarray, name: str) -> np.ndarray:
 
 
 def check_hurwitz(M: np.ndarray, name: str) -> None:
-    """Raise unless every eigenvalue of ``M`` has a negative real part."""
+    """Raise unless every eigenvalue of ``M`` has a negative real part.
+
+    Parameters
+    ----------
+    M : ndarray
+        Square matrix.
+    name : str
+        Name used in the error message.
+    """
     lam = np.linalg.eigvals(M)
     worst = lam.real.max()
     if worst >= 0:
@@ -132,7 +174,15 @@ def check_hurwitz(M: np.ndarray, name: str) -> None:
 
 
 def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> None:
-    """Raise unless every unstable mode of ``A`` is controllable through ``B`` (PBH test)."""
+    """Raise unless every unstable mode of ``A`` is controllable through ``B`` (PBH test).
+
+    Parameters
+    ----------
+    A, B : ndarray
+        State and input matrices.
+    name : str
+        Name of the pair used in the error message.
+    """
     n = A.shape[0]
     scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
     for lam in np.linalg.eigvals(A):
