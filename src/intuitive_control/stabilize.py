@@ -195,16 +195,14 @@ class MRAC:
 
     def _propagate_reference(self, dt: float, r: np.ndarray) -> None:
         ref = self.reference
-        if ref.Bm is None:
-            if self._disc_dt != dt:
-                self._Phi, _ = zoh_discretize(ref.A_run, np.zeros((ref.n_states, 1)), dt)
-                self._disc_dt = dt
-            self.xm = self._Phi @ self.xm
-        else:
-            if self._disc_dt != dt:
-                self._Phi, self._Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
-                self._disc_dt = dt
-            self.xm = self._Phi @ self.xm + self._Gam @ r
+        # sample intervals differ by rounding only: rediscretize on a real change of dt
+        if self._disc_dt is None or abs(dt - self._disc_dt) > 1e-9 * self._disc_dt:
+            Bm = np.zeros((ref.n_states, 1)) if ref.Bm is None else ref.Bm
+            self._Phi, self._Gam = zoh_discretize(ref.A_run, Bm, dt)
+            self._disc_dt = dt
+        self.xm = self._Phi @ self.xm
+        if ref.Bm is not None:
+            self.xm = self.xm + self._Gam @ r
 
     def advance(self, t: float, x: np.ndarray) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
