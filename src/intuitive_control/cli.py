@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from . import __version__
+from .sweep import add_sweep_parser
 from .validation import ConfigError
 
 __all__ = ["main"]
@@ -80,6 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_list)
+
+    add_sweep_parser(sub)
     return parser
 
 

@@ -479,6 +479,14 @@ class HybridController:
                 "is not positive definite (the gain does not stabilize)",
             )
         if self.known_B is None:
+            if not _is_positive_definite(res.P):
+                # noisy data can lead the iteration to a non-stabilizing Riccati solution
+                return self._restabilize(
+                    t,
+                    x,
+                    f"the iteration of phase {self._phase_index} ended at a P that is not "
+                    "positive definite (not the stabilizing solution)",
+                )
             return self._finish_phase(t, x, res, data.n_windows, cond)
         # integral policy iteration: one evaluation per batch of fresh on-policy data
         self._P_hist.append(P0)

@@ -90,6 +90,7 @@ _TABLES = {
     "reference": {"Am", "Bm", "sign_L", "gamma", "N", "xm0"},
     "stabilize": {"sigma", "T", "settle_ratio", "max_time"},
     "optimize": {
+        "min_windows",
         "window",
         "oversampling",
         "max_condition",
@@ -229,6 +230,7 @@ def _parse_rigid_body(table: dict, case: str) -> PlantSpec:
 PLANT_MODELS: dict[str, Callable | str] = {
     "linear": _parse_linear_plant,
     "rigid-body": _parse_rigid_body,
+    "helicopter": "intuitive_control.helicopter:parse_plant",
 }
 
 
@@ -406,7 +408,7 @@ def _parse(data: dict, source: str) -> Scenario:
             stab_kw[attr] = _number(st, key, "stabilize")
     opt = data.get("optimize", {})
     _check_keys(opt, _TABLES["optimize"], "optimize")
-    ints = {"max_windows", "max_iterations", "hold"}
+    ints = {"max_windows", "max_iterations", "hold", "min_windows"}
     opt_kw = {k: _number(opt, k, "optimize", int if k in ints else float) for k in opt}
     ex = data.get("excitation", {})
     _check_keys(ex, _TABLES["excitation"], "excitation")

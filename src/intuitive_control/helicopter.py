@@ -181,17 +181,33 @@ def quanser_constants() -> HelicopterConstants:
     J_front = (m_motor_p + m_shield) * r_p**2
     J_back = (m_motor_y + m_shield) * r_y**2
     return HelicopterConstants(
-        m=m_heli, l_cm=l_cm,
+        m=m_heli,
+        l_cm=l_cm,
         J_eq_p=J_m_p + J_body_p + J_front + J_back,
         J_eq_y=J_m_y + J_body_y + J_front + J_back + J_shaft,
-        B_p=0.8, B_y=0.318, K_pp=K_pp, K_py=K_py, K_yp=K_yp, K_yy=K_yy,
+        B_p=0.8,
+        B_y=0.318,
+        K_pp=K_pp,
+        K_py=K_py,
+        K_yp=K_yp,
+        K_yy=K_yy,
     )
 
 
 def published_constants() -> HelicopterConstants:
     """The rounded table of Quanser's manual (gives ``B_p/J = 9.260``, not the seed's 9.2751)."""
-    return HelicopterConstants(m=1.3872, l_cm=0.186, J_eq_p=0.0384, J_eq_y=0.0432, B_p=0.8,
-                               B_y=0.318, K_pp=0.204, K_py=0.0068, K_yp=0.0219, K_yy=0.072)
+    return HelicopterConstants(
+        m=1.3872,
+        l_cm=0.186,
+        J_eq_p=0.0384,
+        J_eq_y=0.0432,
+        B_p=0.8,
+        B_y=0.318,
+        K_pp=0.204,
+        K_py=0.0068,
+        K_yp=0.0219,
+        K_yy=0.072,
+    )
 
 
 _FEEDFORWARD = ("measured", "true")
@@ -283,8 +299,14 @@ class RigSettings:
     @classmethod
     def ideal(cls) -> RigSettings:
         """Every effect off: exact angles and rates, exact linearization, no limits or noise."""
-        return cls(quantization=False, rate_filter=False, feedforward="true",
-                   voltage_limits=False, hard_stops=False, voltage_noise=0.0)
+        return cls(
+            quantization=False,
+            rate_filter=False,
+            feedforward="true",
+            voltage_limits=False,
+            hard_stops=False,
+            voltage_noise=0.0,
+        )
 
     def check_sample_rate(self, sample_rate: float) -> None:
         """Raise unless forward Euler of the rate filter is stable at ``sample_rate`` (Hz)."""
@@ -321,10 +343,15 @@ class Helicopter2DOF:
     n_inputs = 2
     is_linear = False
 
-    def __init__(self, constants: HelicopterConstants | None = None, *,
-                 voltage_limits: tuple[float, float] | None = None,
-                 pitch_limit: float | None = None, stop_frequency: float = 50.0,
-                 stop_damping: float = 1.0):
+    def __init__(
+        self,
+        constants: HelicopterConstants | None = None,
+        *,
+        voltage_limits: tuple[float, float] | None = None,
+        pitch_limit: float | None = None,
+        stop_frequency: float = 50.0,
+        stop_damping: float = 1.0,
+    ):
         self.constants = constants or quanser_constants()
         self.voltage_limits = None if voltage_limits is None else tuple(map(float, voltage_limits))
         self.pitch_limit = None if pitch_limit is None else float(pitch_limit)
@@ -332,8 +359,18 @@ class Helicopter2DOF:
         w = 2 * math.pi * stop_frequency
         self._stop_k = c.J_pitch * w * w
         self._stop_c = 2 * stop_damping * c.J_pitch * w
-        self._k = (c.K_pp, c.K_py, c.K_yp, c.K_yy, c.B_p, c.B_y, c.ml2, c.m * c.g * c.l_cm,
-                   c.J_pitch, c.J_eq_y)
+        self._k = (
+            c.K_pp,
+            c.K_py,
+            c.K_yp,
+            c.K_yy,
+            c.B_p,
+            c.B_y,
+            c.ml2,
+            c.m * c.g * c.l_cm,
+            c.J_pitch,
+            c.J_eq_y,
+        )
 
     def _derivative(self, x, Vp: float, Vy: float) -> np.ndarray:
         K_pp, K_py, K_yp, K_yy, B_p, B_y, ml2, mgl, J_p, J_y = self._k
@@ -384,17 +421,22 @@ class FeedforwardPitchRig(Helicopter2DOF):
     """
 
     n_inputs = 1
+    #: Plant states the controller's state ``[theta, theta_dot]`` measures, and their names.
+    measured_states = (0, 2)
+    measured_names = ("pitch [rad]", "pitch rate [rad/s]")
+    input_names = ("v1 (pitch voltage beyond the feedforward) [V]",)
 
-    def __init__(self, constants: HelicopterConstants | None = None,
-                 settings: RigSettings | None = None):
+    def __init__(
+        self, constants: HelicopterConstants | None = None, settings: RigSettings | None = None
+    ):
         self.settings = settings or RigSettings()
         s = self.settings
         super().__init__(
             constants,
-            voltage_limits=((s.max_voltage_pitch, s.max_voltage_yaw) if s.voltage_limits
-                            else None),
+            voltage_limits=((s.max_voltage_pitch, s.max_voltage_yaw) if s.voltage_limits else None),
             pitch_limit=math.radians(s.pitch_limit_deg) if s.hard_stops else None,
-            stop_frequency=s.stop_frequency, stop_damping=s.stop_damping,
+            stop_frequency=s.stop_frequency,
+            stop_damping=s.stop_damping,
         )
         self._held = _HeldVoltages()
         self._true_ff = self.settings.feedforward == "true"
@@ -488,8 +530,7 @@ class RigMeasurement:
         if self.settings.voltage_noise == 0:
             return (0.0, 0.0)
         if self._k_noise >= len(self._noise):
-            self._noise = self._rng.normal(0.0, self.settings.voltage_noise,
-                                           (self._NOISE_BLOCK, 2))
+            self._noise = self._rng.normal(0.0, self.settings.voltage_noise, (self._NOISE_BLOCK, 2))
             self._k_noise = 0
         n = self._noise[self._k_noise]
         self._k_noise += 1
@@ -542,18 +583,31 @@ class RigMeasurement:
 
 _CONSTANT_KEYS = tuple(f.name for f in fields(HelicopterConstants))
 _SUBTABLES = {
-    "encoder": {"enabled": "quantization", "counts_pitch": "counts_pitch",
-                "counts_yaw": "counts_yaw"},
-    "rate_filter": {"enabled": "rate_filter", "frequency_hz": "filter_frequency",
-                    "damping": "filter_damping", "angle": "angle_source"},
-    "voltage_limits": {"enabled": "voltage_limits", "pitch": "max_voltage_pitch",
-                       "yaw": "max_voltage_yaw"},
-    "hard_stops": {"enabled": "hard_stops", "pitch_deg": "pitch_limit_deg",
-                   "frequency_hz": "stop_frequency", "damping": "stop_damping"},
+    "encoder": {
+        "enabled": "quantization",
+        "counts_pitch": "counts_pitch",
+        "counts_yaw": "counts_yaw",
+    },
+    "rate_filter": {
+        "enabled": "rate_filter",
+        "frequency_hz": "filter_frequency",
+        "damping": "filter_damping",
+        "angle": "angle_source",
+    },
+    "voltage_limits": {
+        "enabled": "voltage_limits",
+        "pitch": "max_voltage_pitch",
+        "yaw": "max_voltage_yaw",
+    },
+    "hard_stops": {
+        "enabled": "hard_stops",
+        "pitch_deg": "pitch_limit_deg",
+        "frequency_hz": "stop_frequency",
+        "damping": "stop_damping",
+    },
     "noise": {"voltage_std": "voltage_noise", "seed": "noise_seed"},
 }
-_TOP_KEYS = {"model", "pitch0_deg", "yaw0_deg", "feedforward", "constants", "ideal",
-             *_SUBTABLES}
+_TOP_KEYS = {"model", "pitch0_deg", "yaw0_deg", "feedforward", "constants", "ideal", *_SUBTABLES}
 _KINDS = {f.name: f.type for f in fields(RigSettings)}
 
 
@@ -562,8 +616,10 @@ def _keys(table, allowed, where: str) -> None:
         raise ConfigError(f"[{where}] must be a table")
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ConfigError(f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
-                          f"{', '.join(sorted(allowed))})")
+        raise ConfigError(
+            f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
+            f"{', '.join(sorted(allowed))})"
+        )
 
 
 def _value(value, kind: str, where: str):
@@ -607,6 +663,18 @@ def parse_plant(table: Mapping, case: str):
     and :func:`quanser_constants`. The controller works on ``[theta, theta_dot]`` with input
     ``v1``; the truth is the pitch model of Eq. 8.4.
 
+    Parameters
+    ----------
+    table : mapping
+        The ``[plant]`` table.
+    case : str
+        The scenario's case (``"unknown-ab"`` or ``"known-b"``; both work on the same model).
+
+    Returns
+    -------
+    PlantSpec
+        The rig, the pitch model of Eq. 8.4, the initial state and the measurement factory.
+
     Raises
     ------
     ConfigError
@@ -633,19 +701,26 @@ def parse_plant(table: Mapping, case: str):
     constants = quanser_constants()
     if "constants" in table:
         _keys(table["constants"], _CONSTANT_KEYS, "plant.constants")
-        constants = replace(constants, **{
-            k: _value(v, "float", f"plant.constants.{k}") for k, v in table["constants"].items()
-        })
+        constants = replace(
+            constants,
+            **{
+                k: _value(v, "float", f"plant.constants.{k}") for k, v in table["constants"].items()
+            },
+        )
     angles = {}
     for key in ("pitch0_deg", "yaw0_deg"):
-        angles[key] = _value(table.get(key, -40.0 if key == "pitch0_deg" else 0.0), "float",
-                             f"plant.{key}")
+        angles[key] = _value(
+            table.get(key, -40.0 if key == "pitch0_deg" else 0.0), "float", f"plant.{key}"
+        )
     if settings.hard_stops and abs(angles["pitch0_deg"]) > settings.pitch_limit_deg:
-        raise ConfigError(f"plant.pitch0_deg = {angles['pitch0_deg']:g} lies beyond the hard "
-                          f"stops at +-{settings.pitch_limit_deg:g} deg")
+        raise ConfigError(
+            f"plant.pitch0_deg = {angles['pitch0_deg']:g} lies beyond the hard "
+            f"stops at +-{settings.pitch_limit_deg:g} deg"
+        )
     if not abs(angles["pitch0_deg"]) < 90:
         raise ConfigError("plant.pitch0_deg must lie in (-90, 90) degrees")
     plant = FeedforwardPitchRig(constants, settings)
     x0 = np.array([math.radians(angles["pitch0_deg"]), math.radians(angles["yaw0_deg"]), 0, 0])
-    return PlantSpec(plant=plant, truth=constants.pitch_model(), x0=x0,
-                     measure=partial(RigMeasurement, plant))
+    return PlantSpec(
+        plant=plant, truth=constants.pitch_model(), x0=x0, measure=partial(RigMeasurement, plant)
+    )

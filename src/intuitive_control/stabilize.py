@@ -38,7 +38,10 @@ started (seed Eq. 4.13) and ends when the first of these holds:
    stable plant, or an initial error too small to ever reach ``sigma``);
 3. *at rest*: ``J`` is zero to rounding (no error to adapt on, e.g. ``x0 = 0``); the initial
    gain is handed on and the optimize stage's checks catch it if it does not stabilize;
-4. ``max_time`` has passed with ``J`` still growing, or ``|e|`` has grown beyond
+4. *stationary*: with measurement noise ``J`` keeps growing at a steady rate and never
+   settles; the stage ends once the last three growths agree within 25 %, show no upward
+   trend, and are below half of the first interval's (the error has decayed to its floor);
+5. ``max_time`` has passed with ``J`` still growing, or ``|e|`` has grown beyond
    ``failure_factor`` times its initial size: stabilization has *failed*.
 """
 
@@ -171,6 +174,7 @@ class MRAC:
         self._next_check = t + self.settings.check_interval
         self._J = 0.0
         self._J_at_check = 0.0
+        self._growths: list[float] = []
         self.xm = self.reference.xm0.copy()
         self._t = t
         self._x = np.array(x, dtype=float)
@@ -234,6 +238,8 @@ class MRAC:
         s = self.settings
         J, growth = self._J, self._J - self._J_at_check
         self._J_at_check = J
+        self._growths.append(growth)
+        g = self._growths
         scale = float(self._x @ self._x) + float(self.xm @ self.xm)
         if s.sigma is not None and J >= s.sigma:
             return f"integral |e|^2 = {J:.4g} >= sigma = {s.sigma:.4g}"
@@ -243,6 +249,17 @@ class MRAC:
             return (
                 f"tracking error settled: integral |e|^2 = {J:.4g} grew by "
                 f"{growth / J:.2%} <= {s.settle_ratio:.0%} in the last interval"
+            )
+        if (
+            len(g) >= 4
+            and max(g[-3:]) <= 1.25 * min(g[-3:])
+            and g[-1] <= 1.05 * g[-3]
+            and g[-1] < 0.5 * g[0]
+        ):
+            return (
+                "tracking error stationary: integral |e|^2 grows by a steady "
+                f"{g[-1]:.3g} per interval, well below the first interval's {g[0]:.3g} "
+                "(measurement noise floor)"
             )
         if t - self.t_start >= s.max_time - 1e-9:
             return f"failed: tracking error still growing after {s.max_time:g} s"
