@@ -112,3 +112,53 @@ def test_invalid_toml(tmp_path, capsys):
 def test_list(capsys):
     assert main(["list"]) == 0
     assert "harrier-unknown-ab" in capsys.readouterr().out
+
+
+def test_reach_from_a_saved_result(tmp_path, capsys):
+    run_json = tmp_path / "run.json"
+    assert main(["run", "harrier-unknown-ab", "-q", "--json", str(run_json)]) == 0
+    out = tmp_path / "reach.json"
+    rc = main(
+        [
+            "reach",
+            str(run_json),
+            "--grid",
+            "11",
+            "-q",
+            "--json",
+            str(out),
+            "--plot",
+            str(tmp_path / "fig"),
+        ]
+    )
+    assert rc == 0
+    d = json.loads(out.read_text())
+    for key in (
+        "volume_true",
+        "volume_identified",
+        "volume_difference_percent",
+        "exact_volume_true",
+        "hj_error_percent",
+        "grid",
+        "wall_seconds",
+    ):
+        assert key in d
+    assert abs(d["volume_difference_percent"]) < 0.2  # seed: 0.2 %
+    assert (tmp_path / "fig" / "reach_projection.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--horizon", "-1"], "horizon"),
+        (["--radius", "0"], "radius"),
+        (["--u-lo", "1", "0", "--u-hi", "0", "1"], "u_lo"),
+    ],
+)
+def test_reach_bad_input(tmp_path, capsys, args, needle):
+    run_json = tmp_path / "run.json"
+    assert main(["run", "harrier-unknown-ab", "-q", "--json", str(run_json)]) == 0
+    capsys.readouterr()
+    assert main(["reach", str(run_json), "-q", *args]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
