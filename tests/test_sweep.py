@@ -7,6 +7,7 @@ import copy
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -120,7 +121,7 @@ def test_missing_required_key():
 
 def test_spec_file_paths(tmp_path):
     base = tmp_path / "base.toml"
-    res = sweep.resources.files("intuitive_control") / "scenarios" / "helicopter-ideal.toml"
+    res = resources.files("intuitive_control") / "scenarios" / "helicopter-ideal.toml"
     base.write_text(res.read_text(encoding="utf-8"))
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(
@@ -129,7 +130,7 @@ def test_spec_file_paths(tmp_path):
     )
     spec = sweep.load_spec(str(spec_path))
     assert spec.base_source == str(base)
-    with pytest.raises(ConfigError, match="sweep spec not found"):
+    with pytest.raises(ConfigError, match="sweep spec file not found"):
         sweep.load_spec(str(tmp_path / "nope.toml"))
     with pytest.raises(ConfigError, match="unknown sweep"):
         sweep.load_spec("no-such-sweep")

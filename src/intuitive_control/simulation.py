@@ -33,12 +33,15 @@ class SimulationResult:
         Input applied from each sample to the next.
     stage : ndarray of str, shape (N,)
         Controller stage when the input was computed.
+    y : ndarray, shape (N, p)
+        What the controller was given at the samples (``x`` itself without a measurement).
     """
 
     t: np.ndarray
     x: np.ndarray
     u: np.ndarray
     stage: np.ndarray
+    y: np.ndarray
 
 
 def _rk4_step(f, t, x, u, h):
@@ -105,6 +108,7 @@ def simulate(
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
     S = np.empty(n_max + 1, dtype=object)
+    Y = None
     final = ("identified", "failed")
     k_end = None
     k = 0
@@ -114,7 +118,9 @@ def simulate(
         u = np.asarray(controller.step(t, y), dtype=float)
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
-        T[k], X[k], U[k] = t, x, u
+        if Y is None:
+            Y = np.empty((n_max + 1, np.size(y)))
+        T[k], X[k], U[k], Y[k] = t, x, u, y
         stage = getattr(controller, "stage", "")
         S[k] = getattr(stage, "value", stage)
         if t_final is None:
@@ -133,4 +139,4 @@ def simulate(
             for j in range(substeps):
                 x = _rk4_step(plant.dynamics, t + j * hs, x, u, hs)
     k += 1
-    return SimulationResult(T[:k], X[:k], U[:k], S[:k].astype(str))
+    return SimulationResult(T[:k], X[:k], U[:k], S[:k].astype(str), Y[:k])

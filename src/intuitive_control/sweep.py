@@ -44,15 +44,14 @@ import os
 import signal
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from .experiments import builtin_toml, read_toml
 from .validation import ConfigError
 
 __all__ = [
@@ -222,35 +221,12 @@ class SweepSpec:
 
 def builtin_sweeps() -> list[str]:
     """Names of the sweep specs shipped with the package."""
-    root = resources.files("intuitive_control") / "sweeps"
-    if not root.is_dir():
-        return []
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
+    return builtin_toml("sweeps")
 
 
 def _read_scenario_data(name_or_path: str, base_dir: Path | None) -> tuple[dict, str]:
-    from .experiments import builtin_names
-
-    text_source = str(name_or_path)
-    path = Path(text_source)
-    if path.suffix == ".toml" or "/" in text_source or os.sep in text_source:
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        if not path.is_file():
-            raise ConfigError(f"base scenario file not found: {path}")
-        text, source = path.read_text(encoding="utf-8"), str(path)
-    else:
-        names = builtin_names()
-        if text_source not in names:
-            raise ConfigError(
-                f"unknown base scenario '{text_source}'; built-in scenarios: " + ", ".join(names)
-            )
-        res = resources.files("intuitive_control") / "scenarios" / f"{text_source}.toml"
-        text, source = res.read_text(encoding="utf-8"), text_source
-    try:
-        return tomllib.loads(text), source
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"base scenario {source}: not valid TOML ({exc})") from None
+    data, source, _ = read_toml(name_or_path, "scenarios", "base scenario", base_dir=base_dir)
+    return data, source
 
 
 def _whole(value, what: str) -> int:
@@ -394,24 +370,7 @@ def load_spec(name_or_path: str, *, runs: int | None = None) -> SweepSpec:
     ConfigError
         For an unknown name, a missing or unreadable file, or invalid content.
     """
-    text_source = str(name_or_path)
-    path = Path(text_source)
-    if path.suffix == ".toml" or path.exists() or "/" in text_source:
-        if not path.is_file():
-            raise ConfigError(f"sweep spec not found: {text_source}")
-        text, source, base_dir = path.read_text(encoding="utf-8"), str(path), path.parent
-    else:
-        names = builtin_sweeps()
-        if text_source not in names:
-            raise ConfigError(
-                f"unknown sweep '{text_source}'; built-in sweeps: " + (", ".join(names) or "none")
-            )
-        res = resources.files("intuitive_control") / "sweeps" / f"{text_source}.toml"
-        text, source, base_dir = res.read_text(encoding="utf-8"), text_source, None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"sweep {source}: not valid TOML ({exc})") from None
+    data, source, base_dir = read_toml(name_or_path, "sweeps", "sweep spec")
     return parse_spec(data, source=source, base_dir=base_dir, runs=runs)
 
 
@@ -1087,31 +1046,12 @@ def write_summary_json(summary: dict, path) -> Path:
 
 # ----------------------------------------------------------------------------- figures
 def _rerun_with_log(task: RunTask):
-    """Run ``task`` in this process, keeping what the controller measured at every sample."""
-    from .experiments import build_controller, parse_scenario
-    from .simulation import simulate
+    """Run ``task`` in this process; the simulation keeps what the controller measured."""
+    from .experiments import parse_scenario, run_scenario
 
     scenario = parse_scenario(json.loads(task.scenario_json), source=task.source)
-    measure = None if scenario.measure is None else scenario.measure()
-    seen: list[np.ndarray] = []
-
-    def observed(t, x):
-        y = np.asarray(x if measure is None else measure(t, x), dtype=float)
-        seen.append(y.copy())
-        return y
-
-    controller = build_controller(scenario)
-    sim = simulate(
-        scenario.plant,
-        controller,
-        scenario.x0,
-        t_final=scenario.t_final,
-        t_max=scenario.t_max,
-        settle_time=scenario.settle_time,
-        substeps=scenario.substeps,
-        measure=observed,
-    )
-    return scenario, controller, sim, np.array(seen[: len(sim.t)])
+    result = run_scenario(scenario)
+    return scenario, result.controller, result.simulation, result.simulation.y
 
 
 def write_sweep_plots(
