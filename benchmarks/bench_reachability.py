@@ -90,14 +90,7 @@ def profile_step(n_grid: int) -> None:
     from intuitive_control import reachability as reach
 
     st = ReachSettings(grid=n_grid)
-    ex = ExactReach(
-        HARRIER_A,
-        HARRIER_B,
-        u_lo=st.u_lo,
-        u_hi=st.u_hi,
-        initial_set=st.initial_set,
-        horizon=st.horizon,
-    )
+    ex = ExactReach.from_settings(HARRIER_A, HARRIER_B, st)
     bbox = ex.bounding_box()
     grid = fit_grid(*bbox, st, speeds=axis_speeds(HARRIER_A, HARRIER_B, st.u_lo, st.u_hi, *bbox))
     box = hj.sets.Box(jnp.asarray(grid.lo, jnp.float32), jnp.asarray(grid.hi, jnp.float32))
@@ -136,15 +129,7 @@ def worker(kind: str, n_grid: int, exact_volume: float) -> dict:
     """One HJ run and the exact classification of its grid (in this process)."""
     base_mib = _peak_mib()
     st = _settings(kind, n_grid)
-    ex = ExactReach(
-        HARRIER_A,
-        HARRIER_B,
-        u_lo=st.u_lo,
-        u_hi=st.u_hi,
-        initial_set=st.initial_set,
-        horizon=st.horizon,
-        seed=st.seed,
-    )
+    ex = ExactReach.from_settings(HARRIER_A, HARRIER_B, st)
     bbox = ex.bounding_box()
     speeds = axis_speeds(HARRIER_A, HARRIER_B, st.u_lo, st.u_hi, *bbox)
     grid = fit_grid(*bbox, st, speeds=speeds)
@@ -218,15 +203,7 @@ def main(argv=None) -> int:
     base_grids = args.baseline_grids or ([15, 21] if args.quick else [21, 31, 41])
     st = ReachSettings()
     t0 = time.perf_counter()
-    ex = ExactReach(
-        HARRIER_A,
-        HARRIER_B,
-        u_lo=st.u_lo,
-        u_hi=st.u_hi,
-        initial_set=st.initial_set,
-        horizon=st.horizon,
-        seed=st.seed,
-    )
+    ex = ExactReach.from_settings(HARRIER_A, HARRIER_B, st)
     exact_volume, stderr = ex.volume(samples=2**16, replicates=4)
     t_exact = time.perf_counter() - t0
     print(

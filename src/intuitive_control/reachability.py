@@ -639,6 +639,28 @@ class ExactReach:
         Seed of the direction sets (default 0).
     """
 
+    @classmethod
+    def from_settings(cls, A, B, settings: ReachSettings) -> ExactReach:
+        """The exact reach set of ``(A, B)`` for the input box, initial set, horizon and seed
+        of ``settings``.
+
+        Parameters
+        ----------
+        A, B : array_like
+            Plant matrices.
+        settings : ReachSettings
+            Where the input box, initial set, horizon and seed come from.
+        """
+        return cls(
+            A,
+            B,
+            u_lo=settings.u_lo,
+            u_hi=settings.u_hi,
+            initial_set=settings.initial_set,
+            horizon=settings.horizon,
+            seed=settings.seed,
+        )
+
     def __init__(
         self,
         A,
@@ -1810,15 +1832,7 @@ def hj_reach_tube(
     n, m = B.shape
     initial = _check_against_plant(settings, n, m)
     if grid is None:
-        ex = ExactReach(
-            A,
-            B,
-            u_lo=settings.u_lo,
-            u_hi=settings.u_hi,
-            initial_set=initial,
-            horizon=settings.horizon,
-        )
-        bbox = ex.bounding_box()
+        bbox = ExactReach.from_settings(A, B, settings.replace(initial_set=initial)).bounding_box()
         speeds = axis_speeds(A, B, settings.u_lo, settings.u_hi, *bbox)
         grid = fit_grid(*bbox, settings, speeds=speeds)
     if grid.ndim != n:
@@ -1886,18 +1900,6 @@ def hj_reach_tube(
 # --------------------------------------------------------------------------------------------
 # Comparisons
 # --------------------------------------------------------------------------------------------
-
-
-def _exact_for(A, B, settings: ReachSettings) -> ExactReach:
-    return ExactReach(
-        A,
-        B,
-        u_lo=settings.u_lo,
-        u_hi=settings.u_hi,
-        initial_set=settings.initial_set,
-        horizon=settings.horizon,
-        seed=settings.seed,
-    )
 
 
 def compare_hj_exact(
@@ -2028,8 +2030,8 @@ def compare_models(
             return None
         return lambda stage, f: report(name, lo + (hi - lo) * f)
 
-    ex_true = _exact_for(A_true, B_true, settings)
-    ex_id = _exact_for(A_id, B_id, settings)
+    ex_true = ExactReach.from_settings(A_true, B_true, settings)
+    ex_id = ExactReach.from_settings(A_id, B_id, settings)
     (l1, h1), (l2, h2) = ex_true.bounding_box(), ex_id.bounding_box()
     blo, bhi = np.minimum(l1, l2), np.maximum(h1, h2)
     speeds = np.maximum(
