@@ -55,7 +55,7 @@ from .plants import LinearPlant, RigidBodyPlant, resolve_nonlinearity
 from .reference import ReferenceModel
 from .simulation import SimulationResult, simulate
 from .stabilize import StabilizeSettings
-from .validation import ConfigError, as_matrix, as_vector
+from .validation import ConfigError, as_matrix, as_vector, check_keys
 
 __all__ = [
     "CASES",
@@ -198,7 +198,7 @@ class PlantSpec:
 
 def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
     """``A``, ``B``, ``x0``; for case ``lipschitz`` also ``alpha`` and the nonlinearity ``f``."""
-    _check_keys(table, {"model", "A", "B", "x0", "alpha", "f"}, "plant")
+    check_keys(table, {"model", "A", "B", "x0", "alpha", "f"}, "plant")
     for key in ("A", "B", "x0"):
         if key not in table:
             raise ConfigError(f"[plant] needs '{key}'")
@@ -220,7 +220,7 @@ def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
 
 def _parse_rigid_body(table: dict, case: str) -> PlantSpec:
     """``J`` (inertia tensor) and ``x0`` (initial angular velocity)."""
-    _check_keys(table, {"model", "J", "x0"}, "plant")
+    check_keys(table, {"model", "J", "x0"}, "plant")
     for key in ("J", "x0"):
         if key not in table:
             raise ConfigError(f"[plant] needs '{key}'")
@@ -359,17 +359,6 @@ def _number(table: dict, key: str, where: str, kind=float):
     return float(value)
 
 
-def _check_keys(table, allowed, where):
-    if not isinstance(table, dict):
-        raise ConfigError(f"[{where}] must be a table")
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
-            f"{', '.join(sorted(allowed))})"
-        )
-
-
 def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
     """Build a :class:`Scenario` from parsed TOML data (see the module docstring).
 
@@ -387,7 +376,7 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
 
 
 def _parse(data: dict, source: str) -> Scenario:
-    _check_keys(data, _TOP, "top level")
+    check_keys(data, _TOP, "top level")
     for key in ("name", "case", "plant"):
         if key not in data:
             raise ConfigError(f"missing required key '{key}'")
@@ -410,7 +399,7 @@ def _parse(data: dict, source: str) -> Scenario:
 
     # rigid body defaults (seed Eq. 6.36): Am = -I, Bm = I, sgn(L*) = +1 since L* = J > 0
     ref_t = data.get("reference", {"Am": -np.eye(n), "Bm": np.eye(n)} if rigid else {})
-    _check_keys(ref_t, _TABLES["reference"], "reference")
+    check_keys(ref_t, _TABLES["reference"], "reference")
     if "Am" not in ref_t:
         raise ConfigError("[reference] needs 'Am'")
     Am = as_matrix(ref_t["Am"], "Am", (n, n))
@@ -433,7 +422,7 @@ def _parse(data: dict, source: str) -> Scenario:
         raise ConfigError("give at least one [[weights]] table with Q and R")
     weights = []
     for i, w in enumerate(weights_t, 1):
-        _check_keys(w, {"Q", "R"}, f"weights {i}")
+        check_keys(w, {"Q", "R"}, f"weights {i}")
         if "Q" not in w or "R" not in w:
             raise ConfigError(f"[[weights]] {i} needs both Q and R")
         weights.append(WeightPair(_weight(w["Q"], f"Q{i}", n), _weight(w["R"], f"R{i}", m)))
@@ -441,7 +430,7 @@ def _parse(data: dict, source: str) -> Scenario:
 
     stab_kw = {}
     st = data.get("stabilize", {})
-    _check_keys(st, _TABLES["stabilize"], "stabilize")
+    check_keys(st, _TABLES["stabilize"], "stabilize")
     if "gamma" in ref_t:
         stab_kw["gamma"] = _number(ref_t, "gamma", "reference")
     for key, attr in (
@@ -453,16 +442,16 @@ def _parse(data: dict, source: str) -> Scenario:
         if key in st:
             stab_kw[attr] = _number(st, key, "stabilize")
     opt = data.get("optimize", {})
-    _check_keys(opt, _TABLES["optimize"], "optimize")
+    check_keys(opt, _TABLES["optimize"], "optimize")
     ints = {"max_windows", "max_iterations", "hold", "min_windows"}
     opt_kw = {k: _number(opt, k, "optimize", int if k in ints else float) for k in opt}
     ex = data.get("excitation", {})
-    _check_keys(ex, _TABLES["excitation"], "excitation")
+    check_keys(ex, _TABLES["excitation"], "excitation")
     ex_kw = {
         k: _number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float) for k in ex
     }
     sim = data.get("simulation", {})
-    _check_keys(sim, _TABLES["simulation"], "simulation")
+    check_keys(sim, _TABLES["simulation"], "simulation")
     settings_kw = {}
     if "sample_rate" in sim:
         settings_kw["sample_rate"] = _number(sim, "sample_rate", "simulation")

@@ -43,7 +43,7 @@ from functools import partial
 import numpy as np
 
 from .plants import LinearPlant
-from .validation import ConfigError
+from .validation import ConfigError, check_keys
 
 __all__ = [
     "GRAVITY",
@@ -611,17 +611,6 @@ _TOP_KEYS = {"model", "pitch0_deg", "yaw0_deg", "feedforward", "constants", "ide
 _KINDS = {f.name: f.type for f in fields(RigSettings)}
 
 
-def _keys(table, allowed, where: str) -> None:
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"[{where}] must be a table")
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
-            f"{', '.join(sorted(allowed))})"
-        )
-
-
 def _value(value, kind: str, where: str):
     if kind == "bool":
         if not isinstance(value, bool):
@@ -682,7 +671,7 @@ def parse_plant(table: Mapping, case: str):
     """
     from .experiments import PlantSpec
 
-    _keys(table, _TOP_KEYS, "plant")
+    check_keys(table, _TOP_KEYS, "plant")
     if table.get("model", "helicopter") != "helicopter":
         raise ConfigError(f"parse_plant reads model = \"helicopter\", got '{table['model']}'")
     ideal = _value(table.get("ideal", False), "bool", "plant.ideal")
@@ -693,14 +682,14 @@ def parse_plant(table: Mapping, case: str):
     for sub, mapping in _SUBTABLES.items():
         if sub not in table:
             continue
-        _keys(table[sub], mapping, f"plant.{sub}")
+        check_keys(table[sub], mapping, f"plant.{sub}")
         for key, attr in mapping.items():
             if key in table[sub]:
                 changes[attr] = _value(table[sub][key], _KINDS[attr], f"plant.{sub}.{key}")
     settings = replace(base, **changes)
     constants = quanser_constants()
     if "constants" in table:
-        _keys(table["constants"], _CONSTANT_KEYS, "plant.constants")
+        check_keys(table["constants"], _CONSTANT_KEYS, "plant.constants")
         constants = replace(
             constants,
             **{

@@ -184,6 +184,7 @@ class MRAC:
         self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
         if self.settings.gamma is None:
             self.gamma = self.automatic_gamma(self._e)
+        self._rates = self.gain_rates(self._e, self._x, self._rv)
 
     def automatic_gamma(self, e: np.ndarray) -> float:
         """The adaptation gain chosen for the error ``e`` when ``settings.gamma`` is ``None``."""
@@ -217,8 +218,8 @@ class MRAC:
         self._propagate_reference(dt, self._rv)
         r = self._ref_input(t)
         e = x - self.xm
-        dK0, dL0 = self.gain_rates(self._e, self._x, self._rv)
-        dK1, dL1 = self.gain_rates(e, x, r)
+        dK0, dL0 = self._rates  # the previous sample's rates
+        dK1, dL1 = self._rates = self.gain_rates(e, x, r)
         self.K += 0.5 * dt * (dK0 + dK1)
         self.L += 0.5 * dt * (dL0 + dL1)
         ee = float(e @ e)
