@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from intuitive_control.experiments import load_scenario, run_scenario
-from intuitive_control.reports import result_to_dict
+from intuitive_control.config import load_scenario
+from intuitive_control.experiments import run_scenario
+from intuitive_control.report import result_to_dict
 
 
 def errors(rate: float, hold: int) -> tuple[float, float, float, float]:

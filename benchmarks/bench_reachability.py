@@ -36,7 +36,7 @@ import time
 import numpy as np
 
 from intuitive_control.plants import HARRIER_A, HARRIER_B
-from intuitive_control.reachability import (
+from intuitive_control.reach import (
     ExactReach,
     ReachSettings,
     axis_speeds,
@@ -87,7 +87,7 @@ def profile_step(n_grid: int) -> None:
     import jax.numpy as jnp
     from hj_reachability import time_integration
 
-    from intuitive_control import reachability as reach
+    from intuitive_control.reach import core as reach
 
     st = ReachSettings(grid=n_grid)
     ex = ExactReach.from_settings(HARRIER_A, HARRIER_B, st)

@@ -15,8 +15,9 @@ import time
 
 import numpy as np
 
-from intuitive_control.experiments import build_controller, load_scenario, run_scenario
-from intuitive_control.simulation import simulate
+from intuitive_control.config import load_scenario
+from intuitive_control.experiments import build_controller, run_scenario
+from intuitive_control.sim import simulate
 
 
 class FixedGain:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from intuitive_control.experiments import load_scenario, parse_scenario, run_scenario
-from intuitive_control.reports import result_to_dict
+from intuitive_control.config import load_scenario, parse_scenario
+from intuitive_control.experiments import run_scenario
+from intuitive_control.report import result_to_dict
 
 _CH4 = load_scenario("harrier-unknown-ab")
 #: Reference model of the seed's Harrier runs (Sec. 3.7 and Eq. 4.40), from the built-in file.

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from intuitive_control import HybridController, Stage, load_scenario, simulate
-from intuitive_control.experiments import build_controller, parse_scenario
+from intuitive_control.config import parse_scenario
+from intuitive_control.experiments import build_controller
 from intuitive_control.plants import HARRIER_A, HARRIER_B, LinearPlant
 
 from .conftest import HARRIER_AM, HARRIER_BM, run_dict, scenario_dict
@@ -126,7 +127,7 @@ def test_real_time_loop_with_jittered_sample_times():
     ctl = build_controller(sc)
     rng = np.random.default_rng(np.random.SeedSequence(11))
     x, t = sc.x0.copy(), 0.0
-    from intuitive_control.reference import zoh_discretize
+    from intuitive_control.method.reference import zoh_discretize
 
     while t < 3.0:
         u = ctl.step(t, x)

@@ -11,7 +11,10 @@ import pytest
 
 import intuitive_control
 
-MODULES = sorted(m.name for m in pkgutil.iter_modules(intuitive_control.__path__))
+MODULES = sorted(
+    m.name.removeprefix("intuitive_control.")
+    for m in pkgutil.walk_packages(intuitive_control.__path__, "intuitive_control.")
+)
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -12,33 +12,24 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are
 
-from intuitive_control import experiments
-from intuitive_control.helicopter import (
+from intuitive_control.checks import ConfigError
+from intuitive_control.config import parse_scenario
+from intuitive_control.config.helicopter import parse_plant
+from intuitive_control.experiments import build_controller, run_scenario
+from intuitive_control.plants.helicopter import (
     FeedforwardPitchRig,
     Helicopter2DOF,
     HelicopterConstants,
     RigMeasurement,
     RigSettings,
-    parse_plant,
     published_constants,
     quanser_constants,
 )
-from intuitive_control.simulation import simulate
-from intuitive_control.validation import ConfigError
-
-
-@pytest.fixture(autouse=True)
-def registered(monkeypatch):
-    """Make ``model = "helicopter"`` and ``[optimize] min_windows`` known to the parser."""
-    if "helicopter" not in experiments.PLANT_MODELS:
-        monkeypatch.setitem(experiments.PLANT_MODELS, "helicopter", parse_plant)
-    tables = getattr(experiments, "_TABLES", None)
-    if tables is not None and "min_windows" not in tables["optimize"]:
-        monkeypatch.setitem(tables, "optimize", tables["optimize"] | {"min_windows"})
+from intuitive_control.sim import simulate
 
 
 def scenario_data(name: str) -> dict:
-    res = resources.files("intuitive_control") / "scenarios" / f"{name}.toml"
+    res = resources.files("intuitive_control.config") / "scenarios" / f"{name}.toml"
     return tomllib.loads(res.read_text(encoding="utf-8"))
 
 
@@ -303,7 +294,7 @@ def test_scenario_rejects_bad_plant_with_source():
     data = scenario_data("helicopter-pitch")
     data["plant"]["rate_filter"]["damping"] = 0.0
     with pytest.raises(ConfigError, match=r"helicopter-pitch.*damping must be > 0"):
-        experiments.parse_scenario(data, source="helicopter-pitch")
+        parse_scenario(data, source="helicopter-pitch")
 
 
 # ----------------------------------------------------------------------------- scenarios
@@ -311,8 +302,8 @@ def test_builtin_scenarios_differ_only_in_the_rig_effects():
     pitch, ideal = scenario_data("helicopter-pitch"), scenario_data("helicopter-ideal")
     for key in ("reference", "weights", "stabilize", "optimize", "excitation", "simulation"):
         assert pitch[key] == ideal[key], key
-    a = experiments.parse_scenario(pitch, source="p").plant.settings
-    b = experiments.parse_scenario(ideal, source="i").plant.settings
+    a = parse_scenario(pitch, source="p").plant.settings
+    b = parse_scenario(ideal, source="i").plant.settings
     assert (a.quantization, a.rate_filter, a.voltage_limits, a.hard_stops) == (True,) * 4
     assert a.feedforward == "measured" and a.voltage_noise > 0
     assert b == RigSettings.ideal()
@@ -320,8 +311,8 @@ def test_builtin_scenarios_differ_only_in_the_rig_effects():
 
 @pytest.mark.slow
 def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4():
-    sc = experiments.parse_scenario(scenario_data("helicopter-ideal"), source="helicopter-ideal")
-    result = experiments.run_scenario(sc)
+    sc = parse_scenario(scenario_data("helicopter-ideal"), source="helicopter-ideal")
+    result = run_scenario(sc)
     ctl = result.controller
     assert ctl.stage.value == "identified"
     truth = sc.truth
@@ -340,7 +331,7 @@ def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4():
 def test_rig_scenario_measures_differently_from_the_truth():
     data = scenario_data("helicopter-pitch")
     data["t_final"] = 3.0
-    sc = experiments.parse_scenario(data, source="helicopter-pitch")
+    sc = parse_scenario(data, source="helicopter-pitch")
     measure = sc.measure()
     seen = []
 
@@ -351,7 +342,7 @@ def test_rig_scenario_measures_differently_from_the_truth():
 
     sim = simulate(
         sc.plant,
-        experiments.build_controller(sc),
+        build_controller(sc),
         sc.x0,
         t_final=3.0,
         substeps=sc.substeps,
@@ -393,7 +384,7 @@ def test_cli_run_writes_json_in_the_existing_schema(tmp_path, capsys):
 def test_scenario_copy_is_independent():
     data = scenario_data("helicopter-pitch")
     clone = copy.deepcopy(data)
-    a = experiments.parse_scenario(data, source="a")
+    a = parse_scenario(data, source="a")
     clone["plant"]["noise"]["seed"] = 3
-    b = experiments.parse_scenario(clone, source="b")
+    b = parse_scenario(clone, source="b")
     assert a.plant is not b.plant and a.plant.settings.noise_seed != b.plant.settings.noise_seed

@@ -3,7 +3,12 @@
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from intuitive_control.identify import commutation_matrix, estimate_B, identify, riccati_operator
+from intuitive_control.method.identify import (
+    commutation_matrix,
+    estimate_B,
+    identify,
+    riccati_operator,
+)
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 
 

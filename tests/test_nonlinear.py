@@ -5,15 +5,16 @@ import pytest
 
 from intuitive_control import ConfigError, ReferenceModel
 from intuitive_control.cli import main
-from intuitive_control.experiments import load_scenario, parse_scenario, run_scenario
+from intuitive_control.config import load_scenario, parse_scenario
+from intuitive_control.experiments import run_scenario
+from intuitive_control.method.reference import lipschitz_riccati
 from intuitive_control.plants import (
     RigidBodyPlant,
     check_inertia,
     random_inertia,
     resolve_nonlinearity,
 )
-from intuitive_control.reference import lipschitz_riccati
-from intuitive_control.reports import result_to_dict
+from intuitive_control.report import result_to_dict
 
 from .conftest import HARRIER_AM, to_toml
 
@@ -159,7 +160,7 @@ def test_bad_nonlinearities():
 def test_bad_lipschitz_scenarios_fail_cleanly(tmp_path, capsys, change, needle):
     d = __import__("tomllib").loads(
         (
-            __import__("importlib.resources").resources.files("intuitive_control")
+            __import__("importlib.resources").resources.files("intuitive_control.config")
             / "scenarios"
             / "harrier-lipschitz.toml"
         ).read_text()

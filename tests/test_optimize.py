@@ -4,16 +4,15 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 
-from intuitive_control.excitation import SumOfSines
-from intuitive_control.optimize import (
+from intuitive_control.method.excitation import SumOfSines
+from intuitive_control.method.optimize import off_policy_iteration, policy_evaluation
+from intuitive_control.method.reference import zoh_discretize
+from intuitive_control.method.windows import (
     WindowRecorder,
-    off_policy_iteration,
-    policy_evaluation,
     regression_condition,
     sym_from_reduced,
 )
 from intuitive_control.plants import HARRIER_A, HARRIER_B
-from intuitive_control.reference import zoh_discretize
 
 K0 = np.array([[0.0049, 2.1728, 0.3314, 3.1665], [0.2112, 0.5760, -1.9938, 1.9219]])
 Q, R = np.eye(4), np.eye(2)

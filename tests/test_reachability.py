@@ -13,9 +13,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from intuitive_control import reachability as reach
+from intuitive_control.checks import ConfigError
 from intuitive_control.plants import HARRIER_A, HARRIER_B
-from intuitive_control.reachability import (
+from intuitive_control.reach import (
     Ball,
     Box,
     ExactReach,
@@ -29,7 +29,6 @@ from intuitive_control.reachability import (
     plot_reach,
     volume_difference_percent,
 )
-from intuitive_control.validation import ConfigError
 
 UNIT_BALL_VOLUME = [1.0, 2.0, math.pi, 4 * math.pi / 3, math.pi**2 / 2]
 
@@ -82,7 +81,7 @@ def test_literal_min_postprocessor_freezes_the_initial_set(monkeypatch):
     A, B, lo, hi, c0, r, T = hand_case(2)
     st = ReachSettings(u_lo=lo, u_hi=hi, initial_set=Ball(c0, r), horizon=T, grid=61)
     grown = hj_reach_tube(A, B, settings=st).volume()
-    monkeypatch.setattr(reach, "_grow_only", lambda H: jnp.minimum(H, 0.0))
+    monkeypatch.setattr("intuitive_control.reach.core._grow_only", lambda H: jnp.minimum(H, 0.0))
     frozen = hj_reach_tube(A, B, settings=st).volume()
     assert abs(frozen / (math.pi * r * r) - 1) < 0.01
     assert grown > 2 * frozen

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from intuitive_control.experiments import builtin_names, load_scenario, run_scenario
+from intuitive_control.config import builtin_names, load_scenario
+from intuitive_control.experiments import run_scenario
 from intuitive_control.plants import HARRIER_A, HARRIER_B
-from intuitive_control.reports import result_to_dict
+from intuitive_control.report import result_to_dict
 
 from .conftest import HARRIER_AM, HARRIER_BM, scenario_dict, to_toml
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from intuitive_control import ControllerSettings, HybridController, ReferenceModel, simulate
+from intuitive_control.method.stabilize import MRAC, StabilizeSettings
 from intuitive_control.plants import HARRIER_A, HARRIER_B, LinearPlant
-from intuitive_control.stabilize import MRAC, StabilizeSettings
 
 from .conftest import HARRIER_AM, HARRIER_BM
 

@@ -12,22 +12,9 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from intuitive_control import experiments, sweep
-from intuitive_control.helicopter import parse_plant
-from intuitive_control.validation import ConfigError
-
-
-@pytest.fixture(autouse=True)
-def registered(monkeypatch):
-    """Make ``model = "helicopter"`` and ``[optimize] min_windows`` known to the parser.
-
-    Worker processes are forked after this runs, so they inherit it.
-    """
-    if "helicopter" not in experiments.PLANT_MODELS:
-        monkeypatch.setitem(experiments.PLANT_MODELS, "helicopter", parse_plant)
-    tables = getattr(experiments, "_TABLES", None)
-    if tables is not None and "min_windows" not in tables["optimize"]:
-        monkeypatch.setitem(tables, "optimize", tables["optimize"] | {"min_windows"})
+from intuitive_control import sweep
+from intuitive_control.checks import ConfigError
+from intuitive_control.cli.sweep import add_sweep_parser
 
 
 def small_spec(**changes) -> dict:
@@ -121,7 +108,7 @@ def test_missing_required_key():
 
 def test_spec_file_paths(tmp_path):
     base = tmp_path / "base.toml"
-    res = resources.files("intuitive_control") / "scenarios" / "helicopter-ideal.toml"
+    res = resources.files("intuitive_control.config") / "scenarios" / "helicopter-ideal.toml"
     base.write_text(res.read_text(encoding="utf-8"))
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(
@@ -166,17 +153,10 @@ def test_seeds_and_plan():
 @pytest.fixture(scope="module")
 def reference_run(tmp_path_factory):
     """The small sweep run once, uninterrupted, on a process pool."""
-    mp = pytest.MonkeyPatch()
-    if "helicopter" not in experiments.PLANT_MODELS:
-        mp.setitem(experiments.PLANT_MODELS, "helicopter", parse_plant)
-    tables = getattr(experiments, "_TABLES", None)
-    if tables is not None and "min_windows" not in tables["optimize"]:
-        mp.setitem(tables, "optimize", tables["optimize"] | {"min_windows"})
     spec = sweep.parse_spec(small_spec())
     out = tmp_path_factory.mktemp("reference")
     with ProcessPoolExecutor(max_workers=2) as pool:
         result = sweep.run_sweep(spec, out, executor=pool, progress=False)
-    mp.undo()
     return spec, out, result
 
 
@@ -244,7 +224,7 @@ def test_missing_dask_is_a_clear_error(monkeypatch):
 
 def test_plain_progress_line_without_tqdm(monkeypatch, capsys):
     monkeypatch.setitem(sys.modules, "tqdm", None)
-    bar = sweep._Progress(4, 1, "demo")
+    bar = sweep.core._Progress(4, 1, "demo")
     bar.update()
     bar.close()
     err = capsys.readouterr().err.splitlines()
@@ -258,7 +238,7 @@ def test_failed_runs_are_recorded_not_retried(monkeypatch, tmp_path):
     def broken(scenario):
         raise FloatingPointError("the simulation diverged at t = 1.000 s")
 
-    monkeypatch.setattr(experiments, "run_scenario", broken)
+    monkeypatch.setattr("intuitive_control.experiments.run.run_scenario", broken)
     result = sweep.run_sweep(spec, tmp_path, executor=_InProcess(), progress=False)
     assert result.records[0]["status"] == "error"
     assert "diverged" in result.records[0]["error"]
@@ -342,7 +322,7 @@ def test_figures(reference_run, tmp_path):
 def test_cli_subcommand(tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="icf")
     sub = parser.add_subparsers(dest="command", required=True)
-    sweep.add_sweep_parser(sub)
+    add_sweep_parser(sub)
     spec_path = tmp_path / "tiny.toml"
     spec_path.write_text(
         'name = "tiny"\nscenario = "helicopter-ideal"\nruns = 3\nseed = 1\n'

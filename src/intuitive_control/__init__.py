@@ -7,18 +7,19 @@ matrices (identify), and the LQR of the identified model (identified).
 
 __version__ = "0.1.0"
 
-from .controller import (  # noqa: E402
+from .checks import ConfigError  # noqa: E402
+from .config import Scenario, load_scenario  # noqa: E402
+from .experiments import build_controller, run_scenario  # noqa: E402
+from .method import (  # noqa: E402
     ControllerSettings,
     ExcitationSettings,
     HybridController,
+    ReferenceModel,
     Stage,
     WeightPair,
 )
-from .experiments import Scenario, build_controller, load_scenario, run_scenario  # noqa: E402
 from .plants import LinearPlant, harrier  # noqa: E402
-from .reference import ReferenceModel  # noqa: E402
-from .simulation import simulate  # noqa: E402
-from .validation import ConfigError  # noqa: E402
+from .sim import simulate  # noqa: E402
 
 __all__ = [
     "__version__",

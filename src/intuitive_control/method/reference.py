@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 
-from .validation import ConfigError, as_matrix, check_hurwitz, check_positive_definite
+from ..checks import ConfigError, as_matrix, check_hurwitz, check_positive_definite
 
 __all__ = ["ReferenceModel", "zoh_discretize", "lipschitz_riccati"]
 

@@ -7,8 +7,6 @@ silently wrong answer deep inside a simulation.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 
 __all__ = [
@@ -16,7 +14,6 @@ __all__ = [
     "as_matrix",
     "as_vector",
     "check_hurwitz",
-    "check_keys",
     "check_positive_definite",
     "check_positive_semidefinite",
     "check_stabilizable",
@@ -198,25 +195,3 @@ def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> No
                 f"the pair {name} is not stabilizable: the mode at {lam:.4g} cannot be "
                 "moved by any input"
             )
-
-
-def check_keys(table, allowed, where: str) -> None:
-    """Raise unless ``table`` is a mapping whose keys all lie in ``allowed``.
-
-    Parameters
-    ----------
-    table : object
-        A parsed TOML table.
-    allowed : collection of str
-        Keys the table may have.
-    where : str
-        Name of the table in messages, shown as ``[where]``.
-    """
-    if not isinstance(table, Mapping):
-        raise ConfigError(f"[{where}] must be a table")
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
-            f"{', '.join(sorted(allowed))})"
-        )

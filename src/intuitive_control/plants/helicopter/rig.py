@@ -36,14 +36,12 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
-from functools import partial
+from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .plants import LinearPlant
-from .validation import ConfigError, check_keys
+from ...checks import ConfigError
+from ..linear import LinearPlant
 
 __all__ = [
     "GRAVITY",
@@ -54,7 +52,6 @@ __all__ = [
     "Helicopter2DOF",
     "FeedforwardPitchRig",
     "RigMeasurement",
-    "parse_plant",
 ]
 
 #: Gravitational acceleration used by Quanser's model files (m/s^2).
@@ -577,139 +574,3 @@ class RigMeasurement:
             self.log["psi_dot"].append(psd_m)
             self.log["offset"].append(offset)
         return y
-
-
-# ---------------------------------------------------------------------------- [plant] table
-
-_CONSTANT_KEYS = tuple(f.name for f in fields(HelicopterConstants))
-_SUBTABLES = {
-    "encoder": {
-        "enabled": "quantization",
-        "counts_pitch": "counts_pitch",
-        "counts_yaw": "counts_yaw",
-    },
-    "rate_filter": {
-        "enabled": "rate_filter",
-        "frequency_hz": "filter_frequency",
-        "damping": "filter_damping",
-        "angle": "angle_source",
-    },
-    "voltage_limits": {
-        "enabled": "voltage_limits",
-        "pitch": "max_voltage_pitch",
-        "yaw": "max_voltage_yaw",
-    },
-    "hard_stops": {
-        "enabled": "hard_stops",
-        "pitch_deg": "pitch_limit_deg",
-        "frequency_hz": "stop_frequency",
-        "damping": "stop_damping",
-    },
-    "noise": {"voltage_std": "voltage_noise", "seed": "noise_seed"},
-}
-_TOP_KEYS = {"model", "pitch0_deg", "yaw0_deg", "feedforward", "constants", "ideal", *_SUBTABLES}
-_KINDS = {f.name: f.type for f in fields(RigSettings)}
-
-
-def _value(value, kind: str, where: str):
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false")
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string")
-        return value
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where} must be a number")
-    if not math.isfinite(value):
-        raise ConfigError(f"{where} must be finite")
-    if kind == "int":
-        if float(value) != int(value):
-            raise ConfigError(f"{where} must be a whole number")
-        return int(value)
-    return float(value)
-
-
-def parse_plant(table: Mapping, case: str):
-    """Parse a ``[plant]`` table with ``model = "helicopter"`` into a ``PlantSpec``.
-
-    Keys (all optional besides ``model``)::
-
-        model = "helicopter"
-        ideal = false              # true: start from RigSettings.ideal() (every effect off)
-        pitch0_deg = -40.0         # initial pitch (the rig rests on its lower stop)
-        yaw0_deg = 0.0
-        feedforward = "measured"   # or "true"
-        [plant.encoder]         enabled, counts_pitch, counts_yaw
-        [plant.rate_filter]     enabled, frequency_hz, damping, angle ("encoder" | "filter")
-        [plant.voltage_limits]  enabled, pitch, yaw
-        [plant.hard_stops]      enabled, pitch_deg, frequency_hz, damping
-        [plant.noise]           voltage_std, seed
-        [plant.constants]       m, l_cm, J_eq_p, J_eq_y, B_p, B_y, K_pp, K_py, K_yp, K_yy, g
-
-    Unspecified values are those of :class:`RigSettings` (the rig as the seed describes it)
-    and :func:`quanser_constants`. The controller works on ``[theta, theta_dot]`` with input
-    ``v1``; the truth is the pitch model of Eq. 8.4.
-
-    Parameters
-    ----------
-    table : mapping
-        The ``[plant]`` table.
-    case : str
-        The scenario's case (``"unknown-ab"`` or ``"known-b"``; both work on the same model).
-
-    Returns
-    -------
-    PlantSpec
-        The rig, the pitch model of Eq. 8.4, the initial state and the measurement factory.
-
-    Raises
-    ------
-    ConfigError
-        For unknown keys, values of the wrong type or out of range.
-    """
-    from .experiments import PlantSpec
-
-    check_keys(table, _TOP_KEYS, "plant")
-    if table.get("model", "helicopter") != "helicopter":
-        raise ConfigError(f"parse_plant reads model = \"helicopter\", got '{table['model']}'")
-    ideal = _value(table.get("ideal", False), "bool", "plant.ideal")
-    base = RigSettings.ideal() if ideal else RigSettings()
-    changes = {}
-    if "feedforward" in table:
-        changes["feedforward"] = _value(table["feedforward"], "str", "plant.feedforward")
-    for sub, mapping in _SUBTABLES.items():
-        if sub not in table:
-            continue
-        check_keys(table[sub], mapping, f"plant.{sub}")
-        for key, attr in mapping.items():
-            if key in table[sub]:
-                changes[attr] = _value(table[sub][key], _KINDS[attr], f"plant.{sub}.{key}")
-    settings = replace(base, **changes)
-    constants = quanser_constants()
-    if "constants" in table:
-        check_keys(table["constants"], _CONSTANT_KEYS, "plant.constants")
-        constants = replace(
-            constants,
-            **{
-                k: _value(v, "float", f"plant.constants.{k}") for k, v in table["constants"].items()
-            },
-        )
-    angles = {}
-    for key in ("pitch0_deg", "yaw0_deg"):
-        angles[key] = _value(
-            table.get(key, -40.0 if key == "pitch0_deg" else 0.0), "float", f"plant.{key}"
-        )
-    if settings.hard_stops and abs(angles["pitch0_deg"]) > settings.pitch_limit_deg:
-        raise ConfigError(
-            f"plant.pitch0_deg = {angles['pitch0_deg']:g} lies beyond the hard "
-            f"stops at +-{settings.pitch_limit_deg:g} deg"
-        )
-    if not abs(angles["pitch0_deg"]) < 90:
-        raise ConfigError("plant.pitch0_deg must lie in (-90, 90) degrees")
-    plant = FeedforwardPitchRig(constants, settings)
-    x0 = np.array([math.radians(angles["pitch0_deg"]), math.radians(angles["yaw0_deg"]), 0, 0])
-    return PlantSpec(
-        plant=plant, truth=constants.pitch_model(), x0=x0, measure=partial(RigMeasurement, plant)
-    )

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .reference import zoh_discretize
-from .validation import ConfigError, as_vector
+from ..checks import ConfigError, as_vector
+from ..method.reference import zoh_discretize
 
 __all__ = ["SimulationResult", "simulate"]
 

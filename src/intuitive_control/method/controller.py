@@ -20,38 +20,21 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
 
+from ..checks import ConfigError, as_matrix
+from .design import extra_weights, identified_lqr, is_positive_definite
 from .excitation import SumOfSines
 from .identify import Identification, identify
-from .optimize import (
-    IterationResult,
-    OptimizeSettings,
-    WindowRecorder,
-    off_policy_iteration,
-    policy_evaluation,
-)
+from .optimize import IterationResult, off_policy_iteration, policy_evaluation
 from .reference import ReferenceModel
-from .stabilize import MRAC, StabilizeSettings
-from .validation import (
-    ConfigError,
-    as_matrix,
-    check_positive_definite,
-    check_positive_semidefinite,
-)
+from .settings import ControllerSettings, WeightPair
+from .stabilize import MRAC
+from .windows import WindowRecorder
 
-__all__ = [
-    "Stage",
-    "StageEvent",
-    "WeightPair",
-    "ExcitationSettings",
-    "ControllerSettings",
-    "PhaseRecord",
-    "HybridController",
-]
+__all__ = ["Stage", "StageEvent", "PhaseRecord", "HybridController"]
 
 
 class Stage(enum.StrEnum):
@@ -83,85 +66,6 @@ class StageEvent:
     stage: Stage
     phase: int | None
     reason: str
-
-
-@dataclass(frozen=True)
-class WeightPair:
-    """LQR weights of one optimize phase.
-
-    Parameters
-    ----------
-    Q : array_like, shape (n, n)
-        State weight, symmetric positive semidefinite.
-    R : array_like, shape (m, m)
-        Input weight, symmetric positive definite.
-    """
-
-    Q: np.ndarray
-    R: np.ndarray
-
-    def __post_init__(self):
-        Q = check_positive_semidefinite(as_matrix(self.Q, "Q"), "Q")
-        R = check_positive_definite(as_matrix(self.R, "R"), "R")
-        object.__setattr__(self, "Q", Q)
-        object.__setattr__(self, "R", R)
-
-
-@dataclass(frozen=True)
-class ExcitationSettings:
-    """Exploration signal of the optimize stage (see :class:`SumOfSines`).
-
-    Parameters
-    ----------
-    amplitude : float
-        Amplitude of each sine (seed: 0.1).
-    n_sines : int
-        Sines per input channel (seed: 200).
-    max_frequency : float
-        Frequencies are drawn in ``[-max_frequency, max_frequency]`` hertz (seed: 25).
-    seed : int
-        Seed of the ``numpy.random.SeedSequence`` that draws the frequencies.
-    """
-
-    amplitude: float = 0.1
-    n_sines: int = 200
-    max_frequency: float = 25.0
-    seed: int = 0
-
-
-@dataclass(frozen=True)
-class ControllerSettings:
-    """Everything that tunes the hybrid controller.
-
-    Parameters
-    ----------
-    sample_rate : float
-        Samples per second at which :meth:`HybridController.step` is called (for the
-        simulation; the controller itself uses the times it is given).
-    stabilize : StabilizeSettings
-        MRAC gains and exit test.
-    optimize : OptimizeSettings
-        Data collection and iteration.
-    excitation : ExcitationSettings
-        Exploration signal.
-    max_extra_phases : int
-        Weight pairs the controller may add itself when identification lacks rank.
-    max_restarts : int
-        Returns to stabilization allowed before the controller gives up (FAILED).
-    """
-
-    sample_rate: float = 1000.0
-    stabilize: StabilizeSettings = field(default_factory=StabilizeSettings)
-    optimize: OptimizeSettings = field(default_factory=OptimizeSettings)
-    excitation: ExcitationSettings = field(default_factory=ExcitationSettings)
-    max_extra_phases: int = 2
-    max_restarts: int = 3
-
-    def __post_init__(self):
-        if not self.sample_rate > 0:
-            raise ConfigError("sample_rate must be > 0")
-        if self.max_extra_phases < 0 or self.max_restarts < 0:
-            raise ConfigError("max_extra_phases and max_restarts must be >= 0")
 
 
 @dataclass
@@ -470,7 +374,7 @@ class HybridController:
             P0, _, se = policy_evaluation(
                 data, w.Q, w.R, self._K_apply, self.known_B, shift=self.alpha
             )
-        if not _is_positive_definite(P0):
+        if not is_positive_definite(P0):
             what = "the starting gain" if not self._P_hist else "an iterated gain"
             return self._restabilize(
                 t,
@@ -479,7 +383,7 @@ class HybridController:
                 "is not positive definite (the gain does not stabilize)",
             )
         if self.known_B is None:
-            if not _is_positive_definite(res.P):
+            if not is_positive_definite(res.P):
                 # noisy data can lead the iteration to a non-stabilizing Riccati solution
                 return self._restabilize(
                     t,
@@ -548,7 +452,7 @@ class HybridController:
         if not ident.complete:
             extra = sum(p.added for p in self.phases)
             if extra < self.settings.max_extra_phases:
-                self.weights.append(_extra_weights(self.weights[0], extra))
+                self.weights.append(extra_weights(self.weights[0], extra))
                 self._begin_phase(
                     t,
                     x,
@@ -569,9 +473,7 @@ class HybridController:
         try:
             if not ident.complete:
                 raise ValueError("rank deficient")
-            A_design = ident.A + self.alpha * np.eye(self.n)
-            P = solve_continuous_are(A_design, ident.B, w0.Q, w0.R)
-            self.K_identified = np.linalg.solve(w0.R, ident.B.T @ P)
+            self.K_identified = identified_lqr(ident.A, ident.B, w0, self.alpha)
             reason += "; LQR of the identified model for the first weights"
             if self.alpha:
                 reason += f" (worst case A + {self.alpha:g} I)"
@@ -580,16 +482,3 @@ class HybridController:
             reason += f"; the identified model gives no LQR ({exc}), keeping the learned gain"
         self._log(t, Stage.IDENTIFIED, None, reason)
         return -self.K_identified @ x
-
-
-def _is_positive_definite(P: np.ndarray) -> bool:
-    S = 0.5 * (P + P.T)
-    lam = np.linalg.eigvalsh(S)
-    return bool(np.all(np.isfinite(lam)) and lam.min() > 0)
-
-
-def _extra_weights(base: WeightPair, k: int) -> WeightPair:
-    """A weight pair not proportional to ``base``: ``Q`` reshaped by a diagonal congruence."""
-    n = base.Q.shape[0]
-    d = np.sqrt(np.geomspace(0.25, 4.0, n)[:: 1 if k % 2 == 0 else -1]) * (2.0 + k)
-    return WeightPair(d[:, None] * base.Q * d[None, :], base.R)

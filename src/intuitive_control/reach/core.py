@@ -41,7 +41,7 @@ from scipy.linalg import expm
 from scipy.spatial import cKDTree
 from scipy.special import ndtri
 
-from .validation import ConfigError
+from ..checks import ConfigError
 
 __all__ = [
     "ACCURACIES",

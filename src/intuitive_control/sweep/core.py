@@ -34,7 +34,6 @@ and the runs it had finished keep their numbers. Runs execute in parallel throug
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import copy
 import hashlib
@@ -51,8 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .experiments import builtin_toml, read_toml
-from .validation import ConfigError
+from ..checks import ConfigError
+from ..config.files import builtin_toml, read_toml
 
 __all__ = [
     "SweepSetting",
@@ -72,7 +71,7 @@ __all__ = [
     "summary_markdown",
     "write_summary_json",
     "write_sweep_plots",
-    "add_sweep_parser",
+    "RESULTS_FILE",
 ]
 
 RESULTS_FILE = "results.jsonl"
@@ -327,7 +326,7 @@ def _parse_spec(data, source, base_dir, runs) -> SweepSpec:
 
 def _check_settings(spec: SweepSpec) -> None:
     """Parse the scenario of run 0 of every setting (bad keys or values fail here, not later)."""
-    from .experiments import parse_scenario
+    from ..config.scenario import parse_scenario
 
     for index, setting in enumerate(spec.settings):
         data = _scenario_data(spec, index, 0)
@@ -513,8 +512,9 @@ def run_task(payload: Mapping) -> dict:
         ``status`` (``"ok"`` or ``"error"``), ``error``, ``result`` (the ``icf run --json``
         record) and ``wall_seconds``.
     """
-    from .experiments import parse_scenario, run_scenario
-    from .reports import result_to_dict
+    from ..config.scenario import parse_scenario
+    from ..experiments.run import run_scenario
+    from ..report.results import result_to_dict
 
     record = {
         k: payload[k] for k in ("run_id", "setting_index", "label", "N", "Ts", "repeat", "seeds")
@@ -845,7 +845,7 @@ def _stats(arrays: list) -> tuple[list | None, list | None]:
 def _truth(spec: SweepSpec) -> dict:
     from scipy.linalg import solve_continuous_are
 
-    from .experiments import parse_scenario
+    from ..config.scenario import parse_scenario
 
     scenario = parse_scenario(_scenario_data(spec, 0, 0), source=spec.base_source)
     A, B = scenario.truth.A, scenario.truth.B
@@ -940,7 +940,7 @@ def summarize(spec: SweepSpec, records: Iterable[dict]) -> dict:
             max(0, sum(s["stage"] == "stabilize" for s in r["result"]["stages"]) - 1) for r in ok
         )
         settings.append(entry)
-    from .reports import plain
+    from ..report.results import plain
 
     return plain(
         {
@@ -1047,7 +1047,8 @@ def write_summary_json(summary: dict, path) -> Path:
 # ----------------------------------------------------------------------------- figures
 def _rerun_with_log(task: RunTask):
     """Run ``task`` in this process; the simulation keeps what the controller measured."""
-    from .experiments import parse_scenario, run_scenario
+    from ..config.scenario import parse_scenario
+    from ..experiments.run import run_scenario
 
     scenario = parse_scenario(json.loads(task.scenario_json), source=task.source)
     result = run_scenario(scenario)
@@ -1185,100 +1186,3 @@ def write_sweep_plots(
     plt.close(fig)
     written.append(path)
     return written
-
-
-# ----------------------------------------------------------------------------- CLI
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _cmd_sweep(args) -> int:
-    spec = load_spec(args.spec, runs=args.runs)
-    out = Path(args.out) if args.out else Path("out") / f"sweep-{spec.name}"
-
-    def interrupted(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupted)  # `kill PID` stops as Ctrl-C does
-    try:
-        with make_executor(workers=args.workers, scheduler=args.scheduler) as executor:
-            result = run_sweep(spec, out, executor=executor, progress=not args.quiet)
-    except KeyboardInterrupt:
-        done = len(read_records(out))
-        print(
-            f"icf: interrupted; {done} runs are in {out / RESULTS_FILE}, run the same "
-            "command again to finish the others",
-            file=sys.stderr,
-        )
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    summary = summarize(spec, result.records)
-    print(summary_markdown(summary))
-    print(
-        f"{len(result.records)} of {spec.runs * len(spec.settings)} runs in "
-        f"{out / RESULTS_FILE} ({result.ran} run now, {result.skipped} already there) in "
-        f"{result.wall_seconds:.1f} s"
-    )
-    if args.json:
-        print(f"wrote {write_summary_json(summary, args.json)}")
-    if args.plot:
-        for path in write_sweep_plots(spec, summary, result.records, args.plot):
-            print(f"wrote {path}")
-    if result.lost:
-        print(
-            f"icf: {result.lost} runs were lost to crashed workers; run again to finish them",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
-
-
-def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``icf sweep SPEC`` on the ``subparsers`` of the ``icf`` parser.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        What ``ArgumentParser.add_subparsers()`` returned.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The ``sweep`` subparser (its ``func`` default runs the sweep).
-    """
-    p = subparsers.add_parser(
-        "sweep",
-        help="run a Monte Carlo sweep (built-in spec name or TOML file)",
-        description="Run a grid of settings times repeated seeded runs of a scenario in "
-        "parallel; results stream to DIR/results.jsonl and a rerun resumes.",
-    )
-    p.add_argument("spec", help="built-in sweep name (e.g. helicopter-sampling) or a .toml path")
-    p.add_argument(
-        "--runs", type=_positive_int, metavar="R", help="repeats per setting (overrides the spec)"
-    )
-    p.add_argument("--json", metavar="PATH", help="write the summary table as JSON")
-    p.add_argument(
-        "--out", metavar="DIR", help="output directory of the run records (default out/sweep-NAME)"
-    )
-    p.add_argument(
-        "--workers",
-        type=_positive_int,
-        metavar="W",
-        help="local worker processes (default: all cores)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on the Dask cluster of this scheduler (needs dask.distributed)",
-    )
-    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    p.set_defaults(func=_cmd_sweep)
-    return p

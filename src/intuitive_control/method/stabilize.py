@@ -51,8 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
-from .validation import ConfigError
 
 __all__ = ["StabilizeSettings", "MRAC"]
 

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .validation import ConfigError
+from ..checks import ConfigError
 
 __all__ = ["SumOfSines"]
 

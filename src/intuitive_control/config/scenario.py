@@ -33,44 +33,26 @@ same schema (documented in ``docs/scenarios.md``)::
 
 from __future__ import annotations
 
-import importlib
-import os
-import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 
-from .controller import (
+from ..checks import ConfigError, as_matrix, as_vector
+from ..method.reference import ReferenceModel
+from ..method.settings import (
     ControllerSettings,
     ExcitationSettings,
-    HybridController,
+    OptimizeSettings,
+    StabilizeSettings,
     WeightPair,
 )
-from .optimize import OptimizeSettings
-from .plants import LinearPlant, RigidBodyPlant, resolve_nonlinearity
-from .reference import ReferenceModel
-from .simulation import SimulationResult, simulate
-from .stabilize import StabilizeSettings
-from .validation import ConfigError, as_matrix, as_vector, check_keys
+from ..plants.linear import LinearPlant
+from .fields import check_keys, number
+from .files import read_toml
+from .plants import plant_parser
 
-__all__ = [
-    "CASES",
-    "PLANT_MODELS",
-    "PlantSpec",
-    "Scenario",
-    "builtin_names",
-    "builtin_toml",
-    "read_toml",
-    "load_scenario",
-    "parse_scenario",
-    "build_controller",
-    "RunResult",
-    "run_scenario",
-]
+__all__ = ["CASES", "Scenario", "load_scenario", "parse_scenario"]
 
 #: What the controller is told: ``known-b`` (B), ``unknown-ab`` (nothing), ``lipschitz``
 #: (the Lipschitz constant alpha of the plant's perturbation), ``rigid-body`` (A = 0).
@@ -170,153 +152,6 @@ class Scenario:
         return replace(self, **changes)
 
 
-@dataclass(frozen=True)
-class PlantSpec:
-    """What a ``[plant]`` table describes: the simulated plant and its linear truth.
-
-    Attributes
-    ----------
-    plant : object
-        The simulated plant.
-    truth : LinearPlant
-        Linear model the learned quantities are compared against; its shape is what the
-        controller works with.
-    x0 : ndarray
-        Initial state of the simulated plant.
-    measure : callable or None
-        Factory of a fresh measurement function ``measure(t, x) -> y`` per run.
-    alpha : float
-        Lipschitz constant of the plant's perturbation, told to the controller (``lipschitz``).
-    """
-
-    plant: object
-    truth: LinearPlant
-    x0: np.ndarray
-    measure: Callable | None = None
-    alpha: float = 0.0
-
-
-def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
-    """``A``, ``B``, ``x0``; for case ``lipschitz`` also ``alpha`` and the nonlinearity ``f``."""
-    check_keys(table, {"model", "A", "B", "x0", "alpha", "f"}, "plant")
-    for key in ("A", "B", "x0"):
-        if key not in table:
-            raise ConfigError(f"[plant] needs '{key}'")
-    truth = LinearPlant(table["A"], table["B"])
-    x0 = as_vector(table["x0"], "x0", truth.n_states)
-    if case != "lipschitz":
-        if "alpha" in table or "f" in table:
-            raise ConfigError("[plant] alpha and f belong to case 'lipschitz'")
-        return PlantSpec(truth, truth, x0)
-    for key in ("alpha", "f"):
-        if key not in table:
-            raise ConfigError(f"case 'lipschitz' needs [plant] '{key}'")
-    alpha = _number(table, "alpha", "plant")
-    if not alpha > 0:
-        raise ConfigError("alpha (the Lipschitz constant) must be > 0")
-    f = resolve_nonlinearity(table["f"], alpha, truth.n_states)
-    return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0, alpha=alpha)
-
-
-def _parse_rigid_body(table: dict, case: str) -> PlantSpec:
-    """``J`` (inertia tensor) and ``x0`` (initial angular velocity)."""
-    check_keys(table, {"model", "J", "x0"}, "plant")
-    for key in ("J", "x0"):
-        if key not in table:
-            raise ConfigError(f"[plant] needs '{key}'")
-    plant = RigidBodyPlant(table["J"])
-    return PlantSpec(plant, plant.linear_part, as_vector(table["x0"], "x0", 3))
-
-
-#: Parsers of ``[plant]`` tables by ``model`` name: a function ``(table, case) -> PlantSpec``,
-#: or ``"module:function"`` imported on first use.
-PLANT_MODELS: dict[str, Callable | str] = {
-    "linear": _parse_linear_plant,
-    "rigid-body": _parse_rigid_body,
-    "helicopter": "intuitive_control.helicopter:parse_plant",
-}
-
-
-def _plant_parser(model: str) -> Callable:
-    entry = PLANT_MODELS.get(model)
-    if entry is None:
-        raise ConfigError(
-            f"unknown plant model '{model}' (known: {', '.join(sorted(PLANT_MODELS))})"
-        )
-    if isinstance(entry, str):
-        module, func = entry.split(":")
-        entry = getattr(importlib.import_module(module), func)
-    return entry
-
-
-def builtin_toml(folder: str) -> list[str]:
-    """Names of the TOML files shipped in the package folder ``folder`` (without ``.toml``).
-
-    Parameters
-    ----------
-    folder : str
-        ``"scenarios"`` or ``"sweeps"``.
-    """
-    root = resources.files("intuitive_control") / folder
-    if not root.is_dir():
-        return []
-    return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".toml"))
-
-
-def builtin_names() -> list[str]:
-    """Names of the scenarios shipped with the package."""
-    return builtin_toml("scenarios")
-
-
-def read_toml(
-    name_or_path: str, folder: str, kind: str, *, base_dir: Path | None = None
-) -> tuple[dict, str, Path | None]:
-    """Parse a built-in TOML file of ``folder`` by name, or a TOML file by path.
-
-    Parameters
-    ----------
-    name_or_path : str
-        A built-in name, or a path (anything ending in ``.toml``, containing a path separator,
-        or naming an existing file).
-    folder : str
-        Package folder of the built-ins (``"scenarios"``, ``"sweeps"``).
-    kind : str
-        What the file is, for error messages (``"scenario"``, ``"sweep spec"``).
-    base_dir : Path, optional
-        Folder that relative paths are taken from.
-
-    Returns
-    -------
-    tuple
-        ``(data, source, folder_of_the_file)``; the folder is ``None`` for a built-in.
-
-    Raises
-    ------
-    ConfigError
-        For an unknown name, a missing file, or text that is not TOML.
-    """
-    text_source = str(name_or_path)
-    path = Path(text_source)
-    if path.suffix == ".toml" or "/" in text_source or os.sep in text_source or path.exists():
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        if not path.is_file():
-            raise ConfigError(f"{kind} file not found: {path}")
-        text, source, parent = path.read_text(encoding="utf-8"), str(path), path.parent
-    else:
-        names = builtin_toml(folder)
-        if text_source not in names:
-            raise ConfigError(
-                f"unknown {kind} '{text_source}'; built-in: " + (", ".join(names) or "none")
-            )
-        res = resources.files("intuitive_control") / folder / f"{text_source}.toml"
-        text, source, parent = res.read_text(encoding="utf-8"), text_source, None
-    try:
-        return tomllib.loads(text), source, parent
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-
-
 def load_scenario(name_or_path: str) -> Scenario:
     """Load a built-in scenario by name, or a TOML file by path.
 
@@ -346,17 +181,6 @@ def _weight(value, name: str, size: int) -> np.ndarray:
             raise ConfigError(f"{name} as a diagonal needs {size} entries, got {arr.size}")
         return np.diag(arr)
     return as_matrix(arr, name, (size, size))
-
-
-def _number(table: dict, key: str, where: str, kind=float):
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where}.{key} must be a number")
-    if kind is int:
-        if float(value) != int(value):
-            raise ConfigError(f"{where}.{key} must be a whole number")
-        return int(value)
-    return float(value)
 
 
 def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
@@ -393,7 +217,7 @@ def _parse(data: dict, source: str) -> Scenario:
     model = str(plant_t.get("model", "rigid-body" if rigid else "linear"))
     if rigid and model != "rigid-body":
         raise ConfigError("case 'rigid-body' needs the rigid-body plant model (J, x0)")
-    spec = _plant_parser(model)(plant_t, case)
+    spec = plant_parser(model)(plant_t, case)
     truth = spec.truth
     n, m = truth.n_states, truth.n_inputs
 
@@ -432,7 +256,7 @@ def _parse(data: dict, source: str) -> Scenario:
     st = data.get("stabilize", {})
     check_keys(st, _TABLES["stabilize"], "stabilize")
     if "gamma" in ref_t:
-        stab_kw["gamma"] = _number(ref_t, "gamma", "reference")
+        stab_kw["gamma"] = number(ref_t, "gamma", "reference")
     for key, attr in (
         ("sigma", "sigma"),
         ("T", "check_interval"),
@@ -440,21 +264,19 @@ def _parse(data: dict, source: str) -> Scenario:
         ("max_time", "max_time"),
     ):
         if key in st:
-            stab_kw[attr] = _number(st, key, "stabilize")
+            stab_kw[attr] = number(st, key, "stabilize")
     opt = data.get("optimize", {})
     check_keys(opt, _TABLES["optimize"], "optimize")
     ints = {"max_windows", "max_iterations", "hold", "min_windows"}
-    opt_kw = {k: _number(opt, k, "optimize", int if k in ints else float) for k in opt}
+    opt_kw = {k: number(opt, k, "optimize", int if k in ints else float) for k in opt}
     ex = data.get("excitation", {})
     check_keys(ex, _TABLES["excitation"], "excitation")
-    ex_kw = {
-        k: _number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float) for k in ex
-    }
+    ex_kw = {k: number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float) for k in ex}
     sim = data.get("simulation", {})
     check_keys(sim, _TABLES["simulation"], "simulation")
     settings_kw = {}
     if "sample_rate" in sim:
-        settings_kw["sample_rate"] = _number(sim, "sample_rate", "simulation")
+        settings_kw["sample_rate"] = number(sim, "sample_rate", "simulation")
     settings = ControllerSettings(
         stabilize=StabilizeSettings(**stab_kw),
         optimize=OptimizeSettings(**opt_kw),
@@ -463,17 +285,17 @@ def _parse(data: dict, source: str) -> Scenario:
     )
     t_final = None
     if "t_final" in data:
-        t_final = _number(data, "t_final", "top level")
+        t_final = number(data, "t_final", "top level")
         if not t_final > 0:
             raise ConfigError("t_final must be > 0")
     extra = {}
     for key in ("t_max", "settle_time"):
         if key in sim:
-            extra[key] = _number(sim, key, "simulation")
+            extra[key] = number(sim, key, "simulation")
             if not extra[key] > 0:
                 raise ConfigError(f"simulation.{key} must be > 0")
     if "substeps" in sim:
-        extra["substeps"] = _number(sim, "substeps", "simulation", int)
+        extra["substeps"] = number(sim, "substeps", "simulation", int)
         if extra["substeps"] < 1:
             raise ConfigError("simulation.substeps must be >= 1")
     return Scenario(
@@ -513,73 +335,3 @@ def _gyroscopic_bias_warning(i: int, w: WeightPair) -> str:
         "multiple of J and the gyroscopic term biases J_hat (choose Q = c^2 R^-1, e.g. Q = 10 I, "
         "R = I)"
     )
-
-
-def build_controller(scenario: Scenario) -> HybridController:
-    """The controller of a scenario, given only what its case allows it to know.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario whose controller to build.
-
-    Notes
-    -----
-    ``known-b`` passes ``B``; ``unknown-ab`` and ``lipschitz`` pass neither ``A`` nor ``B``
-    (``lipschitz`` has ``alpha`` in its reference model); ``rigid-body`` passes ``A = 0``.
-    """
-    known_B = scenario.truth.B if scenario.case == "known-b" else None
-    known_A = np.zeros((3, 3)) if scenario.case == "rigid-body" else None
-    return HybridController(
-        reference=scenario.reference,
-        weights=scenario.weights,
-        settings=scenario.settings,
-        B=known_B,
-        sign_L=scenario.sign_L,
-        known_A=known_A,
-    )
-
-
-@dataclass
-class RunResult:
-    """A finished scenario run.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        What was run.
-    controller : HybridController
-        The controller after the run (stage log, phases, identification).
-    simulation : SimulationResult
-        The sampled time series.
-    wall_seconds : float
-        Wall-clock time of the simulation.
-    """
-
-    scenario: Scenario
-    controller: HybridController
-    simulation: SimulationResult
-    wall_seconds: float
-
-
-def run_scenario(scenario: Scenario) -> RunResult:
-    """Simulate a scenario's plant under its controller.
-
-    Parameters
-    ----------
-    scenario : Scenario
-        The scenario to simulate.
-    """
-    controller = build_controller(scenario)
-    start = time.perf_counter()
-    sim = simulate(
-        scenario.plant,
-        controller,
-        scenario.x0,
-        t_final=scenario.t_final,
-        t_max=scenario.t_max,
-        settle_time=scenario.settle_time,
-        substeps=scenario.substeps,
-        measure=None if scenario.measure is None else scenario.measure(),
-    )
-    return RunResult(scenario, controller, sim, time.perf_counter() - start)

@@ -1,0 +1,94 @@
+"""Command-line interface ``icf``.
+
+``icf run SCENARIO`` runs a built-in scenario (by name) or a TOML file and prints a summary;
+``icf list`` names the built-in scenarios; ``icf reach`` computes reach tubes of the identified
+and the true model; ``icf sweep`` runs repeated seeded experiments. Bad input ends with a
+one-line error and exit status 2; a run whose controller fails ends with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .. import __version__
+from ..checks import ConfigError
+from .reach import cmd_reach
+from .run import cmd_list, cmd_run
+from .sweep import add_sweep_parser
+
+__all__ = ["main"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``icf``."""
+    parser = argparse.ArgumentParser(
+        prog="icf",
+        description="Stabilize, optimize and identify unknown plants (intuitive control).",
+    )
+    parser.add_argument("--version", action="version", version=f"icf {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="run a scenario (built-in name or TOML file)")
+    p.add_argument("scenario", help="built-in scenario name (see 'icf list') or a .toml path")
+    p.add_argument("--json", metavar="PATH", help="write the result as JSON")
+    p.add_argument("--series", metavar="PATH", help="write the time series as .npz")
+    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    p.add_argument("--t-final", type=float, help="simulate exactly this many seconds")
+    p.add_argument("--sample-rate", type=float, help="controller sample rate in Hz")
+    p.add_argument("-q", "--quiet", action="store_true", help="do not print the summary")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("list", help="list the built-in scenarios")
+    p.set_defaults(func=cmd_list)
+
+    p = sub.add_parser(
+        "reach",
+        help="reach tubes of the identified and the true model (Hamilton-Jacobi and exact)",
+    )
+    p.add_argument(
+        "source", help="a scenario (name or .toml, run first) or an 'icf run --json' file"
+    )
+    p.add_argument("--horizon", type=float, help="seconds (default 0.3)")
+    p.add_argument("--grid", type=int, help="grid budget: about GRID**n points (default 25)")
+    p.add_argument("--u-lo", type=float, nargs="+", help="lower input bounds, one per input")
+    p.add_argument("--u-hi", type=float, nargs="+", help="upper input bounds, one per input")
+    p.add_argument("--radius", type=float, help="radius of the ball of initial states (1)")
+    p.add_argument("--center", type=float, nargs="+", help="center of that ball (origin)")
+    p.add_argument("--box-lo", type=float, nargs="+", help="a box of initial states: lower")
+    p.add_argument("--box-hi", type=float, nargs="+", help="a box of initial states: upper")
+    p.add_argument("--accuracy", help="HJ spatial accuracy (low, medium, high, very_high)")
+    p.add_argument("--json", metavar="PATH", help="write the result as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    p.set_defaults(func=cmd_reach)
+
+    add_sweep_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of ``icf``; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (``sys.argv[1:]`` by default).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"icf: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"icf: error: {exc}", file=sys.stderr)
+        return 2
+    except FloatingPointError as exc:
+        print(f"icf: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

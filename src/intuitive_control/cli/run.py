@@ -1,0 +1,68 @@
+"""``icf run`` and ``icf list``."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+from ..checks import ConfigError
+from ..config.files import builtin_names
+from ..config.scenario import load_scenario
+from ..experiments.run import run_scenario
+from ..report.figures import write_plots
+from ..report.results import write_json, write_series
+from ..report.text import summary
+
+__all__ = ["cmd_list", "cmd_run"]
+
+
+def cmd_list(args) -> int:
+    """``icf list``: the built-in scenarios with their descriptions.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed command-line arguments.
+    """
+
+    for name in builtin_names():
+        sc = load_scenario(name)
+        print(f"{name:24s} {sc.description}")
+    return 0
+
+
+def cmd_run(args) -> int:
+    """``icf run``: run a scenario, print its summary and write what was asked.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed command-line arguments.
+    """
+
+    scenario = load_scenario(args.scenario)
+    changes = {}
+    if args.t_final is not None:
+        if not args.t_final > 0:
+            raise ConfigError("--t-final must be > 0")
+        changes["t_final"] = args.t_final
+    if args.sample_rate is not None:
+        if not args.sample_rate > 0:
+            raise ConfigError("--sample-rate must be > 0")
+        changes["settings"] = replace(scenario.settings, sample_rate=args.sample_rate)
+    if changes:
+        scenario = scenario.with_settings(**changes)
+    result = run_scenario(scenario)
+    if not args.quiet:
+        print(summary(result))
+    if args.json:
+        print(f"wrote {write_json(result, args.json)}")
+    if args.series:
+        print(f"wrote {write_series(result, args.series)}")
+    if args.plot:
+        for path in write_plots(result, args.plot):
+            print(f"wrote {path}")
+    if result.controller.stage.value == "failed":
+        print(f"icf: the controller failed: {result.controller.events[-1].reason}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,241 @@
+"""Data windows of the optimize stage: integrals of ``x x'`` and ``u x'`` from samples.
+
+Every window of length ``T`` gives one row of the learning regression (seed Eqs. 4.24-4.26):
+``delta_xx`` (the change of ``x'Px`` in reduced coordinates), ``I_xx`` and ``I_xu``. The
+recorder integrates its own samples with the closed Newton-Cotes rule that is exact over the
+input hold (trapezoid for hold 1, Simpson for hold 2, Boole for hold 4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import ConfigError
+
+__all__ = [
+    "NEWTON_COTES",
+    "WindowData",
+    "WindowRecorder",
+    "gram_condition",
+    "reduced_coeffs",
+    "regression_condition",
+    "sym_from_reduced",
+]
+
+
+def _triu(n: int):
+    return np.triu_indices(n)
+
+
+def sym_from_reduced(pbar: np.ndarray, n: int) -> np.ndarray:
+    """Symmetric ``P`` from ``Pbar = [p11, 2 p12, ..., p22, 2 p23, ..., pnn]`` (Eq. 4.22).
+
+    Parameters
+    ----------
+    pbar : ndarray, shape (n(n+1)/2,)
+        Reduced representation.
+    n : int
+        Size of ``P``.
+    """
+    iu = _triu(n)
+    P = np.zeros((n, n))
+    P[iu] = pbar
+    off = ~np.eye(n, dtype=bool)
+    P[off] *= 0.5
+    return np.triu(P) + np.triu(P, 1).T
+
+
+def reduced_coeffs(M: np.ndarray) -> np.ndarray:
+    """Coefficients ``c`` with ``sum(P * M) = c . Pbar`` for symmetric ``P`` (batch of M).
+
+    Parameters
+    ----------
+    M : ndarray, shape (..., n, n)
+        Matrices (or a batch of them).
+    """
+    n = M.shape[-1]
+    iu = _triu(n)
+    S = 0.5 * (M + np.swapaxes(M, -1, -2))
+    return S[..., iu[0], iu[1]]
+
+
+@dataclass
+class WindowData:
+    """Data of ``l`` windows (seed Eqs. 4.24-4.26).
+
+    Parameters
+    ----------
+    dxx : ndarray, shape (l, n(n+1)/2)
+        ``xbar(t_j) - xbar(t_j-1)`` per window.
+    Ixx : ndarray, shape (l, n, n)
+        ``integral x x' dt`` per window.
+    Iux : ndarray, shape (l, m, n)
+        ``integral u x' dt`` per window.
+    """
+
+    dxx: np.ndarray
+    Ixx: np.ndarray
+    Iux: np.ndarray
+
+    @property
+    def n_windows(self) -> int:
+        """Number of windows ``l``."""
+        return self.dxx.shape[0]
+
+
+#: Newton-Cotes weights (times the sample interval) for an input held over ``q`` samples.
+NEWTON_COTES = {
+    2: np.array([1.0, 4.0, 1.0]) / 3.0,
+    4: np.array([7.0, 32.0, 12.0, 32.0, 7.0]) * 2.0 / 45.0,
+}
+
+
+class WindowRecorder:
+    """Accumulates the integrals of Eqs. 4.24-4.26 from samples, window by window.
+
+    The input is held constant over blocks of ``hold`` samples; inside a block the state is
+    smooth, so the block's integrals use a closed Newton-Cotes rule (Simpson for ``hold=2``,
+    Boole for ``hold=4``), exact to fourth or sixth order in the sample time. With ``hold=1``
+    the input changes at every sample and the state has a kink there; the rule is then the
+    exact integral of the product of the linear interpolants (second order). Measured on the
+    Harrier at 1 kHz: ``||P - P*||_F`` about 3e-4 (hold 1), 3e-9 (hold 2), 5e-13 (hold 4).
+
+    Parameters
+    ----------
+    n, m : int
+        State and input dimensions.
+    window : float
+        Window length in seconds (rounded to whole blocks).
+    hold : int
+        Samples per input block: 1, 2 or 4.
+    """
+
+    def __init__(self, n: int, m: int, window: float, hold: int = 2):
+        if hold not in (1, 2, 4):
+            raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
+        self.n, self.m, self.window, self.hold = n, m, window, hold
+        self._iu = _triu(n)
+        self._rows_dxx: list[np.ndarray] = []
+        self._rows_xx: list[np.ndarray] = []
+        self._rows_ux: list[np.ndarray] = []
+        nr = n * (n + 1) // 2
+        self._gram = np.zeros((nr + n * m, nr + n * m))
+
+    def start(self, t: float, x: np.ndarray) -> None:
+        """Begin the first window at sample ``(t, x)``; discards earlier data."""
+        self._rows_dxx.clear()
+        self._rows_xx.clear()
+        self._rows_ux.clear()
+        self._gram[:] = 0.0
+        self._open(t, np.array(x, dtype=float))
+
+    def _open(self, t, x):
+        self._t_window_start = t
+        self._xbar0 = np.outer(x, x)[self._iu]
+        self._Sxx = np.zeros((self.n, self.n))
+        self._Sux = np.zeros((self.m, self.n))
+        self._block_x = [x]
+        self._block_t0 = t
+
+    @property
+    def block_start(self) -> bool:
+        """``True`` when the next input may change (the last sample closed a block)."""
+        return len(self._block_x) == 1
+
+    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
+        """Add the sample ``(t, x)``; ``u_held`` was applied since the previous sample.
+
+        Returns ``True`` when this sample closed a window.
+        """
+        x = np.array(x, dtype=float)
+        self._block_x.append(x)
+        if len(self._block_x) <= self.hold:
+            return False
+        X = np.array(self._block_x)
+        h = (t - self._block_t0) / self.hold
+        if self.hold == 1:
+            a, b = X
+            d = b - a
+            self._Sxx += 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
+            self._Sux += 0.5 * h * np.outer(u_held, a + b)
+        else:
+            w = NEWTON_COTES[self.hold] * h
+            self._Sxx += (X.T * w) @ X
+            self._Sux += np.outer(u_held, w @ X)
+        self._block_x = [x]
+        self._block_t0 = t
+        if t - self._t_window_start + 1e-6 * self.window < self.window:
+            return False
+        self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
+        self._rows_xx.append(self._Sxx)
+        self._rows_ux.append(self._Sux)
+        row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
+        self._gram += np.outer(row, row)
+        self._open(t, x)
+        return True
+
+    def condition(self, *, with_input: bool = True) -> tuple[int, float]:
+        """:func:`regression_condition` of the windows so far, in O(1) per call."""
+        k = self._gram.shape[0] if with_input else self.n * (self.n + 1) // 2
+        return gram_condition(self._gram[:k, :k])
+
+    @property
+    def n_windows(self) -> int:
+        """Number of completed windows."""
+        return len(self._rows_dxx)
+
+    def data(self) -> WindowData:
+        """The completed windows as arrays."""
+        return WindowData(
+            np.array(self._rows_dxx).reshape(-1, len(self._iu[0])),
+            np.array(self._rows_xx).reshape(-1, self.n, self.n),
+            np.array(self._rows_ux).reshape(-1, self.m, self.n),
+        )
+
+
+def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:
+    """Rows of ``[I_xx (reduced), I_xu]`` for the rank test (batch over windows)."""
+    cols = [reduced_coeffs(Ixx)]
+    if with_input:
+        cols.append(Iux.reshape(Iux.shape[0], -1))
+    return np.hstack(cols)
+
+
+def gram_condition(G: np.ndarray) -> tuple[int, float]:
+    """Rank and condition number of a data matrix ``M`` from its Gram matrix ``G = M'M``,
+    after scaling every column of ``M`` to unit norm.
+
+    Parameters
+    ----------
+    G : ndarray
+        Gram matrix ``M'M``.
+    """
+    d = np.sqrt(np.diag(G))
+    if np.any(d == 0) or not np.all(np.isfinite(d)):
+        return int(np.sum(d > 0)), np.inf
+    lam = np.linalg.eigvalsh(G / np.outer(d, d))
+    rank = int(np.sum(lam > lam[-1] * len(lam) * np.finfo(float).eps))
+    cond = float(np.sqrt(lam[-1] / lam[0])) if lam[0] > 0 else np.inf
+    return rank, cond
+
+
+def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
+    """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
+
+    Parameters
+    ----------
+    data : WindowData
+        Collected windows.
+    with_input : bool
+        Include the ``I_xu`` columns.
+
+    Notes
+    -----
+    The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
+    columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
+    (enough when B is known). Ranks count singular values above about ``1e-7`` of the largest.
+    """
+    M = _regressors(data.Ixx, data.Iux, with_input)
+    return gram_condition(M.T @ M)

@@ -1,0 +1,105 @@
+"""A run as readable text: stages, gains, learned solutions, identified model and errors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..experiments.run import RunResult
+from .results import result_to_dict
+
+__all__ = ["summary"]
+
+
+def _g(value, spec: str = ".3e") -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def _fmt_matrix(M, indent: str = "    ") -> str:
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    rows = [" ".join(f"{v:11.5g}" for v in row) for row in M]
+    return "\n".join(indent + r for r in rows)
+
+
+def summary(result: RunResult) -> str:
+    """A readable multi-line report of the run.
+
+    Parameters
+    ----------
+    result : RunResult
+        A finished run.
+    """
+    d = result_to_dict(result)
+    lines = [
+        f"scenario {d['scenario']['name']} ({d['scenario']['case']}), "
+        f"{d['sample_rate']:g} Hz, simulated {d['t_end']:.3f} s in "
+        f"{d['wall_seconds']:.2f} s",
+        "",
+        "stages:",
+    ]
+    for e in d["stages"]:
+        ph = f" {e['phase']}" if e["phase"] else ""
+        lines.append(f"  t = {e['t']:8.3f} s  {e['stage']}{ph}: {e['reason']}")
+    if "stabilize" in d:
+        eig = ", ".join(
+            f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}"
+            for re, im in d["stabilize"]["true_closed_loop_eigenvalues"]
+        )
+        lines += [
+            "",
+            f"stabilizing gain K0 (t = {d['stabilize']['t_end']:.3f} s):",
+            _fmt_matrix(d["stabilize"]["K"]),
+            f"  true eig(A - B K0): {eig}",
+        ]
+    for p in d["optimize"]:
+        extra = " (added by the controller)" if p["added_by_controller"] else ""
+        lines += [
+            "",
+            f"phase {p['phase']}{extra}: t = {p['t_start']:.3f} .. {p['t_end']:.3f} s,"
+            f" {p['iterations']} iterations, {p['n_windows']} windows, "
+            f"data condition {_g(p['condition'], '.3g')}",
+        ]
+        lines += ["  P:", _fmt_matrix(p["P"]), "  K:", _fmt_matrix(p["K"])]
+        if "P_error" in p:
+            lines.append(
+                f"  ||P - P*||_F = {p['P_error']:.3e} (relative {p['P_error_relative']:.3e})"
+            )
+    if "identified" in d:
+        ident = d["identified"]
+        if ident["A_known"]:
+            lines += ["", "identified (A known):", "  A:", _fmt_matrix(ident["A"])]
+        else:
+            lines += [
+                "",
+                f"identified (rank(H) = {ident['rank']}, cond(H) = "
+                f"{_g(ident['condition'], '.3g')}, residual {_g(ident['residual'], '.2e')}):",
+                "  A_hat:",
+                _fmt_matrix(ident["A"]),
+            ]
+        lines.append("  B (known):" if ident["B_known"] else "  B_hat:")
+        lines.append(_fmt_matrix(ident["B"]))
+        if not ident["A_known"]:
+            lines.append(
+                f"  ||A_hat - A||_F = {ident['A_error']:.3e} "
+                f"(relative {_g(ident['A_error_relative'])})"
+            )
+        if "A_unshifted" in ident:
+            lines.append(
+                f"  without the worst-case shift (A_hat + {ident['alpha']:g} I): "
+                f"||. - A||_F = {ident['A_unshifted_error']:.3e}"
+            )
+        if not ident["B_known"]:
+            lines.append(
+                f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
+                f"(relative {_g(ident['B_error_relative'])})"
+            )
+        if "J" in ident:
+            lines += [
+                "  J_hat = B_hat^-1 (symmetric part):",
+                _fmt_matrix(ident["J"]),
+                f"  ||J_hat - J||_F = {ident['J_error']:.3e}, asymmetry "
+                f"{ident['J_asymmetry']:.1e}, positive definite: {ident['J_positive_definite']}",
+            ]
+    for w in d["warnings"]:
+        lines += ["", f"warning: {w}"]
+    lines += ["", f"final stage: {d['final_stage']}"]
+    return "\n".join(lines)

@@ -1,0 +1,5 @@
+"""Sampled closed-loop simulation."""
+
+from .simulate import SimulationResult, simulate
+
+__all__ = ["SimulationResult", "simulate"]
