@@ -42,3 +42,58 @@ def test_weights():
     with pytest.raises(ConfigError, match="symmetric"):
         WeightPair(np.array([[1.0, 1.0], [0.0, 1.0]]), np.eye(1))
     WeightPair(np.zeros((2, 2)), np.eye(1))  # Q = 0 is semidefinite
+
+
+def test_scenario_reference_in_the_docs_is_generated_from_the_schema():
+    from pathlib import Path
+
+    from intuitive_control.config.schema import schema_markdown
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
+    block = doc.split("<!-- schema:begin -->\n", 1)[1].split("<!-- schema:end -->", 1)[0]
+    assert block == schema_markdown()
+
+
+def test_every_settings_key_of_the_schema_reaches_its_settings():
+    """A key documented in the schema changes the setting it names (none is ignored)."""
+    from intuitive_control.config import parse_scenario
+    from intuitive_control.config.schema import SCHEMA
+
+    from .test_fuzz import _builtin
+
+    values = {
+        ("stabilize", "T"): 0.5,
+        ("stabilize", "sigma"): 3.0,
+        ("stabilize", "settle_ratio"): 0.1,
+        ("stabilize", "max_time"): 30.0,
+        ("optimize", "window"): 0.02,
+        ("optimize", "oversampling"): 3.0,
+        ("optimize", "min_windows"): 50,
+        ("optimize", "max_condition"): 1e5,
+        ("optimize", "max_windows"): 4000,
+        ("optimize", "tol"): 1e-7,
+        ("optimize", "max_iterations"): 20,
+        ("optimize", "divergence_factor"): 50.0,
+        ("optimize", "hold"): 4,
+        ("excitation", "amplitude"): 0.2,
+        ("excitation", "n_sines"): 100,
+        ("excitation", "max_frequency"): 20.0,
+        ("excitation", "seed"): 7,
+        ("simulation", "sample_rate"): 500.0,
+        ("simulation", "t_max"): 60.0,
+        ("simulation", "settle_time"): 1.0,
+        ("simulation", "substeps"): 3,
+    }
+    assert {
+        (t, k) for t in ("stabilize", "optimize", "excitation", "simulation") for k in SCHEMA[t]
+    } == set(values)
+    attr = {"T": "check_interval"}
+    for (table, key), v in values.items():
+        data = _builtin("scenarios", "harrier-unknown-ab")
+        data.setdefault(table, {})[key] = v
+        sc = parse_scenario(data)
+        if table == "simulation":
+            got = sc.settings.sample_rate if key == "sample_rate" else getattr(sc, key)
+        else:
+            got = getattr(getattr(sc.settings, table), attr.get(key, key))
+        assert got == v, (table, key)

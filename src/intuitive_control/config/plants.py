@@ -16,7 +16,7 @@ from ..checks import ConfigError, as_vector
 from ..plants.linear import LinearPlant
 from ..plants.nonlinearities import resolve_nonlinearity
 from ..plants.rigid_body import RigidBodyPlant
-from .fields import check_keys, number
+from .schema import read_table
 
 __all__ = ["PLANT_MODELS", "PlantSpec", "plant_parser"]
 
@@ -49,7 +49,7 @@ class PlantSpec:
 
 def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
     """``A``, ``B``, ``x0``; for case ``lipschitz`` also ``alpha`` and the nonlinearity ``f``."""
-    check_keys(table, {"model", "A", "B", "x0", "alpha", "f"}, "plant")
+    table = read_table(table, "plant")
     for key in ("A", "B", "x0"):
         if key not in table:
             raise ConfigError(f"[plant] needs '{key}'")
@@ -62,16 +62,14 @@ def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
     for key in ("alpha", "f"):
         if key not in table:
             raise ConfigError(f"case 'lipschitz' needs [plant] '{key}'")
-    alpha = number(table, "alpha", "plant")
-    if not alpha > 0:
-        raise ConfigError("alpha (the Lipschitz constant) must be > 0")
+    alpha = table["alpha"]
     f = resolve_nonlinearity(table["f"], alpha, truth.n_states)
     return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0, alpha=alpha)
 
 
 def _parse_rigid_body(table: dict, case: str) -> PlantSpec:
     """``J`` (inertia tensor) and ``x0`` (initial angular velocity)."""
-    check_keys(table, {"model", "J", "x0"}, "plant")
+    table = read_table(table, "plant (rigid-body)", "plant")
     for key in ("J", "x0"):
         if key not in table:
             raise ConfigError(f"[plant] needs '{key}'")

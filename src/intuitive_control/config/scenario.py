@@ -48,46 +48,14 @@ from ..method.settings import (
     WeightPair,
 )
 from ..plants.linear import LinearPlant
-from .fields import check_keys, number
 from .files import read_toml
 from .plants import plant_parser
+from .schema import CASES, LIMITS, read_table
 
-__all__ = ["CASES", "Scenario", "load_scenario", "parse_scenario"]
+__all__ = ["CASES", "Scenario", "check_budget", "load_scenario", "parse_scenario"]
 
-#: What the controller is told: ``known-b`` (B), ``unknown-ab`` (nothing), ``lipschitz``
-#: (the Lipschitz constant alpha of the plant's perturbation), ``rigid-body`` (A = 0).
-CASES = ("known-b", "unknown-ab", "lipschitz", "rigid-body")
-
-_TOP = {
-    "name",
-    "case",
-    "description",
-    "t_final",
-    "plant",
-    "reference",
-    "weights",
-    "stabilize",
-    "optimize",
-    "excitation",
-    "simulation",
-}
-_TABLES = {
-    "reference": {"Am", "Bm", "sign_L", "gamma", "N", "xm0"},
-    "stabilize": {"sigma", "T", "settle_ratio", "max_time"},
-    "optimize": {
-        "min_windows",
-        "window",
-        "oversampling",
-        "max_condition",
-        "max_windows",
-        "tol",
-        "max_iterations",
-        "divergence_factor",
-        "hold",
-    },
-    "excitation": {"amplitude", "n_sines", "max_frequency", "seed"},
-    "simulation": {"sample_rate", "t_max", "settle_time", "substeps"},
-}
+#: Most optimize phases a file may ask for.
+_MAX_PHASES = 32
 
 
 @dataclass(frozen=True)
@@ -148,8 +116,11 @@ class Scenario:
     warnings: tuple = ()
 
     def with_settings(self, **changes) -> Scenario:
-        """A copy with fields replaced (``settings=...``, ``t_final=...``, ...)."""
-        return replace(self, **changes)
+        """A copy with fields replaced (``settings=...``, ``t_final=...``, ...), checked
+        against the limits of :func:`check_budget`."""
+        scenario = replace(self, **changes)
+        check_budget(scenario)
+        return scenario
 
 
 def load_scenario(name_or_path: str) -> Scenario:
@@ -200,13 +171,11 @@ def parse_scenario(data: dict, *, source: str = "<dict>") -> Scenario:
 
 
 def _parse(data: dict, source: str) -> Scenario:
-    check_keys(data, _TOP, "top level")
+    top = read_table(data, "top level")
     for key in ("name", "case", "plant"):
         if key not in data:
             raise ConfigError(f"missing required key '{key}'")
-    case = data["case"]
-    if case not in CASES:
-        raise ConfigError(f"case must be one of {', '.join(CASES)}, got '{case}'")
+    case = top["case"]
     rigid = case == "rigid-body"
     for key in () if rigid else ("reference", "weights"):
         if key not in data:
@@ -214,7 +183,9 @@ def _parse(data: dict, source: str) -> Scenario:
     plant_t = data["plant"]
     if not isinstance(plant_t, dict):
         raise ConfigError("[plant] must be a table")
-    model = str(plant_t.get("model", "rigid-body" if rigid else "linear"))
+    model = plant_t.get("model", "rigid-body" if rigid else "linear")
+    if not isinstance(model, str):
+        raise ConfigError("plant.model must be a string")
     if rigid and model != "rigid-body":
         raise ConfigError("case 'rigid-body' needs the rigid-body plant model (J, x0)")
     spec = plant_parser(model)(plant_t, case)
@@ -223,40 +194,39 @@ def _parse(data: dict, source: str) -> Scenario:
 
     # rigid body defaults (seed Eq. 6.36): Am = -I, Bm = I, sgn(L*) = +1 since L* = J > 0
     ref_t = data.get("reference", {"Am": -np.eye(n), "Bm": np.eye(n)} if rigid else {})
-    check_keys(ref_t, _TABLES["reference"], "reference")
-    if "Am" not in ref_t:
+    ref = read_table(ref_t, "reference")
+    if "Am" not in ref:
         raise ConfigError("[reference] needs 'Am'")
-    Am = as_matrix(ref_t["Am"], "Am", (n, n))
-    if "Bm" in ref_t:
-        Bm = as_matrix(ref_t["Bm"], "Bm", (n, m))
+    Am = as_matrix(ref["Am"], "Am", (n, n))
+    if "Bm" in ref:
+        Bm = as_matrix(ref["Bm"], "Bm", (n, m))
     elif case == "known-b":
         Bm = truth.B
     else:
         raise ConfigError(f"case '{case}' needs [reference] Bm")
-    sign_L = float(ref_t.get("sign_L", 1))
+    sign_L = float(ref.get("sign_L", 1))
     if sign_L not in (1.0, -1.0):
-        raise ConfigError("sign_L must be 1 or -1")
-    N = as_matrix(ref_t["N"], "N", (n, n)) if "N" in ref_t else None
-    xm0 = as_vector(ref_t["xm0"], "xm0", n) if "xm0" in ref_t else None
+        raise ConfigError("reference.sign_L must be 1 or -1")
+    N = as_matrix(ref["N"], "N", (n, n)) if "N" in ref else None
+    xm0 = as_vector(ref["xm0"], "xm0", n) if "xm0" in ref else None
     reference = ReferenceModel(Am, Bm, N, xm0, alpha=spec.alpha)
 
     # rigid body default: Q = 10 I, R = I gives P = sqrt(10) J, unbiased by the gyroscopic term
     weights_t = data.get("weights", [{"Q": 10.0, "R": 1.0}] if rigid else None)
     if not isinstance(weights_t, list) or not weights_t:
         raise ConfigError("give at least one [[weights]] table with Q and R")
+    if len(weights_t) > _MAX_PHASES:
+        raise ConfigError(f"at most {_MAX_PHASES} [[weights]] tables are supported")
     weights = []
     for i, w in enumerate(weights_t, 1):
-        check_keys(w, {"Q", "R"}, f"weights {i}")
+        w = read_table(w, "weights", f"weights {i}")
         if "Q" not in w or "R" not in w:
             raise ConfigError(f"[[weights]] {i} needs both Q and R")
         weights.append(WeightPair(_weight(w["Q"], f"Q{i}", n), _weight(w["R"], f"R{i}", m)))
     warnings = [_gyroscopic_bias_warning(i, w) for i, w in enumerate(weights, 1) if rigid]
 
-    stab_kw = {}
-    st = data.get("stabilize", {})
-    check_keys(st, _TABLES["stabilize"], "stabilize")
-    if "gamma" in ref_t:
-        stab_kw["gamma"] = number(ref_t, "gamma", "reference")
+    st = read_table(data.get("stabilize", {}), "stabilize")
+    stab_kw = {"gamma": ref["gamma"]} if "gamma" in ref else {}
     for key, attr in (
         ("sigma", "sigma"),
         ("T", "check_interval"),
@@ -264,42 +234,20 @@ def _parse(data: dict, source: str) -> Scenario:
         ("max_time", "max_time"),
     ):
         if key in st:
-            stab_kw[attr] = number(st, key, "stabilize")
-    opt = data.get("optimize", {})
-    check_keys(opt, _TABLES["optimize"], "optimize")
-    ints = {"max_windows", "max_iterations", "hold", "min_windows"}
-    opt_kw = {k: number(opt, k, "optimize", int if k in ints else float) for k in opt}
-    ex = data.get("excitation", {})
-    check_keys(ex, _TABLES["excitation"], "excitation")
-    ex_kw = {k: number(ex, k, "excitation", int if k in {"n_sines", "seed"} else float) for k in ex}
-    sim = data.get("simulation", {})
-    check_keys(sim, _TABLES["simulation"], "simulation")
-    settings_kw = {}
-    if "sample_rate" in sim:
-        settings_kw["sample_rate"] = number(sim, "sample_rate", "simulation")
+            stab_kw[attr] = st[key]
+    opt_kw = read_table(data.get("optimize", {}), "optimize")
+    ex_kw = read_table(data.get("excitation", {}), "excitation")
+    sim = read_table(data.get("simulation", {}), "simulation")
+    settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
     settings = ControllerSettings(
         stabilize=StabilizeSettings(**stab_kw),
         optimize=OptimizeSettings(**opt_kw),
         excitation=ExcitationSettings(**ex_kw),
         **settings_kw,
     )
-    t_final = None
-    if "t_final" in data:
-        t_final = number(data, "t_final", "top level")
-        if not t_final > 0:
-            raise ConfigError("t_final must be > 0")
-    extra = {}
-    for key in ("t_max", "settle_time"):
-        if key in sim:
-            extra[key] = number(sim, key, "simulation")
-            if not extra[key] > 0:
-                raise ConfigError(f"simulation.{key} must be > 0")
-    if "substeps" in sim:
-        extra["substeps"] = number(sim, "substeps", "simulation", int)
-        if extra["substeps"] < 1:
-            raise ConfigError("simulation.substeps must be >= 1")
-    return Scenario(
-        name=str(data["name"]),
+    extra = {key: sim[key] for key in ("t_max", "settle_time", "substeps") if key in sim}
+    scenario = Scenario(
+        name=top["name"],
         case=case,
         plant=spec.plant,
         truth=truth,
@@ -309,12 +257,65 @@ def _parse(data: dict, source: str) -> Scenario:
         weights=tuple(weights),
         settings=settings,
         sign_L=sign_L,
-        description=str(data.get("description", "")),
-        t_final=t_final,
+        description=top.get("description", ""),
+        t_final=top.get("t_final"),
         source=source,
         warnings=tuple(w for w in warnings if w),
         **extra,
     )
+    check_budget(scenario)
+    return scenario
+
+
+def check_budget(scenario: Scenario) -> None:
+    """Refuse a scenario whose run would exhaust memory or time, before anything is allocated.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A parsed scenario (also after :meth:`Scenario.with_settings`).
+
+    Raises
+    ------
+    ConfigError
+        When the run would simulate more than ``LIMITS.max_samples`` samples, record more than
+        ``LIMITS.max_series_bytes`` of time series, use more than ``LIMITS.max_sines``
+        excitation sines, or when a data window is shorter than the input hold or longer than
+        ``t_max``.
+    """
+    rate = scenario.settings.sample_rate
+    duration = scenario.t_final if scenario.t_final is not None else scenario.t_max
+    samples = duration * rate
+    if samples > LIMITS.max_samples:
+        raise ConfigError(
+            f"{'t_final' if scenario.t_final is not None else 'simulation.t_max'} = "
+            f"{duration:g} s at {rate:g} Hz is {samples:.3g} samples; at most "
+            f"{LIMITS.max_samples:g} are supported"
+        )
+    n, m = scenario.truth.n_states, scenario.truth.n_inputs
+    width = 2 * n + m + 2  # time, true state, measured state, input, stage
+    if samples * width * 8 > LIMITS.max_series_bytes:
+        raise ConfigError(
+            f"the time series of {samples:.3g} samples of {n} states would need "
+            f"{samples * width * 8 / 1024**3:.3g} GiB; at most "
+            f"{LIMITS.max_series_bytes / 1024**3:g} GiB"
+        )
+    if scenario.settings.excitation.n_sines * m > LIMITS.max_sines:
+        raise ConfigError(
+            f"excitation.n_sines = {scenario.settings.excitation.n_sines} on {m} inputs is more "
+            f"than {LIMITS.max_sines} sines"
+        )
+    opt = scenario.settings.optimize
+    if opt.window * rate < opt.hold:
+        raise ConfigError(
+            f"optimize.window = {opt.window:g} s is shorter than the input hold of {opt.hold} "
+            f"samples at {rate:g} Hz"
+        )
+    if opt.window > scenario.t_max:
+        raise ConfigError(
+            f"optimize.window = {opt.window:g} s is longer than the longest run "
+            f"(simulation.t_max = {scenario.t_max:g} s)"
+        )
 
 
 def _gyroscopic_bias_warning(i: int, w: WeightPair) -> str:

@@ -1,0 +1,455 @@
+"""The scenario schema: every key of every table, its type, range, default and meaning.
+
+One declaration serves three purposes: :func:`read_table` validates a parsed TOML table against
+it (unknown keys, types, ranges, each error one sentence naming the key), the limits below
+refuse files that would exhaust memory or time before anything is allocated, and
+:func:`schema_markdown` writes the reference tables of ``docs/scenarios.md`` (a test checks
+that the document and the schema agree)::
+
+    python -m intuitive_control.config.schema
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from ..checks import ConfigError
+from .fields import check_keys, value
+
+__all__ = [
+    "CASES",
+    "LIMITS",
+    "SCHEMA",
+    "Field",
+    "Limits",
+    "check_array",
+    "read_table",
+    "schema_markdown",
+]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Sizes beyond which a file is refused before anything is allocated.
+
+    Parameters
+    ----------
+    max_states : int
+        Largest state dimension ``n`` of a matrix in a file.
+    max_inputs : int
+        Largest input dimension ``m``.
+    max_samples : int
+        Largest number of samples one run may simulate (``(t_final or t_max) * sample_rate``);
+        2e7 samples take several minutes of wall time.
+    max_series_bytes : int
+        Largest memory of the recorded time series of one run.
+    max_sines : int
+        Largest number of excitation sines over all input channels.
+    max_file_bytes : int
+        Largest TOML file read.
+    max_depth : int
+        Deepest nesting of arrays and tables in a file.
+    """
+
+    max_states: int = 64
+    max_inputs: int = 32
+    max_samples: int = 20_000_000
+    max_series_bytes: int = 2 * 1024**3
+    max_sines: int = 100_000
+    max_file_bytes: int = 1024**2
+    max_depth: int = 8
+
+
+#: The limits in force.
+LIMITS = Limits()
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a table.
+
+    Parameters
+    ----------
+    kind : str
+        ``"number"``, ``"integer"``, ``"bool"``, ``"string"``, ``"choice"`` (a string from
+        ``choices``), ``"matrix"``, ``"vector"``, ``"weight"`` (number, diagonal list or
+        matrix), ``"function"`` (a built-in name or ``"module:function"``) or ``"table"``.
+    doc : str
+        Meaning, for the reference table.
+    default : str
+        Default as shown in the reference table (``"required"`` for required keys).
+    low, high : float, optional
+        Inclusive bounds of a number (``low`` exclusive with ``low_open``).
+    low_open : bool
+        Require ``value > low``.
+    choices : tuple of str
+        Allowed strings of a ``"choice"``.
+    """
+
+    kind: str
+    doc: str
+    default: str = ""
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def required(self) -> bool:
+        """``True`` when the key has no default."""
+        return self.default == "required"
+
+    def range_text(self) -> str:
+        """The allowed values in words (for the reference table)."""
+        if self.kind == "choice":
+            return " or ".join(f'`"{c}"`' for c in self.choices)
+        if self.low is None and self.high is None:
+            return {"integer": "whole number", "number": "number"}.get(self.kind, self.kind)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        return ("whole number " if self.kind == "integer" else "") + ", ".join(parts)
+
+
+#: What the controller is told: ``known-b`` (B), ``unknown-ab`` (nothing), ``lipschitz``
+#: (the Lipschitz constant alpha of the plant's perturbation), ``rigid-body`` (A = 0).
+CASES = ("known-b", "unknown-ab", "lipschitz", "rigid-body")
+_L = LIMITS
+
+#: Every table of a scenario file, by name, with its keys in the order of the reference.
+SCHEMA: dict[str, dict[str, Field]] = {
+    "top level": {
+        "name": Field("string", "label of the run", "required"),
+        "case": Field(
+            "choice",
+            "what the controller knows: A unknown and B known (seed Ch. 3); A and B unknown "
+            "(Ch. 4); A, B and a perturbation unknown, its Lipschitz constant known (Ch. 5); "
+            "A = 0 and B = J^-1 unknown (Ch. 6)",
+            "required",
+            choices=CASES,
+        ),
+        "description": Field("string", "one line for `icf list`", '""'),
+        "t_final": Field(
+            "number",
+            "simulate exactly this many seconds; by default the run stops `settle_time` after "
+            "the final stage (`identified` or `failed`), or at `t_max`",
+            "none",
+            low=0,
+            low_open=True,
+        ),
+        "plant": Field("table", "the simulated truth, see `[plant]`", "required"),
+        "reference": Field("table", "the MRAC reference model", "required (rigid-body: -I, I)"),
+        "weights": Field("table", "one `[[weights]]` table per optimize phase", "required"),
+        "stabilize": Field("table", "exit test of the stabilize stage", "defaults"),
+        "optimize": Field("table", "data collection and iteration", "defaults"),
+        "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
+        "simulation": Field("table", "sample rate and run length", "defaults"),
+    },
+    "plant": {
+        "model": Field(
+            "string",
+            "`linear`; `rigid-body` (default for that case); `helicopter`; others register "
+            "in `config.plants.PLANT_MODELS` and define their own keys",
+            '"linear"',
+        ),
+        "A": Field("matrix", f"state matrix, n x n (n <= {_L.max_states})", "required"),
+        "B": Field("matrix", f"input matrix, n x m (m <= {_L.max_inputs})", "required"),
+        "x0": Field("vector", "initial state (n)", "required"),
+        "alpha": Field(
+            "number",
+            "Lipschitz constant of the perturbation, told to the controller (case `lipschitz`)",
+            "required for lipschitz",
+            low=0,
+            low_open=True,
+        ),
+        "f": Field(
+            "function",
+            '`"sin-x1"` (`alpha [sin x1, 0, ..., 0]`, seed Eq. 5.24), `"sin-all"` '
+            '(`alpha sin x`) or `"module:function"` (case `lipschitz`)',
+            "required for lipschitz",
+        ),
+    },
+    "plant (rigid-body)": {
+        "model": Field("string", '`"rigid-body"`', '"rigid-body"'),
+        "J": Field(
+            "matrix",
+            "inertia tensor, 3 x 3, symmetric positive definite, triangle inequality",
+            "required",
+        ),
+        "x0": Field("vector", "initial angular velocity (3)", "required"),
+    },
+    "reference": {
+        "Am": Field("matrix", "Hurwitz n x n", "required"),
+        "Bm": Field("matrix", "n x m; the unknown-B adaptive law adapts along `Bm`", "B (known-b)"),
+        "sign_L": Field("integer", "`sgn(L*)` with `B L* = Bm` (unknown-ab): 1 or -1", "1"),
+        "gamma": Field(
+            "number",
+            "adaptation gain; when omitted it is chosen at every (re)start so that the initial "
+            "adaptation rate is 3x the reference model's fastest mode and at most half the "
+            "sample rate",
+            "automatic",
+            low=0,
+            low_open=True,
+            high=1e12,
+        ),
+        "N": Field(
+            "matrix",
+            "right-hand side of `Am'P + P Am = -N` (lipschitz: `... + P² = -N - alpha² I`)",
+            "I (lipschitz: automatic)",
+        ),
+        "xm0": Field("vector", "initial reference state", "origin"),
+    },
+    "weights": {
+        "Q": Field(
+            "weight", "n x n PSD; a number means that times I, a list a diagonal", "required"
+        ),
+        "R": Field(
+            "weight", "m x m PD; a number means that times I, a list a diagonal", "required"
+        ),
+    },
+    "stabilize": {
+        "T": Field("number", "seconds between exit tests", "1", low=0, low_open=True, high=1e6),
+        "sigma": Field(
+            "number", "the seed's test `∫|e|² dt >= sigma`", "none", low=0, low_open=True
+        ),
+        "settle_ratio": Field(
+            "number",
+            "the stage ends when `∫|e|² dt` grew by at most this fraction in the last interval",
+            "0.05",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_time": Field(
+            "number",
+            "seconds after which a still-growing error means failure (>= T)",
+            "60",
+            low=0,
+            low_open=True,
+            high=1e7,
+        ),
+    },
+    "optimize": {
+        "window": Field(
+            "number",
+            "length of one data window in seconds (at least `hold` samples, at most `t_max`)",
+            "0.01",
+            low=0,
+            low_open=True,
+        ),
+        "oversampling": Field(
+            "number", "collect at least this many windows per unknown", "2", low=1, high=1e6
+        ),
+        "min_windows": Field(
+            "integer", "collect at least this many windows (the seed's N of Ch. 8)", "none", low=1
+        ),
+        "max_condition": Field(
+            "number",
+            "collect until the column-scaled data matrix is this well conditioned",
+            "1e4",
+            low=1,
+            low_open=True,
+        ),
+        "max_windows": Field("integer", "then use what there is", "5000", low=1),
+        "tol": Field(
+            "number",
+            "stop iterating when `‖P_k − P_k−1‖_F <= tol ‖P_k‖_F`",
+            "1e-8",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_iterations": Field("integer", "per phase", "50", low=1, high=10_000),
+        "divergence_factor": Field(
+            "number",
+            "`|x|` beyond this factor of its earlier size means the gain does not stabilize",
+            "100",
+            low=1,
+            low_open=True,
+        ),
+        "hold": Field(
+            "integer", "samples the learning input is held (1, 2 or 4)", "2", low=1, high=4
+        ),
+    },
+    "excitation": {
+        "amplitude": Field("number", "amplitude of each sine", "0.1", low=0, high=1e12),
+        "n_sines": Field(
+            "integer",
+            f"sines per input channel (all channels together <= {_L.max_sines})",
+            "200",
+            low=1,
+            high=_L.max_sines,
+        ),
+        "max_frequency": Field(
+            "number",
+            "frequencies drawn in `[-max_frequency, max_frequency]` Hz",
+            "25",
+            low=0,
+            low_open=True,
+            high=1e9,
+        ),
+        "seed": Field(
+            "integer", "seed of the `SeedSequence` that draws the frequencies", "0", low=0
+        ),
+    },
+    "simulation": {
+        "sample_rate": Field(
+            "number", "controller samples per second (Hz)", "1000", low=0, low_open=True, high=1e7
+        ),
+        "t_max": Field(
+            "number",
+            f"longest run in seconds (`t_max * sample_rate <= {_L.max_samples:g}` samples)",
+            "120",
+            low=0,
+            low_open=True,
+        ),
+        "settle_time": Field(
+            "number",
+            "seconds simulated after the final stage",
+            "2",
+            low=0,
+            low_open=True,
+            high=1e7,
+        ),
+        "substeps": Field(
+            "integer", "Runge-Kutta steps per sample for nonlinear plants", "2", low=1, high=1000
+        ),
+    },
+}
+
+_SCALARS = {"number": "float", "integer": "int", "bool": "bool", "string": "str"}
+
+
+def read_table(table, name: str, where: str | None = None, *, schema=None) -> dict:
+    """Check ``table`` against the schema's table ``name``; return its scalar values converted.
+
+    Unknown keys, values of the wrong type and numbers out of range raise a one-line
+    :class:`ConfigError` naming the key. Matrices, vectors, weights and subtables are returned
+    as given (after :func:`check_array` for the array kinds); the caller knows their shapes.
+
+    Parameters
+    ----------
+    table : mapping
+        A parsed TOML table.
+    name : str
+        A key of :data:`SCHEMA` (or of ``schema``).
+    where : str, optional
+        Name of the table in messages; ``name`` by default.
+    schema : dict, optional
+        Another schema of the same form (for plant models with their own tables).
+    """
+    fields = (schema or SCHEMA)[name]
+    where = name if where is None else where
+    check_keys(table, fields, where)
+    out = {}
+    for key, raw in table.items():
+        f = fields[key]
+        dotted = key if where == "top level" else f"{where}.{key}"
+        if f.kind in _SCALARS:
+            out[key] = value(
+                raw, _SCALARS[f.kind], dotted, low=f.low, high=f.high, low_open=f.low_open
+            )
+        elif f.kind == "choice":
+            if not isinstance(raw, str) or raw not in f.choices:
+                raise ConfigError(f"{dotted} must be one of {', '.join(f.choices)}, got {raw!r}")
+            out[key] = raw
+        elif f.kind in ("matrix", "vector", "weight"):
+            check_array(raw, dotted)
+            out[key] = raw
+        elif f.kind == "function":
+            if not (isinstance(raw, str) or callable(raw)):
+                raise ConfigError(f"{dotted} must be a name or 'module:function' string")
+            out[key] = raw
+        else:
+            out[key] = raw
+    return out
+
+
+def check_array(raw, where: str) -> None:
+    """Raise unless ``raw`` is a number or (nested) list of numbers of a sane size.
+
+    Booleans and strings are refused (NumPy would silently take ``true`` as 1.0), nesting
+    deeper than a matrix is refused, and so is any dimension beyond :data:`LIMITS`.
+
+    Parameters
+    ----------
+    raw : object
+        A parsed TOML value (or an array given from Python).
+    where : str
+        Dotted key of the value, used in messages.
+    """
+    if hasattr(raw, "tolist") and not isinstance(raw, bool):
+        raw = raw.tolist()
+    if isinstance(raw, bool) or isinstance(raw, str):
+        raise ConfigError(f"{where} must be numbers, got {raw!r}")
+    if isinstance(raw, int | float):
+        if not math.isfinite(raw):
+            raise ConfigError(f"{where} contains NaN or infinite entries")
+        return
+    if not isinstance(raw, list | tuple):
+        raise ConfigError(f"{where} must be a number or an array of numbers")
+    limit = max(LIMITS.max_states, LIMITS.max_inputs)
+    if len(raw) > limit:
+        raise ConfigError(f"{where} has {len(raw)} rows; at most {limit} are supported")
+    rows = [len(r) for r in raw if isinstance(r, list | tuple)]
+    if rows and (len(rows) != len(raw) or len(set(rows)) > 1):
+        raise ConfigError(f"{where} must have rows of equal length, got lengths {rows}")
+    for row in raw:
+        if isinstance(row, list | tuple):
+            if len(row) > limit:
+                raise ConfigError(f"{where} has a row of {len(row)} entries; at most {limit}")
+            for v in row:
+                if isinstance(v, list | tuple | Mapping):
+                    raise ConfigError(f"{where} is nested too deeply (a matrix is a list of rows)")
+                _check_entry(v, where)
+        else:
+            _check_entry(row, where)
+
+
+def _check_entry(v, where: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ConfigError(f"{where} must contain numbers only, got {v!r}")
+    if not math.isfinite(v):
+        raise ConfigError(f"{where} contains NaN or infinite entries")
+
+
+def schema_markdown() -> str:
+    """The reference tables of ``docs/scenarios.md``, generated from :data:`SCHEMA`."""
+    lines = []
+    for name, fields in SCHEMA.items():
+        title = "top level" if name == "top level" else f"[{name}]"
+        if name == "weights":
+            title = "[[weights]]"
+        lines += [
+            f"### `{title}`",
+            "",
+            "| key | type | default | meaning |",
+            "| --- | --- | --- | --- |",
+        ]
+        for key, f in fields.items():
+            lines.append(f"| `{key}` | {f.range_text()} | {f.default} | {f.doc} |")
+        lines.append("")
+    limits = LIMITS
+    lines += [
+        "### Limits",
+        "",
+        "| limit | value |",
+        "| --- | --- |",
+        f"| states n | {limits.max_states} |",
+        f"| inputs m | {limits.max_inputs} |",
+        f"| samples of one run | {limits.max_samples:g} |",
+        f"| memory of one run's time series | {limits.max_series_bytes / 1024**3:g} GiB |",
+        f"| excitation sines, all channels | {limits.max_sines} |",
+        f"| file size | {limits.max_file_bytes // 1024} KiB |",
+        f"| nesting depth | {limits.max_depth} |",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(schema_markdown())

@@ -1,0 +1,251 @@
+"""Fuzzed scenario files and sweep specs: every one ends in a result or a one-line error.
+
+Seeded mutations of the built-in files (values replaced by extremes, wrong types, deleted or
+unknown keys, reshaped matrices, other encodings, truncated or deeply nested text) go through
+``icf run FILE --t-final 0.05`` (the file is parsed and checked in full first, then 50 ms are
+simulated) and through the sweep-spec parser, each under a 10 s alarm.
+"""
+
+from __future__ import annotations
+
+import copy
+import signal
+import tomllib
+from contextlib import contextmanager
+from importlib import resources
+
+import numpy as np
+import pytest
+import tomli_w
+
+from intuitive_control import sweep
+from intuitive_control.checks import ConfigError
+from intuitive_control.cli import main
+from intuitive_control.config import builtin_names
+
+SCENARIOS = builtin_names()
+SEED = 20261216
+N_SCENARIO_MUTATIONS = 240
+N_SPEC_MUTATIONS = 60
+
+EXTREMES = [
+    1e300,
+    -1e300,
+    1e9,
+    -1.0,
+    0,
+    0.5,
+    3,
+    True,
+    "text",
+    [],
+    [[[1.0]]],
+    {"x": 1},
+    float("nan"),
+    float("inf"),
+]
+
+
+def _builtin(folder: str, name: str) -> dict:
+    res = resources.files("intuitive_control.config") / folder / f"{name}.toml"
+    return tomllib.loads(res.read_text(encoding="utf-8"))
+
+
+def _paths(d, prefix=()):
+    """Every (path, value) of nested tables, lists of tables and matrices."""
+    for key, v in d.items():
+        path = (*prefix, key)
+        yield path, v
+        if isinstance(v, dict):
+            yield from _paths(v, path)
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            for i, item in enumerate(v):
+                yield from _paths(item, (*path, i))
+        elif isinstance(v, list) and v and isinstance(v[0], list):
+            for i, row in enumerate(v):
+                for j in range(len(row)):
+                    yield (*path, i, j), row[j]
+
+
+def _set(d, path, value):
+    for p in path[:-1]:
+        d = d[p]
+    d[path[-1]] = value
+
+
+def _delete(d, path):
+    for p in path[:-1]:
+        d = d[p]
+    if isinstance(d, dict):
+        del d[path[-1]]
+    else:
+        d.pop(path[-1])
+
+
+def _mutate(data: dict, rng: np.random.Generator) -> dict | bytes:
+    d = copy.deepcopy(data)
+    paths = list(_paths(d))
+    kind = rng.integers(0, 10)
+    path, value = paths[rng.integers(len(paths))]
+    if kind <= 4:  # an extreme or wrong-typed value
+        _set(d, path, EXTREMES[rng.integers(len(EXTREMES))])
+    elif kind == 5:  # a number scaled by an absurd factor
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            _set(d, path, value * float(10.0 ** rng.choice([-300, -9, 9, 300])))
+        else:
+            _delete(d, path)
+    elif kind == 6:
+        _delete(d, path)
+    elif kind == 7:  # an unknown key
+        target = d
+        for p in path[:-1]:
+            target = target[p]
+        if isinstance(target, dict):
+            target["unknown_key"] = 1.0
+        else:
+            _set(d, path, "1.0")
+    elif kind == 8:  # a matrix loses a row, or a row an entry
+        mats = [(p, v) for p, v in paths if isinstance(v, list) and v and isinstance(v[0], list)]
+        if mats:
+            p, v = mats[rng.integers(len(mats))]
+            v = copy.deepcopy(v)
+            if rng.random() < 0.5:
+                v.pop()
+            else:
+                v[0].pop()
+            _set(d, p, v)
+        else:
+            _delete(d, path)
+    else:  # bytes: another encoding, a truncation, a flipped byte, or deep nesting
+        text = tomli_w.dumps(d).encode("utf-8")
+        how = rng.integers(0, 4)
+        if how == 0:
+            return tomli_w.dumps(d).encode("utf-16")
+        if how == 1:
+            return text[: rng.integers(1, len(text))]
+        if how == 2:
+            b = bytearray(text)
+            b[rng.integers(len(b))] = int(rng.integers(128, 256))
+            return bytes(b)
+        depth = int(rng.integers(10, 5000))
+        return text + b"\ndeep = " + b"[" * depth + b"1" + b"]" * depth + b"\n"
+    return d
+
+
+@contextmanager
+def alarm(seconds: int):
+    def expired(signum, frame):
+        raise TimeoutError(f"no answer within {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _write(tmp_path, k: int, mutated) -> str:
+    path = tmp_path / f"m{k}.toml"
+    if isinstance(mutated, bytes):
+        path.write_bytes(mutated)
+    else:
+        path.write_text(tomli_w.dumps(mutated), encoding="utf-8")
+    return str(path)
+
+
+def test_fuzzed_scenarios_end_in_a_result_or_a_one_line_error(tmp_path, capsys):
+    rng = np.random.default_rng(np.random.SeedSequence(SEED))
+    originals = {name: _builtin("scenarios", name) for name in SCENARIOS}
+    outcomes = {0: 0, 1: 0, 2: 0}
+    for k in range(N_SCENARIO_MUTATIONS):
+        name = SCENARIOS[k % len(SCENARIOS)]
+        path = _write(tmp_path, k, _mutate(originals[name], rng))
+        with alarm(10):
+            rc = main(["run", path, "-q", "--t-final", "0.05"])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc in outcomes, (path, rc)
+        outcomes[rc] += 1
+        if rc == 2:
+            assert len(err) == 1 and err[0].startswith("icf: error: "), (path, err)
+    # most mutations break the file; some stay valid and run
+    assert outcomes[2] >= N_SCENARIO_MUTATIONS // 2
+    assert outcomes[0] >= 10
+
+
+def test_fuzzed_sweep_specs_parse_or_fail_with_one_line(tmp_path):
+    rng = np.random.default_rng(np.random.SeedSequence([SEED, 1]))
+    original = _builtin("sweeps", "helicopter-sampling")
+    errors = 0
+    for k in range(N_SPEC_MUTATIONS):
+        path = _write(tmp_path, k, _mutate(original, rng))
+        with alarm(10):
+            try:
+                sweep.load_spec(path)
+            except ConfigError as exc:
+                errors += 1
+                assert "\n" not in str(exc)
+    assert errors >= N_SPEC_MUTATIONS // 3
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("simulation", "t_max", 1e300), "samples"),
+        (("t_final", None, 1e300), "samples"),
+        (("simulation", "sample_rate", 1e9), "simulation.sample_rate must be <="),
+        (("excitation", "n_sines", 1e9), "excitation.n_sines must be <="),
+        (("optimize", "window", 1e300), "optimize.window"),
+        (("optimize", "window", 1e-9), "shorter than the input hold"),
+        (("reference", "gamma", True), "reference.gamma must be a number"),
+    ],
+)
+def test_limits_refuse_before_allocating(tmp_path, change, message):
+    data = _builtin("scenarios", "harrier-unknown-ab")
+    table, key, value = change
+    if key is None:
+        data[table] = value
+    else:
+        data.setdefault(table, {})[key] = value
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    with alarm(10), pytest.raises(ConfigError, match=message):
+        from intuitive_control.config import load_scenario
+
+        load_scenario(str(path))
+
+
+def test_true_is_not_a_matrix_entry():
+    from intuitive_control.config import parse_scenario
+
+    data = _builtin("scenarios", "harrier-unknown-ab")
+    data["plant"]["A"][0][0] = True
+    with pytest.raises(ConfigError, match=r"plant\.A must contain numbers only"):
+        parse_scenario(data)
+
+
+@pytest.mark.parametrize(
+    ("raw", "message"),
+    [
+        ('name = "x"\n'.encode("utf-16"), "not UTF-8 text .it looks like UTF-16."),
+        (b'name = "\xff"\n', "not UTF-8 text"),
+        (b"a = " + b"[" * 3000 + b"]" * 3000 + b"\n", "nested 3000 deep"),
+    ],
+)
+def test_encodings_and_nesting(tmp_path, raw, message):
+    from intuitive_control.config import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_bytes(raw)
+    with pytest.raises(ConfigError, match=message):
+        load_scenario(str(path))
+
+
+def test_byte_order_mark_is_accepted(tmp_path):
+    from intuitive_control.config import load_scenario
+
+    res = resources.files("intuitive_control.config") / "scenarios" / "harrier-known-b.toml"
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + res.read_bytes())
+    assert load_scenario(str(path)).name == "harrier-known-b"
