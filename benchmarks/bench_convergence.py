@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
+from intuitive_control.checks import ConfigError
 from intuitive_control.config import load_scenario
 from intuitive_control.experiments import run_scenario
 from intuitive_control.report import result_to_dict
@@ -35,7 +36,11 @@ def main():
     for rate in args.rates:
         base = None
         for hold in (1, 2, 4):
-            e = errors(rate, hold)
+            try:
+                e = errors(rate, hold)
+            except ConfigError as exc:  # e.g. a window shorter than the hold at a low rate
+                print(f"| {rate:g} | {hold} | refused: {exc} | | | | |")
+                continue
             base = e[2] if base is None else base
             print(
                 f"| {rate:g} | {hold} | {e[0]:.2e} | {e[1]:.2e} | {e[2]:.2e} | {e[3]:.2e} | "

@@ -44,6 +44,8 @@ from intuitive_control.reach import (
     fit_grid,
     hj_reach_tube,
 )
+from intuitive_control.reach.dynamics import linear_dynamics
+from intuitive_control.reach.hj import grow_only, initial_values
 
 
 def _peak_mib() -> float:
@@ -87,25 +89,21 @@ def profile_step(n_grid: int) -> None:
     import jax.numpy as jnp
     from hj_reachability import time_integration
 
-    from intuitive_control.reach import core as reach
-
     st = ReachSettings(grid=n_grid)
     ex = ExactReach.from_settings(HARRIER_A, HARRIER_B, st)
     bbox = ex.bounding_box()
     grid = fit_grid(*bbox, st, speeds=axis_speeds(HARRIER_A, HARRIER_B, st.u_lo, st.u_hi, *bbox))
     box = hj.sets.Box(jnp.asarray(grid.lo, jnp.float32), jnp.asarray(grid.hi, jnp.float32))
     g = hj.Grid.from_lattice_parameters_and_boundary_conditions(box, grid.shape)
-    v = jnp.asarray(
-        reach._initial_values(grid, st.initial_set.resolved(4), squared=True), jnp.float32
-    )
+    v = jnp.asarray(initial_values(grid, st.initial_set.resolved(4), squared=True), jnp.float32)
     parts = {}
     for name, diss, tight in (
         ("global", hj.artificial_dissipation.global_lax_friedrichs, False),
         ("local_local", hj.artificial_dissipation.local_local_lax_friedrichs, True),
     ):
-        dyn = reach._linear_dynamics(HARRIER_A, HARRIER_B, st.u_lo, st.u_hi, jnp.float32, tight)
+        dyn = linear_dynamics(HARRIER_A, HARRIER_B, st.u_lo, st.u_hi, jnp.float32, tight)
         solver = hj.SolverSettings.with_accuracy(
-            "high", hamiltonian_postprocessor=reach._grow_only, artificial_dissipation_scheme=diss
+            "high", hamiltonian_postprocessor=grow_only, artificial_dissipation_scheme=diss
         )
         parts[f"euler step, {name} LF"] = jax.jit(
             lambda v, solver=solver, dyn=dyn: time_integration.euler_step(

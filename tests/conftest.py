@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
 
-from intuitive_control.config import load_scenario, parse_scenario
-from intuitive_control.experiments import run_scenario
-from intuitive_control.report import result_to_dict
+# The method's matrices are tiny: BLAS threads only contend for the cores, and on a busy
+# 2-core machine a 6x6 expm took 16 ms instead of well under 1 ms (a built-in run gives the
+# same numbers with one thread). Set before numpy is imported; the environment's setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from intuitive_control.config import load_scenario, parse_scenario  # noqa: E402
+from intuitive_control.experiments import run_scenario  # noqa: E402
+from intuitive_control.report import result_to_dict  # noqa: E402
 
 _CH4 = load_scenario("harrier-unknown-ab")
 #: Reference model of the seed's Harrier runs (Sec. 3.7 and Eq. 4.40), from the built-in file.
@@ -46,6 +54,32 @@ def harrier_unknown_ab():
 def harrier_known_b():
     """The built-in Ch. 3 run."""
     result = run_scenario(load_scenario("harrier-known-b"))
+    return result, result_to_dict(result)
+
+
+@pytest.fixture(scope="session")
+def harrier_lipschitz():
+    """The built-in Ch. 5 run (Lipschitz perturbation, alpha known)."""
+    result = run_scenario(load_scenario("harrier-lipschitz"))
+    return result, result_to_dict(result)
+
+
+@pytest.fixture(scope="session")
+def spacecraft():
+    """The built-in Ch. 6 run, simulated 8 s past identification instead of 2 s.
+
+    Regulation under ``K = sqrt(10) I`` is slow (rates ``sqrt(10) / eig(J)``, 0.5 to 1 per
+    second), so the longer tail shows it. The identification ends at 3.3 s, before the tail
+    starts: every learned and identified number is that of ``icf run spacecraft``.
+    """
+    result = run_scenario(load_scenario("spacecraft").with_settings(settle_time=8.0))
+    return result, result_to_dict(result)
+
+
+@pytest.fixture(scope="session")
+def helicopter_ideal():
+    """The built-in Ch. 8 run with every rig effect off (about 50 s simulated)."""
+    result = run_scenario(load_scenario("helicopter-ideal"))
     return result, result_to_dict(result)
 
 

@@ -1,6 +1,7 @@
 """The hybrid controller as a state machine: what it may know, how it recovers, its log."""
 
 import inspect
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -45,7 +46,9 @@ def _arrays(obj, seen=None):
 
 def test_unknown_ab_controller_is_built_without_the_plant_matrices():
     sc = load_scenario("harrier-unknown-ab")
-    ctl = build_controller(sc.with_settings(plant=_Untouchable(), truth=_Untouchable()))
+    # dataclasses.replace, not with_settings: the run-size check of with_settings reads the
+    # truth's dimensions, and only the controller builder is under test here
+    ctl = build_controller(replace(sc, plant=_Untouchable(), truth=_Untouchable()))
     params = inspect.signature(HybridController).parameters
     assert "A" not in params and "plant" not in params
     for arr in _arrays(ctl):
@@ -58,7 +61,7 @@ def test_unknown_ab_controller_is_built_without_the_plant_matrices():
 
 def test_known_b_controller_holds_B_but_never_A():
     sc = load_scenario("harrier-known-b")
-    ctl = build_controller(sc.with_settings(plant=_Untouchable()))
+    ctl = build_controller(replace(sc, plant=_Untouchable()))
     arrays = list(_arrays(ctl))
     assert any(a.shape == HARRIER_B.shape and np.allclose(a, HARRIER_B) for a in arrays)
     assert not any(a.shape == HARRIER_A.shape and np.allclose(a, HARRIER_A) for a in arrays)
@@ -67,14 +70,16 @@ def test_known_b_controller_holds_B_but_never_A():
 def test_stage_log_has_times_and_reasons(harrier_unknown_ab):
     _, d = harrier_unknown_ab
     stages = [e["stage"] for e in d["stages"]]
-    assert stages == ["stabilize", "optimize", "optimize", "identified"]
+    assert stages == ["stabilize", "optimize", "optimize", "validate", "identified"]
     times = [e["t"] for e in d["stages"]]
     assert times == sorted(times)
     assert all(e["reason"] for e in d["stages"])
 
 
-def test_non_stabilizing_handover_is_detected_and_stabilization_resumes():
-    """From rest the exit test hands on K = 0, which does not stabilize the Harrier."""
+def test_a_non_stabilizing_gain_is_never_handed_on():
+    """From rest the exit test would hand on K = 0, which does not stabilize the Harrier: the
+    certificate refuses it, MRAC explores until a gain is proven stabilizing, and no gain that
+    the data refuse is ever applied (no return to stabilizing is needed)."""
     d = scenario_dict(
         "rest",
         HARRIER_A,
@@ -87,10 +92,12 @@ def test_non_stabilizing_handover_is_detected_and_stabilization_resumes():
     d["reference"]["gamma"] = 10.0
     out = run_dict(d)
     reasons = [e["reason"] for e in out["stages"]]
-    assert "at rest" in reasons[1]
-    assert any("back to stabilizing" in r for r in reasons)
-    assert out["final_stage"] == "identified"
-    assert all(p["P_error"] < 1e-5 for p in out["optimize"])
+    assert "at rest" in reasons[1] and "not enough informative data" in reasons[1]
+    assert not any("back to" in r for r in reasons)
+    assert out["outcome"] == "identified"
+    eig = np.array(out["stabilize"]["true_closed_loop_eigenvalues"])
+    assert eig[:, 0].max() < 0
+    assert all(p["P_error"] < 1e-6 for p in out["optimize"])
 
 
 def test_controller_adds_a_weight_pair_when_identification_lacks_rank():

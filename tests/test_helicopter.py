@@ -1,10 +1,15 @@
-"""The 2-DOF helicopter: constants, Eq. 8.2-8.4, rig effects, the [plant] table, scenarios."""
+"""The 2-DOF helicopter: constants, Eq. 8.2-8.4, rig effects, the [plant] table, scenarios.
+
+Numbers quoted in ``docs/helicopter.md`` are asserted here, within about ten times the quoted
+error or to the quoted digits.
+"""
 
 from __future__ import annotations
 
 import copy
 import json
 import math
+import re
 import tomllib
 from importlib import resources
 
@@ -15,17 +20,25 @@ from scipy.linalg import solve_continuous_are
 from intuitive_control.checks import ConfigError
 from intuitive_control.config import parse_scenario
 from intuitive_control.config.helicopter import parse_plant
-from intuitive_control.experiments import build_controller, run_scenario
+from intuitive_control.config.plants import plant_parser
+from intuitive_control.experiments import build_controller
 from intuitive_control.plants.helicopter import (
+    Encoders,
     FeedforwardPitchRig,
     Helicopter2DOF,
     HelicopterConstants,
-    RigMeasurement,
+    RateFilter,
+    RealTimeLoop,
+    RigSensors,
     RigSettings,
+    VoltageNoise,
+    feedforward_voltages,
     published_constants,
     quanser_constants,
 )
 from intuitive_control.sim import simulate
+
+from .conftest import to_toml
 
 
 def scenario_data(name: str) -> dict:
@@ -42,9 +55,34 @@ def test_quanser_constants_reproduce_eq_8_4():
     assert truth.A[0, 1] == 1.0 and truth.A[0, 0] == 0.0 and truth.A[1, 0] == 0.0
 
 
+def test_quanser_constants_are_the_documented_table():
+    c = quanser_constants()
+    table = {
+        "K_pp": 0.2041335,
+        "K_yy": 0.0719880,
+        "K_yp": 0.0219277,
+        "K_py": 0.0068125,
+        "m": 1.3872,
+        "l_cm": 0.1856701,
+        "J_eq_p": 0.0384310,
+        "J_eq_y": 0.0431517,
+        "B_p": 0.8,
+        "B_y": 0.318,
+        "g": 9.81,
+    }
+    for name, documented in table.items():
+        assert getattr(c, name) == pytest.approx(documented, abs=1e-7), name
+    assert c.ml2 == pytest.approx(0.0478215, abs=1e-7)
+    assert c.J_pitch == pytest.approx(0.0862525, abs=1e-7)
+    assert c.B_p / c.J_pitch == pytest.approx(9.27510, abs=5e-6)
+    assert c.K_pp / c.J_pitch == pytest.approx(2.36670, abs=5e-6)
+
+
 def test_rounded_table_does_not_reproduce_eq_8_4():
     c = published_constants()
-    assert c.B_p / (c.J_eq_p + c.m * c.l_cm**2) == pytest.approx(9.260, abs=1e-3)
+    assert c.J_pitch == pytest.approx(0.0863916, abs=1e-7)
+    assert c.B_p / c.J_pitch == pytest.approx(9.2602, abs=5e-5)
+    assert c.K_pp / c.J_pitch == pytest.approx(2.3613, abs=5e-5)
     assert abs(c.pitch_model().A[1, 1] + 9.2751) > 1e-2
 
 
@@ -76,6 +114,23 @@ def test_constants_validate():
 
 
 # ----------------------------------------------------------------------------- Eq. 8.2 / 8.3
+def test_feedforward_solves_eq_8_3():
+    c = quanser_constants()
+    torques = np.array([[c.K_pp, c.K_py], [c.K_yp, c.K_yy]])
+    for theta, theta_dot, psi_dot in ((0.0, 0.0, 0.0), (0.4, -1.5, 2.0), (-0.6, 2.5, -3.0)):
+        sc = math.sin(theta) * math.cos(theta)
+        tau = [
+            c.ml2 * psi_dot**2 * sc + c.m * c.g * c.l_cm * math.cos(theta),
+            -c.ml2 * theta_dot * psi_dot * sc,
+        ]
+        u_ff = feedforward_voltages(c, theta, theta_dot, psi_dot)
+        np.testing.assert_allclose(torques @ u_ff, tau, rtol=1e-12, atol=1e-14)
+    # at rest at theta = 0: 12.5 V on the pitch motor (m g l / K_pp = 12.4 V without the cross
+    # torques) and -3.81 V on the yaw motor, cancelling the pitch motor's torque about yaw
+    assert c.m * c.g * c.l_cm / c.K_pp == pytest.approx(12.4, abs=0.05)
+    np.testing.assert_allclose(feedforward_voltages(c, 0.0, 0.0, 0.0), [12.50, -3.81], atol=5e-3)
+
+
 def test_rigid_body_gravity_and_coupling():
     c = quanser_constants()
     body = Helicopter2DOF(c)
@@ -101,6 +156,9 @@ def test_feedforward_linearizes_the_pitch_axis():
         xd = rig.dynamics(0.0, x, np.array([v1]))
         expected = truth.A @ x[[0, 2]] + truth.B[:, 0] * v1
         np.testing.assert_allclose(xd[[0, 2]], expected, rtol=1e-10, atol=1e-10)
+        # about the yaw axis only the pitch motor's v1 and the damping remain
+        yaw = (c.K_yp * v1 - c.B_y * x[3]) / (c.J_eq_y + c.ml2 * math.cos(x[0]) ** 2)
+        assert xd[3] == pytest.approx(yaw, rel=1e-10, abs=1e-10)
     # without the feedforward the same voltage gives a different (nonlinear) pitch motion
     body = Helicopter2DOF(c)
     xd_open = body.dynamics(0.0, x, np.array([v1, 0.0]))
@@ -135,13 +193,20 @@ def test_hard_stop_holds_the_resting_rig(stops):
     x0 = np.array([-limit, 0.0, 0.0, 0.0])
     sim = simulate(body, Off(), x0, t_final=1.0, sample_rate=1000.0, substeps=2)
     if stops:
+        # a 50 Hz contact on the pitch inertia: 0.02 deg under the full gravity torque m g l,
+        # and at rest on the stop the static share m g l cos(40 deg) of it
+        gravity = c.m * c.g * c.l_cm
+        stiffness = c.J_pitch * (2 * math.pi * 50.0) ** 2
+        assert math.degrees(gravity / stiffness) == pytest.approx(0.02, abs=5e-3)
+        rest = -limit - gravity * math.cos(limit) / stiffness
+        assert sim.x[-1, 0] == pytest.approx(rest, abs=1e-2 * (-limit - rest))
         assert sim.x[:, 0].min() > -limit - math.radians(0.05)
         assert abs(sim.x[-1, 2]) < 1e-6
     else:
         assert sim.x[-1, 0] < -limit - math.radians(5.0)
 
 
-# ----------------------------------------------------------------------------- measurement
+# ----------------------------------------------------------------------------- sensors, loop
 def _drive(measure, thetas, dt=1e-3, psi_dot=0.0):
     out = []
     for k, th in enumerate(thetas):
@@ -150,8 +215,10 @@ def _drive(measure, thetas, dt=1e-3, psi_dot=0.0):
 
 
 def test_encoder_quantization():
+    encoders = Encoders(4096, 8192)
+    np.testing.assert_allclose(np.degrees(encoders.resolution), [0.088, 0.044], atol=5e-4)
     rig = FeedforwardPitchRig(settings=RigSettings(rate_filter=False))
-    m = RigMeasurement(rig)
+    m = RealTimeLoop(rig)
     q = 2 * math.pi / 4096
     thetas = np.linspace(-0.5, 0.5, 777)
     y = _drive(m, thetas)
@@ -160,7 +227,7 @@ def test_encoder_quantization():
     assert np.abs(y[:, 0] - thetas).max() <= q / 2 + 1e-15
     assert np.abs(y[:, 0] - thetas).max() > q / 4  # it really quantizes
     exact = _drive(
-        RigMeasurement(
+        RealTimeLoop(
             FeedforwardPitchRig(settings=RigSettings(quantization=False, rate_filter=False))
         ),
         thetas,
@@ -170,7 +237,7 @@ def test_encoder_quantization():
 
 def test_rate_filter_matches_eq_8_1():
     s = RigSettings(quantization=False)
-    m = RigMeasurement(FeedforwardPitchRig(settings=s))
+    m = RealTimeLoop(FeedforwardPitchRig(settings=s))
     f, amp, dt = 2.0, 0.1, 1e-3
     t = np.arange(0, 4.0, dt)
     y = _drive(m, amp * np.sin(2 * np.pi * f * t), dt)
@@ -185,47 +252,86 @@ def test_rate_filter_matches_eq_8_1():
     assert np.abs(y[late, 1] - true_rate[late]).max() > 0.1 * amp * w
 
 
+def test_angle_source_picks_the_encoder_or_the_filter():
+    step = [np.zeros(4)] + [np.array([0.2, 0.0, 0.0, 0.0])] * 50
+    read = {}
+    for source in ("encoder", "filter"):
+        sensors = RigSensors(RigSettings(quantization=False, angle_source=source))
+        read[source] = np.array([sensors.read(k * 1e-3, x).angle for k, x in enumerate(step)])
+    np.testing.assert_array_equal(read["encoder"][1:], 0.2)
+    # the filter's angle follows the step with the lag of Eq. 8.1 (no direct feedthrough)
+    assert read["filter"][1] == 0.0 and 0.05 < read["filter"][10] < 0.09
+    assert read["filter"][-1] == pytest.approx(0.2, abs=0.005)
+
+
 def test_rate_filter_euler_stability_is_checked():
-    m = RigMeasurement(FeedforwardPitchRig(settings=RigSettings(filter_frequency=400.0)))
+    s = RigSettings()
+    # the default filter: |1 + h lambda| = 0.90 at 1 kHz, unstable below 74 Hz
+    wf, z = 2 * math.pi * s.filter_frequency, s.filter_damping
+    poles = np.roots([1.0, 2 * z * wf, wf * wf])
+    assert np.abs(1 + 1e-3 * poles).max() == pytest.approx(0.90, abs=5e-3)
+    rate_filter = RateFilter(s.filter_frequency, s.filter_damping)
+    rate_filter.check_sample_rate(1000.0)
+    rate_filter.check_sample_rate(75.0)
+    with pytest.raises(ConfigError, match="forward Euler is unstable at 73 Hz"):
+        rate_filter.check_sample_rate(73.0)
+    # the loop checks the interval of its samples
+    m = RealTimeLoop(FeedforwardPitchRig(settings=RigSettings(filter_frequency=400.0)))
     m(0.0, np.zeros(4))
     with pytest.raises(ConfigError, match="forward Euler is unstable"):
         m(1e-3, np.zeros(4))
 
 
-def test_measurement_is_fresh_and_seeded():
-    rig = FeedforwardPitchRig(settings=RigSettings(voltage_noise=0.2, noise_seed=5))
+def test_voltage_noise_is_seeded_white_noise():
+    noise = VoltageNoise(0.2, 5)
+    block = np.array([noise.draw() for _ in range(5000)])
+    # drawn in blocks of 4096 samples of both motors from the seed's generator: the order of
+    # the draws is part of every noisy run's numbers
+    rng = np.random.default_rng(np.random.SeedSequence(5))
+    expected = np.vstack([rng.normal(0.0, 0.2, (4096, 2)) for _ in range(2)])
+    np.testing.assert_array_equal(block, expected[:5000])
+    assert block.std(axis=0) == pytest.approx([0.2, 0.2], rel=0.05)
+    assert abs(np.corrcoef(block[:-1, 0], block[1:, 0])[0, 1]) < 0.05
+    other = np.array([VoltageNoise(0.2, 6).draw() for _ in range(300)])
+    assert np.abs(block[:300] - other).max() > 0.05
+    assert VoltageNoise(0.0, 5).draw() == (0.0, 0.0)
+
+
+def test_loop_holds_the_feedforward_of_what_it_measured_plus_noise():
+    s = RigSettings(voltage_noise=0.2, noise_seed=5)
+    rig = FeedforwardPitchRig(settings=s)
     thetas = 0.3 * np.sin(np.linspace(0, 6, 300))
 
-    def offsets(measure):
-        out = []
+    def held(measure):
+        sensors, noise, out, seen = RigSensors(s), VoltageNoise(0.2, 5), [], []
         for k, th in enumerate(thetas):
-            measure(k * 1e-3, np.array([th, 0.0, 0.0, 0.5]))
-            out.append(rig._offset(k * 1e-3))
-        return np.array(out)
+            t, x = k * 1e-3, np.array([th, 0.1, 0.0, 0.5])
+            y = measure(t, x)
+            out.append(rig.voltages(t, x, 0.0))
+            r = sensors.read(t, x)
+            ff, n = (
+                feedforward_voltages(rig.constants, r.theta, r.theta_dot, r.psi_dot),
+                noise.draw(),
+            )
+            seen.append((ff[0] + n[0], ff[1] + n[1]))
+            np.testing.assert_array_equal(y, [r.angle, r.theta_dot])
+        return np.array(out), np.array(seen)
 
-    a, b = offsets(RigMeasurement(rig)), offsets(RigMeasurement(rig))
+    a, expected = held(RealTimeLoop(rig))
+    np.testing.assert_array_equal(a, expected)
+    b, _ = held(RealTimeLoop(rig))  # a fresh loop repeats the run
     np.testing.assert_array_equal(a, b)
-    other = FeedforwardPitchRig(settings=RigSettings(voltage_noise=0.2, noise_seed=6))
-    c = []
-    m = RigMeasurement(other)
-    for k, th in enumerate(thetas):
-        m(k * 1e-3, np.array([th, 0.0, 0.0, 0.5]))
-        c.append(other._offset(k * 1e-3))
-    assert np.abs(a - np.array(c)).max() > 0.05
-    # the held pitch voltage is the feedforward of the measured state plus the noise
-    noise = a[:, 0] - np.array([rig.constants.feedforward(th, 0, 0)[0] for th in thetas])
-    assert 0.1 < noise.std() < 0.3
 
 
-def test_measured_feedforward_needs_the_measurement():
+def test_measured_feedforward_needs_the_loop():
     rig = FeedforwardPitchRig()
     with pytest.raises(RuntimeError, match="measure"):
         rig.dynamics(0.0, np.zeros(4), np.zeros(1))
-    m = RigMeasurement(rig)
+    m = RealTimeLoop(rig)
     m(5.0, np.zeros(4))
     with pytest.raises(RuntimeError, match="fresh"):
         rig.dynamics(0.0, np.zeros(4), np.zeros(1))
-    RigMeasurement(rig)  # a new run forgets the old sample
+    RealTimeLoop(rig)  # a new run forgets the old sample
     with pytest.raises(RuntimeError, match="measure"):
         rig.dynamics(5.0, np.zeros(4), np.zeros(1))
 
@@ -234,7 +340,7 @@ def test_plant_pickles_without_its_held_state():
     import pickle
 
     rig = FeedforwardPitchRig(settings=RigSettings(voltage_noise=0.1))
-    RigMeasurement(rig)(0.0, np.zeros(4))
+    RealTimeLoop(rig)(0.0, np.zeros(4))
     copy_ = pickle.loads(pickle.dumps(rig))
     assert copy_.settings == rig.settings and copy_.constants == rig.constants
     with pytest.raises(RuntimeError):
@@ -242,6 +348,13 @@ def test_plant_pickles_without_its_held_state():
 
 
 # ----------------------------------------------------------------------------- [plant] table
+def test_helicopter_is_a_registered_plant_model():
+    assert plant_parser("helicopter") is parse_plant
+    spec = parse_scenario(scenario_data("helicopter-ideal"), source="i")
+    assert isinstance(spec.plant, FeedforwardPitchRig)
+    assert isinstance(spec.measure(), RealTimeLoop)
+
+
 def test_parse_plant_defaults_and_overrides():
     spec = parse_plant({"model": "helicopter"}, "unknown-ab")
     assert spec.plant.n_states == 4 and spec.plant.n_inputs == 1 and not spec.plant.is_linear
@@ -310,27 +423,49 @@ def test_builtin_scenarios_differ_only_in_the_rig_effects():
 
 
 @pytest.mark.slow
-def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4():
-    sc = parse_scenario(scenario_data("helicopter-ideal"), source="helicopter-ideal")
-    result = run_scenario(sc)
+def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4(helicopter_ideal):
+    """The numbers ``docs/helicopter.md`` quotes for ``icf run helicopter-ideal``."""
+    result, d = helicopter_ideal
     ctl = result.controller
     assert ctl.stage.value == "identified"
-    truth = sc.truth
-    P1 = solve_continuous_are(truth.A, truth.B, np.diag([500.0, 100.0]), np.array([[0.1]]))
-    K1 = 10.0 * truth.B.T @ P1
-    np.testing.assert_allclose(ctl.phases[0].result.K, K1, rtol=1e-2)
-    np.testing.assert_allclose(ctl.phases[0].result.K.ravel(), [70.7107, 28.8699], rtol=1e-2)
-    ident = ctl.identification
-    assert np.linalg.norm(ident.A - truth.A) <= 1e-2 * np.linalg.norm(truth.A)
-    assert np.linalg.norm(ident.B - truth.B) <= 1e-2 * np.linalg.norm(truth.B)
+    truth = result.scenario.truth
     # the feedforward lifted the rig off its stop and the MRAC ran for the first 10 s
     assert ctl.t_stabilized == pytest.approx(10.0)
+    np.testing.assert_allclose(d["stabilize"]["K"], [[1.328, -0.197]], atol=1e-3)
+    eig = np.sort(np.linalg.eigvals(truth.A - truth.B @ np.array(d["stabilize"]["K"])).real)
+    assert eig == pytest.approx([-8.44, -0.372], abs=5e-3)
+    sim = result.simulation
+    k10 = np.searchsorted(sim.t, 10.0)
+    assert math.degrees(sim.x[k10, 0]) == pytest.approx(-1.3, abs=0.05)
+    e2 = float(re.search(r"integral \|e\|\^2 = ([0-9.]+)", d["stages"][1]["reason"]).group(1))
+    assert 0.8 < e2 < 1.3
+    # phases 1 (10-30 s) and 2 (30-50 s) of 2000 windows learn K_lqr1 and K_lqr2
+    for phase, (Q, K_seed, K_error, P_error) in zip(
+        d["optimize"],
+        (
+            (np.diag([500.0, 100.0]), [70.7107, 28.8699], 1e-5, 1e-5),
+            (np.diag([250.0, 50.0]), [50.0000, 19.6948], 5e-5, 6e-5),
+        ),
+        strict=True,
+    ):
+        assert phase["n_windows"] == 2000 and phase["t_end"] - phase["t_start"] == 20.0
+        P_star = solve_continuous_are(truth.A, truth.B, Q, np.array([[0.1]]))
+        K_star = 10.0 * (truth.B.T @ P_star).ravel()
+        np.testing.assert_allclose(K_star, K_seed, atol=1e-4)
+        np.testing.assert_allclose(np.ravel(phase["K"]), K_star, rtol=K_error)
+        P = np.array(phase["P"])
+        assert np.linalg.norm(P - P_star) <= P_error * np.linalg.norm(P_star)
+    # A within 1 % (0.22 %), B within 0.02 % (0.002 %) of Eq. 8.4
+    ident = ctl.identification
+    assert np.linalg.norm(ident.A - truth.A) <= 1e-2 * np.linalg.norm(truth.A)
+    assert np.linalg.norm(ident.B - truth.B) <= 2e-4 * np.linalg.norm(truth.B)
     assert abs(result.simulation.x[-1, 0]) < math.radians(2.0)
 
 
 def test_rig_scenario_measures_differently_from_the_truth():
     data = scenario_data("helicopter-pitch")
     data["t_final"] = 3.0
+    data["optimize"].update(min_windows=100, max_windows=100)  # 1 s of windows fits in 3 s
     sc = parse_scenario(data, source="helicopter-pitch")
     measure = sc.measure()
     seen = []
@@ -360,11 +495,15 @@ def test_rig_scenario_measures_differently_from_the_truth():
 def test_cli_run_writes_json_in_the_existing_schema(tmp_path, capsys):
     from intuitive_control import cli
 
+    data = scenario_data("helicopter-ideal")
+    data["optimize"].update(min_windows=100, max_windows=100)  # 1 s of windows fits in 2.5 s
+    path = tmp_path / "ideal.toml"
+    path.write_text(to_toml(data))
     out = tmp_path / "r.json"
     rc = cli.main(
         [
             "run",
-            "helicopter-ideal",
+            str(path),
             "--t-final",
             "2.5",
             "-q",

@@ -34,9 +34,9 @@ def test_identify_harrier_from_exact_solutions():
     P, K, Q, R = _phases(HARRIER_A, HARRIER_B, weights)
     ident = identify(P, K, Q, R)
     assert ident.complete and ident.rank == 16
-    assert np.linalg.norm(ident.A - HARRIER_A) < 1e-10
-    assert np.linalg.norm(ident.B - HARRIER_B) < 1e-12
-    assert ident.residual < 1e-12
+    assert np.linalg.norm(ident.A - HARRIER_A) < 5e-12  # 4.4e-13: rounding only
+    assert np.linalg.norm(ident.B - HARRIER_B) < 2e-14  # 1.8e-15
+    assert ident.residual < 1e-14  # 1.1e-15
     assert np.allclose(estimate_B(P, K, [np.eye(2), 0.5 * np.eye(2)]), HARRIER_B)
 
 

@@ -1,9 +1,13 @@
 """Learning LQR solutions from sampled data: exactness, accuracy, and the convergence study."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
 
+from intuitive_control.config import load_scenario
+from intuitive_control.experiments import run_scenario
 from intuitive_control.method.excitation import SumOfSines
 from intuitive_control.method.optimize import off_policy_iteration, policy_evaluation
 from intuitive_control.method.reference import zoh_discretize
@@ -13,6 +17,7 @@ from intuitive_control.method.windows import (
     sym_from_reduced,
 )
 from intuitive_control.plants import HARRIER_A, HARRIER_B
+from intuitive_control.report import result_to_dict
 
 K0 = np.array([[0.0049, 2.1728, 0.3314, 3.1665], [0.2112, 0.5760, -1.9938, 1.9219]])
 Q, R = np.eye(4), np.eye(2)
@@ -59,12 +64,12 @@ def test_off_policy_iteration_learns_the_riccati_solution():
     res = off_policy_iteration(collect(1000.0).data(), Q, R, K0)
     P_star = solve_continuous_are(HARRIER_A, HARRIER_B, Q, R)
     assert res.converged
-    assert np.linalg.norm(res.P - P_star) < 1e-7
-    assert np.linalg.norm(res.K - np.linalg.solve(R, HARRIER_B.T @ P_star)) < 1e-6
+    assert np.linalg.norm(res.P - P_star) < 1e-8  # 9.3e-10
+    assert np.linalg.norm(res.K - np.linalg.solve(R, HARRIER_B.T @ P_star)) < 5e-9  # 5.4e-10
     # the first iterate evaluates K0: the Lyapunov solution of A - B K0
     Ak = HARRIER_A - HARRIER_B @ K0
     P0 = solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0))
-    assert np.linalg.norm(res.P_history[0] - P0) < 1e-6
+    assert np.linalg.norm(res.P_history[0] - P0) < 2e-8  # 2.0e-9
 
 
 def test_policy_evaluation_with_known_B_needs_its_correction_term():
@@ -72,11 +77,11 @@ def test_policy_evaluation_with_known_B_needs_its_correction_term():
     Ak = HARRIER_A - HARRIER_B @ K0
     P0 = solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0))
     P, cond, se = policy_evaluation(data, Q, R, K0, HARRIER_B)
-    assert np.linalg.norm(P - P0) < 1e-6
-    assert se < 1e-5
+    assert np.linalg.norm(P - P0) < 5e-8  # 5.3e-9
+    assert se < 1e-7  # 9.3e-9
     # without the term 2 (u + Kx)'B'P x the exploring data give a biased answer
     P_biased, _, _ = policy_evaluation(data, Q, R, K0, np.zeros_like(HARRIER_B))
-    assert np.linalg.norm(P_biased - P0) > 1e-2
+    assert np.linalg.norm(P_biased - P0) > 2.6  # 26, with ||P0||_F = 7.8
 
 
 def _error(rate, hold):
@@ -91,3 +96,18 @@ def test_convergence_study_errors_fall_as_the_sample_rate_rises():
     e2 = [_error(rate, 2) for rate in (500.0, 1000.0)]
     assert e2[0] > 8 * e2[1]
     assert e2[1] < 1e-3 * e1[1]
+
+
+def test_input_held_over_four_samples_on_the_harrier():
+    """``[optimize] hold = 4`` (Boole's rule) on harrier-unknown-ab at 1 kHz: the convergence
+    study's row for 1000 Hz and hold 4 (docs/method.md), every error within 10x."""
+    sc = load_scenario("harrier-unknown-ab")
+    settings = replace(sc.settings, optimize=replace(sc.settings.optimize, hold=4))
+    d = result_to_dict(run_scenario(sc.with_settings(settings=settings)))
+    assert d["final_stage"] == "identified"
+    assert all("held over" not in e["reason"] for e in d["stages"])  # no fallback to hold 1
+    P1, P2 = (p["P_error"] for p in d["optimize"])
+    assert P1 <= 3.9e-12  # 3.87e-13
+    assert P2 <= 2.3e-10  # 2.28e-11
+    assert d["identified"]["A_error"] <= 3.3e-9  # 3.27e-10
+    assert d["identified"]["B_error"] <= 2.7e-13  # 2.69e-14

@@ -1,12 +1,21 @@
-"""Reach tubes: HJ level sets (hj_reachability) against the exact support-function reference."""
+"""Reach tubes: HJ level sets (hj_reachability) against the exact support-function reference.
+
+The HJ tests skip without JAX and hj_reachability (the ``reach`` extra); the exact reference,
+the volumes and the settings checks need only NumPy and SciPy.
+"""
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import functools
+import importlib.util
 import json
 import math
+import re
 import sys
 from itertools import combinations
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +23,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from intuitive_control.checks import ConfigError
+from intuitive_control.cli.main import build_parser, main
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.reach import (
     Ball,
@@ -26,9 +36,15 @@ from intuitive_control.reach import (
     fit_grid,
     generalized_volume,
     hj_reach_tube,
+    initial_set_from_dict,
     plot_reach,
     volume_difference_percent,
 )
+
+HAVE_HJ = all(importlib.util.find_spec(m) is not None for m in ("jax", "hj_reachability"))
+HJ_REASON = "HJ reach tubes need JAX and hj_reachability: pip install 'intuitive-control[reach]'"
+needs_hj = pytest.mark.skipif(not HAVE_HJ, reason=HJ_REASON)
+ROOT = Path(__file__).resolve().parents[1]
 
 UNIT_BALL_VOLUME = [1.0, 2.0, math.pi, 4 * math.pi / 3, math.pi**2 / 2]
 
@@ -56,14 +72,22 @@ def hand_case(n):
     return np.zeros((n, n)), np.eye(n), lo, hi, c0, 0.7, 0.4
 
 
+@functools.cache
+def hand_tube(n, grid):
+    """The HJ tube of the hand case (shared by the tests that use the same grid)."""
+    A, B, lo, hi, c0, r, T = hand_case(n)
+    st = ReachSettings(u_lo=lo, u_hi=hi, initial_set=Ball(c0, r), horizon=T, grid=grid)
+    return hj_reach_tube(A, B, settings=st)
+
+
 # -- hand-solvable case: HJ conventions and accuracy ---------------------------------------------
 
 
+@needs_hj
 @pytest.mark.parametrize("n, grid, tol", [(2, 81, 0.5), (3, 41, 2.0)])
 def test_hj_hand_case_matches_minkowski_volume(n, grid, tol):
     A, B, lo, hi, c0, r, T = hand_case(n)
-    st = ReachSettings(u_lo=lo, u_hi=hi, initial_set=Ball(c0, r), horizon=T, grid=grid)
-    tube = hj_reach_tube(A, B, settings=st)
+    tube = hand_tube(n, grid)
     exact = ball_plus_box_volume(T * (hi - lo), r)
     err = 100 * (tube.volume() / exact - 1)
     assert abs(err) < tol, f"HJ volume error {err:+.2f} % in {n}-D"
@@ -74,17 +98,34 @@ def test_hj_hand_case_matches_minkowski_volume(n, grid, tol):
         assert not prof[:2].any() and not prof[-2:].any()
 
 
+@needs_hj
 def test_literal_min_postprocessor_freezes_the_initial_set(monkeypatch):
     """hj_reachability integrates V <- V - dt post(H): min(H, 0) cannot grow a set."""
     import jax.numpy as jnp
 
     A, B, lo, hi, c0, r, T = hand_case(2)
-    st = ReachSettings(u_lo=lo, u_hi=hi, initial_set=Ball(c0, r), horizon=T, grid=61)
-    grown = hj_reach_tube(A, B, settings=st).volume()
-    monkeypatch.setattr("intuitive_control.reach.core._grow_only", lambda H: jnp.minimum(H, 0.0))
-    frozen = hj_reach_tube(A, B, settings=st).volume()
+    grown = hand_tube(2, 81)
+    monkeypatch.setattr("intuitive_control.reach.hj.grow_only", lambda H: jnp.minimum(H, 0.0))
+    frozen = hj_reach_tube(A, B, settings=grown.settings).volume()
+    # docs/reachability.md: the grown area is the Minkowski area 3.82, the frozen one pi r^2
+    assert abs(grown.volume() - 3.82) < 0.01
     assert abs(frozen / (math.pi * r * r) - 1) < 0.01
-    assert grown > 2 * frozen
+    assert grown.volume() > 2 * frozen
+
+
+@needs_hj
+def test_hj_box_initial_set_with_rotating_dynamics_matches_exact():
+    """A box X0 under a damped oscillator (A != 0): HJ volume against the exact reference."""
+    A = np.array([[0.0, 1.0], [-1.0, -0.3]])
+    B = np.array([[0.0], [1.0]])
+    st = ReachSettings(
+        horizon=0.5, u_lo=(-1.0,), u_hi=(1.0,), initial_set=Box((-0.3, -0.2), (0.5, 0.4)), grid=61
+    )
+    exact, se = ExactReach.from_settings(A, B, st).volume(samples=2**14, replicates=4)
+    assert se < 2e-4 * exact
+    err = volume_difference_percent(hj_reach_tube(A, B, settings=st).volume(), exact)
+    # the box's corners are cone points of the signed-distance start: HJ falls short by 2.3 %
+    assert -3.0 < err < -1.5, f"HJ volume error {err:+.2f} %"
 
 
 # -- exact reference --------------------------------------------------------------------------
@@ -141,16 +182,18 @@ def test_exact_support_points_are_reached_by_bang_bang_inputs():
         ell = rng.standard_normal(4)
         ell /= np.linalg.norm(ell)
         h, s = ex.support(ell, points=True)
-        m = expm(HARRIER_A.T * T) @ ell
+        m = expm(HARRIER_A.T * T) @ ell  # the costate e^{A'(T - t)} l at t = 0
         x0 = m / np.linalg.norm(m)
 
-        def rhs(t, x, ell=ell):
-            u = np.where(ell @ expm(HARRIER_A * (T - t)) @ HARRIER_B > 0, hi, lo)
-            return HARRIER_A @ x + HARRIER_B @ u
+        def rhs(t, z):
+            x, lam = z[:4], z[4:]
+            u = np.where(lam @ HARRIER_B > 0, hi, lo)
+            return np.concatenate([HARRIER_A @ x + HARRIER_B @ u, -HARRIER_A.T @ lam])
 
-        sol = solve_ivp(rhs, (0, T), x0, rtol=1e-10, atol=1e-12, max_step=2e-3)
-        assert np.linalg.norm(sol.y[:, -1] - s[0]) < 1e-6
-        assert abs(ell @ sol.y[:, -1] - h[0]) < 1e-6
+        sol = solve_ivp(rhs, (0, T), np.concatenate([x0, m]), rtol=1e-10, atol=1e-12, max_step=2e-3)
+        np.testing.assert_allclose(sol.y[4:, -1], ell, atol=1e-9)
+        assert np.linalg.norm(sol.y[:4, -1] - s[0]) < 1e-6
+        assert abs(ell @ sol.y[:4, -1] - h[0]) < 1e-6
 
 
 def test_exact_support_at_intermediate_times_and_homogeneity():
@@ -180,6 +223,11 @@ def identified_harrier(scale=1e-3, seed=0):
 
 @pytest.fixture(scope="module")
 def harrier_comparison():
+    if (
+        importlib.util.find_spec("jax") is None
+        or importlib.util.find_spec("hj_reachability") is None
+    ):
+        pytest.skip("HJ reach tubes need JAX and hj_reachability")
     A_id, B_id = identified_harrier()
     st = ReachSettings.quick()
     return compare_models(HARRIER_A, HARRIER_B, A_id, B_id, settings=st)
@@ -187,22 +235,40 @@ def harrier_comparison():
 
 def test_harrier_hj_matches_exact_within_tolerance(harrier_comparison):
     r = harrier_comparison
-    # quick grid (budget 17^4): the HJ volume is within 5 % of the exact one and no more than
-    # 15 % of the exact volume lies in cells whose center is misclassified
-    assert abs(r["hj_error_percent"]) < 5.0
-    assert r["hj_vs_exact"]["misclassified_percent"] < 15.0
+    # quick grid (budget 17^4): the HJ volume is 0.20 % short of the exact one (the default
+    # 25^4 grid of docs/reachability.md: 0.74 %) and 5.6 % of the exact volume lies in cells
+    # whose center is misclassified
+    assert abs(r["hj_error_percent"]) < 0.5
+    assert r["hj_vs_exact"]["misclassified_percent"] < 7.0
     assert r["exact_volume_true_stderr"] < 5e-3 * r["exact_volume_true"]
-    assert 105 < r["exact_volume_true"] < 122  # about 113.4 (seed settings)
+    # the exact tube: 113.37 +- 0.06 with 4 x 2^16 points (docs/reachability.md)
+    assert abs(r["exact_volume_true"] - 113.37) < 3 * r["exact_volume_true_stderr"]
 
 
 def test_identified_close_to_true_gives_small_difference(harrier_comparison):
     r = harrier_comparison
-    assert abs(r["volume_difference_percent"]) < 0.5
-    assert abs(r["exact_volume_difference_percent"]) < 0.5
+    # A and B perturbed by 1e-3 N(0, 1): -0.070 % (HJ) and -0.061 % (exact) on the quick grid,
+    # -0.079 % and -0.078 % on the default one (docs/reachability.md)
+    assert -0.09 < r["volume_difference_percent"] < -0.05
+    assert -0.08 < r["exact_volume_difference_percent"] < -0.045
     assert r["volume_true"] != r["volume_identified"]
 
 
+def test_identified_harrier_tube_matches_the_true_one(harrier_comparison, harrier_unknown_ab):
+    """README: the tube of the model identified by ``icf run harrier-unknown-ab`` differs from
+    the true one by about 5e-6 % in volume (HJ, on the same grid)."""
+    ident = harrier_unknown_ab[0].controller.identification
+    r = harrier_comparison
+    grid = GridSpec(r["grid"]["lo"], r["grid"]["hi"], r["grid"]["shape"])
+    st = ReachSettings.from_dict(r["settings"])
+    tube = hj_reach_tube(ident.A, ident.B, settings=st, grid=grid)
+    diff = volume_difference_percent(tube.volume(), r["volume_true"])
+    # -7e-7 % on the quick grid (float32 rounding of two nearly equal solves)
+    assert 0 < abs(diff) < 5e-6, f"identified vs true volume {diff:.3g} %"
+
+
 def test_comparison_is_json_and_plots(harrier_comparison, tmp_path):
+    pytest.importorskip("skimage", reason="the 3-D figure needs scikit-image")
     text = json.dumps(harrier_comparison)
     back = json.loads(text)
     for key in (
@@ -222,13 +288,11 @@ def test_comparison_is_json_and_plots(harrier_comparison, tmp_path):
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+@needs_hj
 def test_hj_error_shrinks_with_the_grid():
     A, B, lo, hi, c0, r, T = hand_case(2)
     exact = ball_plus_box_volume(T * (hi - lo), r)
-    errs = []
-    for g in (21, 41, 81):
-        st = ReachSettings(u_lo=lo, u_hi=hi, initial_set=Ball(c0, r), horizon=T, grid=g)
-        errs.append(abs(hj_reach_tube(A, B, settings=st).volume() / exact - 1))
+    errs = [abs(hand_tube(2, g).volume() / exact - 1) for g in (21, 41, 81)]
     assert errs[2] < errs[0] / 4
 
 
@@ -282,18 +346,51 @@ def test_settings_are_frozen_with_named_factories():
     [
         ({"u_lo": (0.5, -5.0), "u_hi": (-0.5, 5.0)}, "u_lo <= u_hi"),
         ({"u_lo": (-1.0,), "u_hi": (1.0, 2.0)}, "box"),
-        ({"initial_set": {"type": "ball", "radius": 0.0}}, "radius"),
-        ({"horizon": 0.0}, "horizon"),
-        ({"horizon": -1.0}, "horizon"),
-        ({"accuracy": "ultra"}, "accuracy"),
-        ({"layout": "random"}, "layout"),
-        ({"cfl": 1.5}, "cfl"),
-        ({"grid": 3}, "at least 7"),
+        ({"u_lo": (math.nan, 0.0)}, "u_lo must be finite"),
+        ({"initial_set": {"type": "ball", "radius": 0.0}}, "initial ball radius must be > 0"),
+        ({"initial_set": {"type": "ball", "radius": 1.0, "centre": [0]}}, "centre"),
+        ({"initial_set": {"type": "box", "lo": [0, 0]}}, "'lo' and 'hi'"),
+        ({"initial_set": {"type": "cone"}}, "'ball' or 'box'"),
+        ({"horizon": 0.0}, "horizon must be > 0"),
+        ({"horizon": -1.0}, "horizon must be > 0"),
+        ({"horizon": math.inf}, "horizon must be finite"),
+        ({"horizon": "1"}, "horizon must be a number"),
+        ({"accuracy": "ultra"}, "accuracy must be one of"),
+        ({"layout": "random"}, "layout must be one of"),
+        ({"dissipation": "none"}, "dissipation must be one of"),
+        ({"cfl": 1.5}, "cfl must be <= 1"),
+        ({"cfl": 0.0}, "cfl must be > 0"),
+        ({"grid": 3}, "grid must be >= 7"),
+        ({"grid": 1e9}, r"grid must be <= 1e\+06"),
+        ({"grid": 10**7}, r"grid must be <= 1e\+06"),
+        ({"grid": (25, 7.5, 25, 25)}, r"grid\[1\] must be a whole number"),
+        ({"grid": ()}, "grid must give at least one axis"),
+        ({"margin_cells": 1e300}, "margin_cells must be <= 1000"),
+        ({"domain": ((0, 0), (1,))}, "domain hi must have 2 entries"),
+        ({"float64": "yes"}, "float64 must be true or false"),
+        ({"max_memory_bytes": 0}, "max_memory_bytes must be >= 1"),
+        ({"max_steps": 0}, "max_steps must be >= 1"),
+        ({"progress_segments": 10**6}, "progress_segments must be <= 1000"),
+        ({"exact_samples": 100}, "exact_samples must be a power of 2"),
+        ({"exact_samples": 2**40}, "exact_samples must be <="),
+        ({"exact_replicates": 1}, "exact_replicates must be >= 2"),
+        ({"seed": -1}, "seed must be >= 0"),
     ],
 )
-def test_invalid_settings_raise_value_error(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+def test_invalid_settings_raise_one_line_errors_naming_the_key(kwargs, match):
+    with pytest.raises(ConfigError, match=match) as info:
         ReachSettings(**kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_settings_from_dict_checks_its_keys():
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) in \[reach settings\]: gird"):
+        ReachSettings.from_dict({"gird": 25})
+    with pytest.raises(ConfigError, match=r"\[reach settings\] must be a table"):
+        ReachSettings.from_dict([("grid", 25)])
+    st = ReachSettings(grid=(9, 11), domain=((0, 0), (1, 2)), initial_set=Box((0, 0), (1, 1)))
+    assert ReachSettings.from_dict(json.loads(json.dumps(st.to_dict()))) == st
+    assert initial_set_from_dict({"type": "box", "lo": [0], "hi": [1]}) == Box((0,), (1,))
 
 
 def test_invalid_sets_and_plants():
@@ -318,6 +415,41 @@ def test_grid_too_large_is_refused_with_the_estimate():
     with pytest.raises(ValueError, match=r"would need about \d+\.\d+ GiB"):
         hj_reach_tube(HARRIER_A, HARRIER_B, settings=st)
     assert need > 10**8
+    # 2^64 points would wrap to 0 in int64 arithmetic: the estimate is exact instead
+    assert estimate_hj_bytes((2**16,) * 4) == 2**64 * (4 * (12 + 36) + 8)
+    with pytest.raises(ConfigError, match=r"18,446,744,073,709,551,616 points"):
+        hj_reach_tube(HARRIER_A, HARRIER_B, settings=ReachSettings(grid=(2**16,) * 4))
+
+
+def test_long_horizons_are_refused_before_solving():
+    # e^{A T} overflows: refused while building the exact reference
+    with pytest.raises(ConfigError, match=r"horizon 1e\+300 s is too long for this plant"):
+        hj_reach_tube(HARRIER_A, HARRIER_B, settings=ReachSettings(horizon=1e300))
+    # finite but thousands of CFL steps: refused before any allocation or JAX import
+    with pytest.raises(ConfigError, match=r"needs up to 7\.46e\+03 CFL steps .* max_steps = 1000"):
+        hj_reach_tube(HARRIER_A, HARRIER_B, settings=ReachSettings(horizon=100.0))
+
+
+def test_cli_flags_are_checked_before_the_scenario_runs(capsys):
+    for args, needle in (
+        (["--grid", "1000000000"], "grid must be <= 1e+06"),
+        (["--horizon", "nan"], "horizon must be finite"),
+        (["--box-lo", "0", "0", "0", "0"], "give both --box-lo and --box-hi"),
+        (["--box-lo", "0", "--box-hi", "1", "--radius", "2"], "not both"),
+        (["--accuracy", "ultra"], "accuracy must be one of"),
+    ):
+        assert main(["reach", "no-such-scenario", "-q", *args]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_cli_refuses_a_long_horizon_in_one_line(tmp_path, capsys, harrier_unknown_ab):
+    run_json = tmp_path / "run.json"
+    run_json.write_text(json.dumps(harrier_unknown_ab[1]))
+    for horizon, needle in (("1e300", "too long for this plant"), ("100", "max_steps = 1000")):
+        assert main(["reach", str(run_json), "-q", "--horizon", horizon]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_explicit_domain_must_contain_the_tube():
@@ -335,3 +467,16 @@ def test_missing_jax_gives_install_hint(monkeypatch):
             *hand_case(2)[:2],
             settings=ReachSettings(u_lo=(-1, -1), u_hi=(1, 1), grid=11, horizon=0.1),
         )
+
+
+def test_docs_cli_table_lists_exactly_the_options_of_icf_reach():
+    doc = (ROOT / "docs" / "reachability.md").read_text()
+    section = doc[doc.index("## The CLI") : doc.index("### The result")]
+    documented = set()
+    for line in section.splitlines():
+        if line.startswith("| `-"):
+            first_cell = line.split("|")[1]
+            documented |= {tok.split()[0] for tok in re.findall(r"`([^`]+)`", first_cell)}
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    options = {o for a in sub.choices["reach"]._actions for o in a.option_strings}
+    assert documented == options

@@ -1,4 +1,8 @@
-"""Built-in scenarios meet the seed's accuracy targets; user files for other plants work."""
+"""Built-in scenarios meet the seed's accuracy targets; user files for other plants work.
+
+The bounds here are the seed's; the library's own numbers (README.md, docs/method.md) are
+asserted in ``test_claims.py`` on the same session runs.
+"""
 
 import numpy as np
 import pytest

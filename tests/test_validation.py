@@ -73,9 +73,16 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("optimize", "max_windows"): 4000,
         ("optimize", "tol"): 1e-7,
         ("optimize", "max_iterations"): 20,
-        ("optimize", "divergence_factor"): 50.0,
         ("optimize", "hold"): 4,
         ("excitation", "amplitude"): 0.2,
+        ("excitation", "relative_amplitude"): 0.5,
+        ("supervisor", "envelope"): 3.0,
+        ("supervisor", "explore_fraction"): 0.6,
+        ("supervisor", "max_bad_samples"): 5,
+        ("supervisor", "bad_sample_factor"): 100.0,
+        ("supervisor", "validation_tol"): 0.02,
+        ("supervisor", "certificate_margin"): 4.0,
+        ("supervisor", "certificate_condition"): 1e7,
         ("excitation", "n_sines"): 100,
         ("excitation", "max_frequency"): 20.0,
         ("excitation", "seed"): 7,
@@ -85,7 +92,9 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("simulation", "substeps"): 3,
     }
     assert {
-        (t, k) for t in ("stabilize", "optimize", "excitation", "simulation") for k in SCHEMA[t]
+        (t, k)
+        for t in ("stabilize", "optimize", "excitation", "supervisor", "simulation")
+        for k in SCHEMA[t]
     } == set(values)
     attr = {"T": "check_interval"}
     for (table, key), v in values.items():

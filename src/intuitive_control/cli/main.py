@@ -29,7 +29,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"icf {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("run", help="run a scenario (built-in name or TOML file)")
+    p = sub.add_parser(
+        "run",
+        help="run a scenario (built-in name or TOML file)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="exit status, one per outcome:\n"
+        "  0  identified: the model was verified on fresh data\n"
+        "  1  failed: the controller stopped (no certified gain, too many bad samples, ...)\n"
+        "  2  bad input: the scenario or an option is invalid\n"
+        "  3  unverified: a model was identified but failed validation\n"
+        "  4  incomplete: the run ended before the controller reached a final stage",
+    )
     p.add_argument("scenario", help="built-in scenario name (see 'icf list') or a .toml path")
     p.add_argument("--json", metavar="PATH", help="write the result as JSON")
     p.add_argument("--series", metavar="PATH", help="write the time series as .npz")

@@ -43,20 +43,10 @@ def _identified_models(source: str, args):
     return scenario.truth.A, scenario.truth.B, ident.A, ident.B, scenario.name
 
 
-def cmd_reach(args) -> int:
-    """``icf reach``: reach tubes of the identified and the true model.
+def _settings(args):
+    """The ``ReachSettings`` of the command-line flags (checked before anything runs)."""
+    from ..reach import Ball, Box, ReachSettings
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed command-line arguments.
-    """
-    try:
-        from ..reach import Ball, Box, ReachSettings, compare_models, plot_reach, save_result
-    except ImportError as exc:  # pragma: no cover - the module itself imports JAX lazily
-        raise ConfigError(str(exc)) from None
-
-    A, B, A_id, B_id, label = _identified_models(args.source, args)
     kw = {}
     if args.horizon is not None:
         kw["horizon"] = args.horizon
@@ -66,7 +56,10 @@ def cmd_reach(args) -> int:
         kw["u_lo"] = tuple(args.u_lo)
     if args.u_hi is not None:
         kw["u_hi"] = tuple(args.u_hi)
-    if args.box_lo is not None or args.box_hi is not None:
+    box = args.box_lo is not None or args.box_hi is not None
+    if box and (args.radius is not None or args.center is not None):
+        raise ConfigError("give either --box-lo/--box-hi or --radius/--center, not both")
+    if box:
         if args.box_lo is None or args.box_hi is None:
             raise ConfigError("give both --box-lo and --box-hi for a box of initial states")
         kw["initial_set"] = Box(tuple(args.box_lo), tuple(args.box_hi))
@@ -76,9 +69,25 @@ def cmd_reach(args) -> int:
             radius=1.0 if args.radius is None else args.radius,
         )
     if args.accuracy is not None:  # the factory also picks a CFL number that suits the scheme
-        settings = ReachSettings.with_accuracy(args.accuracy, **kw)
-    else:
-        settings = ReachSettings(**kw)
+        return ReachSettings.with_accuracy(args.accuracy, **kw)
+    return ReachSettings(**kw)
+
+
+def cmd_reach(args) -> int:
+    """``icf reach``: reach tubes of the identified and the true model.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed command-line arguments.
+    """
+    try:
+        from ..reach import compare_models, plot_reach, save_result
+    except ImportError as exc:  # pragma: no cover - the module itself imports JAX lazily
+        raise ConfigError(str(exc)) from None
+
+    settings = _settings(args)
+    A, B, A_id, B_id, label = _identified_models(args.source, args)
     try:
         result = compare_models(A, B, A_id, B_id, settings=settings, progress=not args.quiet)
     except ImportError as exc:

@@ -13,7 +13,10 @@ from ..report.figures import write_plots
 from ..report.results import write_json, write_series
 from ..report.text import summary
 
-__all__ = ["cmd_list", "cmd_run"]
+__all__ = ["EXIT_STATUS", "cmd_list", "cmd_run"]
+
+#: Exit status of ``icf run`` for each outcome (2 is a bad input: a one-line error).
+EXIT_STATUS = {"identified": 0, "failed": 1, "unverified": 3, "incomplete": 4}
 
 
 def cmd_list(args) -> int:
@@ -62,7 +65,11 @@ def cmd_run(args) -> int:
     if args.plot:
         for path in write_plots(result, args.plot):
             print(f"wrote {path}")
-    if result.controller.stage.value == "failed":
-        print(f"icf: the controller failed: {result.controller.events[-1].reason}", file=sys.stderr)
-        return 1
-    return 0
+    ctl = result.controller
+    status = EXIT_STATUS[ctl.outcome]
+    if status:
+        reason = ctl.events[-1].reason
+        if ctl.outcome == "incomplete":
+            reason = f"the run ended at t = {result.simulation.t[-1]:.3f} s in stage '{ctl.stage}'"
+        print(f"icf: outcome {ctl.outcome}: {reason}", file=sys.stderr)
+    return status

@@ -63,7 +63,7 @@ def _cmd_sweep(args) -> int:
     if args.json:
         print(f"wrote {write_summary_json(summary, args.json)}")
     if args.plot:
-        for path in write_sweep_plots(spec, summary, result.records, args.plot):
+        for path in write_sweep_plots(spec, summary, out, args.plot):
             print(f"wrote {path}")
     if result.lost:
         print(
@@ -91,7 +91,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
         "sweep",
         help="run a Monte Carlo sweep (built-in spec name or TOML file)",
         description="Run a grid of settings times repeated seeded runs of a scenario in "
-        "parallel; results stream to DIR/results.jsonl and a rerun resumes.",
+        "parallel; each finished run is saved in DIR/results.sqlite and a rerun resumes.",
     )
     p.add_argument("spec", help="built-in sweep name (e.g. helicopter-sampling) or a .toml path")
     p.add_argument(
@@ -99,7 +99,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--json", metavar="PATH", help="write the summary table as JSON")
     p.add_argument(
-        "--out", metavar="DIR", help="output directory of the run records (default out/sweep-NAME)"
+        "--out", metavar="DIR", help="output directory of results.sqlite (default out/sweep-NAME)"
     )
     p.add_argument(
         "--workers",

@@ -10,13 +10,9 @@ from functools import partial
 import numpy as np
 
 from ..checks import ConfigError
-from ..plants.helicopter.rig import (
-    FeedforwardPitchRig,
-    HelicopterConstants,
-    RigMeasurement,
-    RigSettings,
-    quanser_constants,
-)
+from ..plants.helicopter.loop import RealTimeLoop
+from ..plants.helicopter.model import HelicopterConstants, quanser_constants
+from ..plants.helicopter.rig import FeedforwardPitchRig, RigSettings
 from .fields import check_keys, value
 from .plants import PlantSpec
 
@@ -83,7 +79,8 @@ def parse_plant(table: Mapping, case: str):
     Returns
     -------
     PlantSpec
-        The rig, the pitch model of Eq. 8.4, the initial state and the measurement factory.
+        The rig, the pitch model of Eq. 8.4, the initial state, and as the measurement
+        factory a fresh :class:`RealTimeLoop` on the rig per run.
 
     Raises
     ------
@@ -128,5 +125,5 @@ def parse_plant(table: Mapping, case: str):
     plant = FeedforwardPitchRig(constants, settings)
     x0 = np.array([math.radians(angles["pitch0_deg"]), math.radians(angles["yaw0_deg"]), 0, 0])
     return PlantSpec(
-        plant=plant, truth=constants.pitch_model(), x0=x0, measure=partial(RigMeasurement, plant)
+        plant=plant, truth=constants.pitch_model(), x0=x0, measure=partial(RealTimeLoop, plant)
     )

@@ -25,10 +25,14 @@ same schema (documented in ``docs/scenarios.md``)::
     R = [[...]]
 
     [stabilize]    sigma, T, settle_ratio, max_time
-    [optimize]     window, oversampling, max_condition, max_windows, tol, max_iterations,
-                   divergence_factor, hold
-    [excitation]   amplitude, n_sines, max_frequency, seed
+    [optimize]     window, oversampling, min_windows, max_condition, max_windows, tol,
+                   max_iterations, hold
+    [excitation]   amplitude, relative_amplitude, n_sines, max_frequency, seed
+    [supervisor]   envelope, explore_fraction, max_bad_samples, bad_sample_factor,
+                   validation_tol, certificate_margin
     [simulation]   sample_rate, t_max, settle_time, substeps
+
+Every key, with its range and default, is in :data:`intuitive_control.config.schema.SCHEMA`.
 """
 
 from __future__ import annotations
@@ -45,6 +49,7 @@ from ..method.settings import (
     ExcitationSettings,
     OptimizeSettings,
     StabilizeSettings,
+    SupervisorSettings,
     WeightPair,
 )
 from ..plants.linear import LinearPlant
@@ -237,12 +242,14 @@ def _parse(data: dict, source: str) -> Scenario:
             stab_kw[attr] = st[key]
     opt_kw = read_table(data.get("optimize", {}), "optimize")
     ex_kw = read_table(data.get("excitation", {}), "excitation")
+    sup_kw = read_table(data.get("supervisor", {}), "supervisor")
     sim = read_table(data.get("simulation", {}), "simulation")
     settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
     settings = ControllerSettings(
         stabilize=StabilizeSettings(**stab_kw),
         optimize=OptimizeSettings(**opt_kw),
         excitation=ExcitationSettings(**ex_kw),
+        supervisor=SupervisorSettings(**sup_kw),
         **settings_kw,
     )
     extra = {key: sim[key] for key in ("t_max", "settle_time", "substeps") if key in sim}

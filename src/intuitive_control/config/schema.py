@@ -147,6 +147,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "stabilize": Field("table", "exit test of the stabilize stage", "defaults"),
         "optimize": Field("table", "data collection and iteration", "defaults"),
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
+        "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
         "simulation": Field("table", "sample rate and run length", "defaults"),
     },
     "plant": {
@@ -264,19 +265,27 @@ SCHEMA: dict[str, dict[str, Field]] = {
             high=0.999999,
         ),
         "max_iterations": Field("integer", "per phase", "50", low=1, high=10_000),
-        "divergence_factor": Field(
-            "number",
-            "`|x|` beyond this factor of its earlier size means the gain does not stabilize",
-            "100",
-            low=1,
-            low_open=True,
-        ),
         "hold": Field(
             "integer", "samples the learning input is held (1, 2 or 4)", "2", low=1, high=4
         ),
     },
     "excitation": {
-        "amplitude": Field("number", "amplitude of each sine", "0.1", low=0, high=1e12),
+        "amplitude": Field(
+            "number",
+            "amplitude of each sine (the seed's 0.1); when omitted each input's exploration "
+            "gets `relative_amplitude` times the RMS of the input it took while stabilizing",
+            "automatic",
+            low=0,
+            high=1e12,
+        ),
+        "relative_amplitude": Field(
+            "number",
+            "exploration RMS relative to the stabilizing input's (automatic amplitude only)",
+            "0.3",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
         "n_sines": Field(
             "integer",
             f"sines per input channel (all channels together <= {_L.max_sines})",
@@ -294,6 +303,62 @@ SCHEMA: dict[str, dict[str, Field]] = {
         ),
         "seed": Field(
             "integer", "seed of the `SeedSequence` that draws the frequencies", "0", low=0
+        ),
+    },
+    "supervisor": {
+        "envelope": Field(
+            "number",
+            "after the first hand-off |x| must stay within this factor of its peak while "
+            "stabilizing; beyond it the controller switches at once to the last certified gain",
+            "2",
+            low=1,
+            low_open=True,
+            high=1e6,
+        ),
+        "explore_fraction": Field(
+            "number",
+            "exploration is halved while |x| exceeds this fraction of the envelope",
+            "0.85",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_bad_samples": Field(
+            "integer",
+            "unusable samples (NaN, infinite, absurd) in a row before the controller stops",
+            "10",
+            low=1,
+            high=1e9,
+        ),
+        "bad_sample_factor": Field(
+            "number",
+            "a sample beyond this factor times the envelope is a sensor fault",
+            "1000",
+            low=1,
+            low_open=True,
+        ),
+        "validation_tol": Field(
+            "number",
+            "largest relative misfit of the identified model on fresh windows and against "
+            "each learned P for the model to count as verified",
+            "0.01",
+            low=0,
+            low_open=True,
+        ),
+        "certificate_margin": Field(
+            "number",
+            "standard errors of P(K0) its smallest eigenvalue must exceed to certify K0",
+            "2",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
+        "certificate_condition": Field(
+            "number",
+            "largest condition number of the data that certify K0",
+            "1e6",
+            low=1,
+            low_open=True,
         ),
     },
     "simulation": {

@@ -2,15 +2,24 @@
 
 ``HybridController.step(t, x) -> u`` is the whole interface. It is called once per sample with
 the measured state; the returned input is held until the next call. The same object runs in a
-simulation (:func:`intuitive_control.simulation.simulate`) and in a real-time loop.
+simulation (:func:`intuitive_control.sim.simulate`) and in a real-time loop.
 
 Stages (every change is logged in :attr:`HybridController.events` with its time and reason)::
 
-    STABILIZE --exit test--> OPTIMIZE(phase 1) --> ... OPTIMIZE(phase p) --identify--> IDENTIFIED
-        ^                        |
-        +--- gain found not stabilizing (state grows, or first P not positive definite)
+    STABILIZE --exit test and certificate--> OPTIMIZE(phase 1) --> ... OPTIMIZE(phase p)
+        ^                                         |                          |
+        +--- the data refuse a gain ---------------+                  identify, collect
+                                                                      fresh windows
+    VALIDATE --model fits the fresh data--> IDENTIFIED                       |
+       |   --it does not (and no weight pair is left to add)--> UNVERIFIED  <+
+    STABILIZE --error never settles, or no gain can be certified--> FAILED
 
-    STABILIZE --error never settles--> FAILED
+The MRAC gain is handed on only when the data recorded while it adapted prove it stabilizing
+(:mod:`~intuitive_control.method.certify`). A supervisor watches every sample: a state beyond
+the envelope set while stabilizing switches at once to the last certified gain, and unusable
+samples (NaN, infinite, absurd) are logged and answered with a safe input; too many in a row
+stop the controller (FAILED). Every run therefore ends with one :attr:`~HybridController.outcome`:
+``identified`` (a verified model), ``unverified``, ``incomplete`` or ``failed``.
 
 A controller for unknown A and B is built from what the user may know: the reference model,
 ``sgn(L*)``, the weights and the settings -- never the plant's matrices.
@@ -25,16 +34,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import ConfigError, as_matrix
-from .design import extra_weights, identified_lqr, is_positive_definite
+from .certify import Certificate, certify_gain
+from .design import extra_weights, identified_lqr
 from .excitation import SumOfSines
 from .identify import Identification, identify
-from .optimize import IterationResult, off_policy_iteration, policy_evaluation
+from .optimize import IterationResult
+from .phase import PhaseLearner
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
+from .supervisor import Supervisor
+from .validate import Validation, validate_model
 from .windows import WindowRecorder
 
-__all__ = ["Stage", "StageEvent", "PhaseRecord", "HybridController"]
+__all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
 
 
 class Stage(enum.StrEnum):
@@ -42,8 +55,14 @@ class Stage(enum.StrEnum):
 
     STABILIZE = "stabilize"
     OPTIMIZE = "optimize"
+    VALIDATE = "validate"
     IDENTIFIED = "identified"
+    UNVERIFIED = "unverified"
     FAILED = "failed"
+
+
+#: Stages a run ends in; each one is an outcome of the same name.
+FINAL_STAGES = (Stage.IDENTIFIED, Stage.UNVERIFIED, Stage.FAILED)
 
 
 @dataclass(frozen=True)
@@ -55,7 +74,8 @@ class StageEvent:
     t : float
         Time of the change.
     stage : Stage
-        The stage entered.
+        The stage entered (the current stage, for an event that changes none, e.g. a bad
+        sample).
     phase : int or None
         1-based optimize phase, ``None`` outside the optimize stage.
     reason : str
@@ -101,6 +121,10 @@ class PhaseRecord:
     n_windows: int
     condition: float
     added: bool = False
+
+
+#: Identification conditioned worse than this adds a weight pair (when one may be added).
+MAX_IDENTIFICATION_CONDITION = 1e8
 
 
 class HybridController:
@@ -169,37 +193,48 @@ class HybridController:
                 )
         self.weights: list[WeightPair] = pairs
         self.reference = reference
+        s = self.settings
         self._mrac = MRAC(
             reference,
             adapt,
-            self.settings.stabilize,
-            sample_rate=self.settings.sample_rate,
+            s.stabilize,
+            sample_rate=s.sample_rate,
             reference_input=reference_input,
         )
-        ex = self.settings.excitation
+        ex = s.excitation
         self.excitation = SumOfSines(
             self.m,
-            amplitude=ex.amplitude,
+            amplitude=1.0 if ex.amplitude is None else ex.amplitude,
             n_sines=ex.n_sines,
             max_frequency=ex.max_frequency,
             seed=ex.seed,
         )
-        opt = self.settings.optimize
-        self._recorder = WindowRecorder(self.n, self.m, opt.window, opt.hold)
+        self.supervisor = Supervisor(s.supervisor, self.m)
+        opt = s.optimize
+        self._hold = opt.hold
         self._min_windows = max(
             opt.min_windows or 0, int(np.ceil(opt.oversampling * self.n_unknowns))
         )
+        self._cert_recorder = WindowRecorder(self.n, self.m, opt.window, 1)
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
+        self.certificates: list[Certificate] = []
         self.identification: Identification | None = None
+        self.validation: Validation | None = None
         self.K_identified: np.ndarray | None = None
+        self.K_final: np.ndarray | None = None
         self.stabilizing_gain: np.ndarray | None = None
         self.t_stabilized: float | None = None
         self._restarts = 0
         self._t = None
+        self._gap = False
         self._u = np.zeros(self.m)
-        self._x_scale = 0.0
+        self._u_stab = [np.zeros(self.m), 0]  # sum of u^2 and count while stabilizing
+        self._explore = np.ones(self.m)  # per-channel exploration scale
+        self._explore_mrac = False
+        self._explore_cut = -np.inf
+        self._handoff_reason: str | None = None
 
     # ------------------------------------------------------------------ interface
     @property
@@ -209,15 +244,22 @@ class HybridController:
         return nr if self.known_B is not None else nr + self.m * self.n
 
     @property
+    def outcome(self) -> str:
+        """``identified``, ``unverified`` or ``failed`` once final, else ``incomplete``."""
+        return self.stage.value if self.stage in FINAL_STAGES else "incomplete"
+
+    @property
     def gain(self) -> np.ndarray:
         """The feedback gain currently applied (``u = -K x`` plus exploration)."""
-        if self.stage == Stage.STABILIZE:
-            return self._mrac.K.copy()
-        if self.stage == Stage.OPTIMIZE:
-            return self._K_apply.copy()
-        if self.stage == Stage.IDENTIFIED:
-            return self.K_identified.copy()
-        return np.full((self.m, self.n), np.nan)
+        gains = {
+            Stage.STABILIZE: lambda: self._mrac.K,
+            Stage.OPTIMIZE: lambda: self._learner.K_apply,
+            Stage.VALIDATE: lambda: self._K_last,
+            Stage.IDENTIFIED: lambda: self.K_final,
+            Stage.UNVERIFIED: lambda: self.K_final,
+        }
+        get = gains.get(self.stage)
+        return np.full((self.m, self.n), np.nan) if get is None else get().copy()
 
     def step(self, t: float, x) -> np.ndarray:
         """Take the sample ``x`` measured at time ``t``; return the input to hold until the next.
@@ -232,58 +274,103 @@ class HybridController:
         Returns
         -------
         ndarray, shape (m,)
+            Always finite: an unusable sample gets the supervisor's safe input.
         """
         x = np.asarray(x, dtype=float)
         if x.shape != (self.n,):
             raise ValueError(f"state must have shape ({self.n},), got {x.shape}")
-        if self._t is None:
+        if self._t is not None and not t > self._t:
+            raise ValueError(f"sample times must increase (got {t} after {self._t})")
+        bad = self.supervisor.screen(x)
+        if bad and self.stage != Stage.FAILED:
+            u = self._bad_sample(t, bad)
+        elif self._t is None:
+            self.supervisor.accept(x)
             self._mrac.reset(t, x)
+            self._cert_recorder.start(t, x)
             self._log(t, Stage.STABILIZE, None, "start: adapting the gain (MRAC)")
-            u = self._mrac.control(t, x)
+            u = self._stabilize_input(t, x)
         else:
-            if not t > self._t:
-                raise ValueError(f"sample times must increase (got {t} after {self._t})")
-            if self.stage == Stage.STABILIZE:
-                u = self._stabilize_step(t, x)
-            elif self.stage == Stage.OPTIMIZE:
-                u = self._optimize_step(t, x)
-            elif self.stage == Stage.IDENTIFIED:
-                u = self._identified_step(t, x)
-            else:
-                u = np.zeros(self.m)
-        self._t = t
+            self.supervisor.accept(x)
+            if self._gap:  # windows spanning unusable samples are dropped
+                self._gap = False
+                self._current_recorder().reopen(t, x)
+            u = self._dispatch(t, x)
+        if self._t is not None or not bad:
+            self._t = t
         self._u = u
         return u.copy()
 
-    # ------------------------------------------------------------------ stages
+    # ------------------------------------------------------------------ supervision
     def _log(self, t, stage, phase, reason):
         self.stage = stage
         self.events.append(StageEvent(float(t), stage, phase, reason))
 
-    def _stabilize_step(self, t, x):
-        self._x_scale = max(self._x_scale, float(np.linalg.norm(x)))
-        reason = self._mrac.advance(t, x)
-        if reason is not None:
-            if reason.startswith("failed"):
-                self._log(t, Stage.FAILED, None, reason)
-                return np.zeros(self.m)
-            self.stabilizing_gain = self._mrac.K.copy()
-            self.t_stabilized = float(t)
-            self._begin_phase(t, x, self.stabilizing_gain, reason)
-            return self._optimize_input(t, x)
-        return self._mrac.control(t, x)
-
-    def _identified_step(self, t, x):
-        xn = float(np.linalg.norm(x))
-        if xn > self.settings.optimize.divergence_factor * self._x_scale:
-            self._log(
-                t,
-                Stage.FAILED,
-                None,
-                f"state grew to |x| = {xn:.3g} under the identified model's LQR gain",
-            )
+    def _bad_sample(self, t, reason):
+        first = self.supervisor.bad_in_a_row == 0
+        self._gap = True
+        if self.supervisor.reject():
+            n_bad = self.settings.supervisor.max_bad_samples
+            self._log(t, Stage.FAILED, None, f"stopped: {n_bad} unusable samples in a row")
             return np.zeros(self.m)
-        return -self.K_identified @ x
+        if first:
+            phase = self._learner.index if self.stage == Stage.OPTIMIZE else None
+            self._log(t, self.stage, phase, f"unusable sample ({reason}); holding a safe input")
+        return self.supervisor.safe_input()
+
+    def _current_recorder(self) -> WindowRecorder:
+        if self.stage == Stage.OPTIMIZE:
+            return self._learner.recorder
+        if self.stage == Stage.VALIDATE:
+            return self._val_recorder
+        return self._cert_recorder
+
+    def _dispatch(self, t, x):
+        if self.stage == Stage.STABILIZE:
+            return self._stabilize_step(t, x)
+        xn = float(np.linalg.norm(x))
+        if self.stage in (Stage.OPTIMIZE, Stage.VALIDATE, Stage.IDENTIFIED):
+            if self.supervisor.breached(xn):
+                return self._breach(t, x, xn)
+            if (
+                xn > self.settings.supervisor.explore_fraction * self.supervisor.envelope
+                and t >= self._explore_cut + self.settings.optimize.window
+            ):
+                self._explore = 0.5 * self._explore  # applies from the next input block on
+                self._explore_cut = t
+        if self.stage == Stage.OPTIMIZE:
+            return self._optimize_step(t, x)
+        if self.stage == Stage.VALIDATE:
+            return self._validate_step(t, x)
+        if self.stage in (Stage.IDENTIFIED, Stage.UNVERIFIED):
+            return -self.K_final @ x
+        return np.zeros(self.m)
+
+    def _breach(self, t, x, xn):
+        what = (
+            f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
+            f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
+        )
+        if self.stage == Stage.OPTIMIZE:
+            what += f" under the gain of phase {self._learner.index}"
+            if self._hold > 1:
+                # A loop stable at the sample rate can be unstable when the input is held over
+                # several samples: retry once from the certified gain, input updated every sample.
+                hold, self._hold = self._hold, 1
+                self._begin_phase(
+                    t,
+                    x,
+                    self.supervisor.K_safe,
+                    f"{what} with the learning input held over {hold} samples; back to the "
+                    "certified gain, learning again with the input updated every sample",
+                    added=self._phase_added,
+                )
+                return self._optimize_input(t, x)
+            return self._restabilize(t, x, what)
+        self.K_final = self.supervisor.K_safe.copy()
+        stage = "validating" if self.stage == Stage.VALIDATE else "the identified model's gain"
+        self._log(t, Stage.UNVERIFIED, None, f"{what} while {stage}; back to the certified gain")
+        return -self.K_final @ x
 
     def _restabilize(self, t, x, reason):
         self._restarts += 1
@@ -296,142 +383,125 @@ class HybridController:
             )
             return np.zeros(self.m)
         self._mrac.reset(t, x)
-        self._log(t, Stage.STABILIZE, None, f"{reason}; back to stabilizing")
-        return self._mrac.control(t, x)
+        self._cert_recorder.start(t, x)
+        self._handoff_reason = None
+        self._log(t, Stage.STABILIZE, None, f"{reason}; back to the certified gain, stabilizing")
+        return self._stabilize_input(t, x)
 
+    # ------------------------------------------------------------------ stabilize
+    def _stabilize_input(self, t, x):
+        u = self._mrac.control(t, x)
+        self._u_stab[0] += u * u
+        self._u_stab[1] += 1
+        return u + self._explore * self.excitation(t) if self._explore_mrac else u
+
+    def _stabilize_step(self, t, x):
+        self.supervisor.watch_stabilizing(float(np.linalg.norm(x)))
+        self._cert_recorder.add(t, x, self._u)
+        reason = self._mrac.advance(t, x)
+        if reason is not None and reason.startswith("failed"):
+            self._log(t, Stage.FAILED, None, reason)
+            return np.zeros(self.m)
+        if reason is not None and self._handoff_reason is None:
+            self._handoff_reason, self._next_certificate = reason, t
+        if self._handoff_reason is not None and t + 1e-9 >= self._next_certificate:
+            self._next_certificate = t + self.settings.stabilize.check_interval
+            cert = self._certify()
+            if cert.certified:
+                return self._hand_off(t, x, cert)
+            if t - self._mrac.t_start >= self.settings.stabilize.max_time - 1e-9:
+                self._log(t, Stage.FAILED, None, f"no gain could be certified: {cert.reason}")
+                return np.zeros(self.m)
+            if not self._explore_mrac:
+                self._explore_mrac = True
+                self._set_exploration()
+                note = f"{self._handoff_reason}, but {cert.reason}; adapting on with exploration"
+                self._log(t, Stage.STABILIZE, None, note)
+        return self._stabilize_input(t, x)
+
+    def _certify(self) -> Certificate:
+        w = self.weights[0]
+        Q = w.Q + 1e-6 * np.trace(w.Q) / self.n * np.eye(self.n)  # Q + K'RK > 0 for the proof
+        cert = certify_gain(
+            self._cert_recorder,
+            self._mrac.K,
+            Q,
+            w.R,
+            n_unknowns=self.n_unknowns,
+            max_condition=self.settings.supervisor.certificate_condition,
+            B=self.known_B,
+            shift=self.alpha,
+            margin=self.settings.supervisor.certificate_margin,
+        )
+        self.certificates.append(cert)
+        return cert
+
+    def _set_exploration(self):
+        """Scale the exploration to the input the plant took while stabilizing (units-free)."""
+        ex = self.settings.excitation
+        if ex.amplitude is not None:
+            return
+        total, count = self._u_stab
+        rms = np.sqrt(total / max(count, 1))
+        if not np.any(rms > 0):
+            rms = np.full(self.m, 1.0)
+        rms = np.where(rms > 0, rms, rms[rms > 0].mean())
+        self._explore = ex.relative_amplitude * rms / self.excitation.rms
+
+    def _hand_off(self, t, x, cert):
+        K0 = self._mrac.K.copy()
+        self.stabilizing_gain, self.t_stabilized = K0, float(t)
+        self.supervisor.K_safe = K0
+        if not self._explore_mrac:
+            self._set_exploration()
+        self._explore_mrac = False
+        self._begin_phase(t, x, K0, f"{self._handoff_reason}; {cert.reason}")
+        return self._optimize_input(t, x)
+
+    # ------------------------------------------------------------------ optimize
     def _begin_phase(self, t, x, K_start, reason, *, added=False):
         index = len(self.phases) + 1
-        if index > len(self.weights):
-            raise RuntimeError(f"no weight pair for phase {index}")
-        self._phase_index = index
-        self._phase_added = added
-        self._K_start = np.array(K_start, dtype=float)
-        self._K_apply = self._K_start.copy()
-        self._t_phase = float(t)
-        self._P_hist: list[np.ndarray] = []
-        self._se_hist: list[float] = []
-        self._K_hist: list[np.ndarray] = [self._K_start.copy()]
-        self._phase_scale = self._x_scale
-        self._recorder.start(t, x)
+        opt = self.settings.optimize
+        self._learner = PhaseLearner(
+            index,
+            self.weights[index - 1],
+            K_start,
+            WindowRecorder(self.n, self.m, opt.window, self._hold),
+            opt,
+            self._min_windows,
+            B=self.known_B,
+            shift=self.alpha,
+        )
+        self._learner.start(t, x)
+        self._t_phase, self._phase_added = float(t), added
         self._log(t, Stage.OPTIMIZE, index, reason)
 
     def _optimize_input(self, t, x):
-        if self._recorder.block_start:
-            self._u_block = -self._K_apply @ x + self.excitation(t)
+        if self._learner.recorder.block_start:
+            self._u_block = -self._learner.K_apply @ x + self._explore * self.excitation(t)
         return self._u_block
 
     def _optimize_step(self, t, x):
-        rec = self._recorder
-        closed = rec.add(t, x, self._u)
-        xn = float(np.linalg.norm(x))
-        if rec.n_windows <= 1:
-            self._phase_scale = max(self._phase_scale, xn)
-        elif xn > self.settings.optimize.divergence_factor * self._phase_scale:
-            what = f"state grew to |x| = {xn:.3g} under the gain of phase {self._phase_index}"
-            if rec.hold > 1:
-                # A loop stable at the sample rate can be unstable when the input is held over
-                # several samples: retry once with the input updated every sample.
-                self._recorder = WindowRecorder(self.n, self.m, self.settings.optimize.window, 1)
-                self._begin_phase(
-                    t,
-                    x,
-                    self._K_start,
-                    f"{what} with the learning input held over {rec.hold} "
-                    "samples; learning again with the input updated every sample",
-                    added=self._phase_added,
-                )
-                return self._optimize_input(t, x)
-            return self._restabilize(t, x, what)
-        self._x_scale = max(self._x_scale, xn)
-        if closed and rec.n_windows >= self._min_windows:
-            done = self._try_learn(t, x)
-            if done is not None:
-                return done
+        status = self._learner.add(t, x, self._u)
+        if status.refused:
+            return self._restabilize(t, x, status.refused)
+        if status.result is not None:
+            return self._finish_phase(t, x, status)
         return self._optimize_input(t, x)
 
-    def _try_learn(self, t, x):
-        """At a window boundary with enough data: learn if the data are informative."""
-        opt = self.settings.optimize
-        rank, cond = self._recorder.condition(with_input=self.known_B is None)
-        if not (rank == self.n_unknowns and cond <= opt.max_condition) and (
-            self._recorder.n_windows < opt.max_windows
-        ):
-            return None
-        data = self._recorder.data()
-        w = self.weights[self._phase_index - 1]
-        if self.known_B is None:
-            res = off_policy_iteration(
-                data,
-                w.Q,
-                w.R,
-                self._K_start,
-                tol=opt.tol,
-                max_iterations=opt.max_iterations,
-                shift=self.alpha,
-            )
-            P0 = res.P_history[0]
-        else:
-            P0, _, se = policy_evaluation(
-                data, w.Q, w.R, self._K_apply, self.known_B, shift=self.alpha
-            )
-        if not is_positive_definite(P0):
-            what = "the starting gain" if not self._P_hist else "an iterated gain"
-            return self._restabilize(
-                t,
-                x,
-                f"policy evaluation of {what} in phase {self._phase_index} gave a P that "
-                "is not positive definite (the gain does not stabilize)",
-            )
-        if self.known_B is None:
-            if not is_positive_definite(res.P):
-                # noisy data can lead the iteration to a non-stabilizing Riccati solution
-                return self._restabilize(
-                    t,
-                    x,
-                    f"the iteration of phase {self._phase_index} ended at a P that is not "
-                    "positive definite (not the stabilizing solution)",
-                )
-            return self._finish_phase(t, x, res, data.n_windows, cond)
-        # integral policy iteration: one evaluation per batch of fresh on-policy data
-        self._P_hist.append(P0)
-        self._se_hist.append(se)
-        K_next = np.linalg.solve(w.R, self.known_B.T @ P0)
-        self._K_hist.append(K_next)
-        # Fresh data in every evaluation put a noise floor under ||P_k - P_k-1||: besides the
-        # tolerance, the phase ends once a step is within three standard errors of the
-        # difference of two independent estimates.
-        converged = floor = False
-        if len(self._P_hist) >= 2:
-            step = float(np.linalg.norm(P0 - self._P_hist[-2]))
-            converged = step <= opt.tol * np.linalg.norm(P0)
-            floor = step <= 3.0 * float(np.hypot(se, self._se_hist[-2]))
-        if converged or floor or len(self._P_hist) >= opt.max_iterations:
-            res = IterationResult(
-                P=P0,
-                K=K_next,
-                P_history=list(self._P_hist),
-                K_history=list(self._K_hist),
-                converged=converged or floor,
-                condition=cond,
-            )
-            return self._finish_phase(t, x, res, data.n_windows, cond)
-        self._K_apply = K_next
-        self._recorder.start(t, x)
-        return None
-
-    def _finish_phase(self, t, x, res: IterationResult, n_windows, cond):
-        index = self._phase_index
-        w = self.weights[index - 1]
+    def _finish_phase(self, t, x, status):
+        learner, res = self._learner, status.result
+        index = learner.index
         self.phases.append(
             PhaseRecord(
                 index,
-                w,
-                self._K_start,
+                learner.weights,
+                learner.K_start,
                 res,
                 self._t_phase,
                 float(t),
-                n_windows,
-                cond,
+                status.n_windows,
+                status.condition,
                 self._phase_added,
             )
         )
@@ -449,36 +519,79 @@ class HybridController:
             A=self.known_A,
             shift=self.alpha,
         )
-        if not ident.complete:
-            extra = sum(p.added for p in self.phases)
-            if extra < self.settings.max_extra_phases:
-                self.weights.append(extra_weights(self.weights[0], extra))
-                self._begin_phase(
-                    t,
-                    x,
-                    res.K,
-                    f"rank(H) = {ident.rank} < n^2 = {self.n**2}: adding a weight pair",
-                    added=True,
-                )
-                return self._optimize_input(t, x)
-        self.identification = ident
-        w0 = self.weights[0]
-        if self.known_A is not None:
-            reason = f"identified B from {len(self.phases)} phase(s) (A known)"
-        else:
-            reason = (
-                f"identified A{'' if self.known_B is not None else ', B'} from "
-                f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+        self._K_last = res.K.copy()
+        if not ident.complete or ident.condition > MAX_IDENTIFICATION_CONDITION:
+            why = (
+                f"rank(H) = {ident.rank} < n^2 = {self.n**2}"
+                if not ident.complete
+                else f"cond(H) = {ident.condition:.3g} > {MAX_IDENTIFICATION_CONDITION:.0e}"
             )
-        try:
+            if self._add_weight_pair(t, x, why):
+                return self._optimize_input(t, x)
             if not ident.complete:
-                raise ValueError("rank deficient")
-            self.K_identified = identified_lqr(ident.A, ident.B, w0, self.alpha)
-            reason += "; LQR of the identified model for the first weights"
-            if self.alpha:
-                reason += f" (worst case A + {self.alpha:g} I)"
+                self.identification = ident
+                return self._unverified(t, x, f"{why} and no weight pair left to add")
+        self.identification = ident
+        what = (
+            f"identified B from {len(self.phases)} phase(s) (A known)"
+            if self.known_A is not None
+            else f"identified A{'' if self.known_B is not None else ', B'} from "
+            f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+        )
+        self._val_recorder = WindowRecorder(
+            self.n, self.m, self.settings.optimize.window, self._hold
+        )
+        self._val_recorder.start(t, x)
+        self._val_windows = max(10, self._min_windows // 2)
+        self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
+        return self._validate_input(t, x)
+
+    def _add_weight_pair(self, t, x, why) -> bool:
+        extra = sum(p.added for p in self.phases)
+        if extra >= self.settings.max_extra_phases:
+            return False
+        self.weights.append(extra_weights(self.weights[0], extra))
+        self._begin_phase(t, x, self._K_last, f"{why}: adding a weight pair", added=True)
+        return True
+
+    # ------------------------------------------------------------------ validate
+    def _validate_input(self, t, x):
+        if self._val_recorder.block_start:
+            self._u_block = -self._K_last @ x + self._explore * self.excitation(t)
+        return self._u_block
+
+    def _validate_step(self, t, x):
+        rec = self._val_recorder
+        if not (rec.add(t, x, self._u) and rec.n_windows >= self._val_windows):
+            return self._validate_input(t, x)
+        ident = self.identification
+        val = self.validation = validate_model(
+            rec.data(),
+            ident.A,
+            ident.B,
+            [p.result.P for p in self.phases],
+            [p.weights.Q for p in self.phases],
+            [p.weights.R for p in self.phases],
+            tol=self.settings.supervisor.validation_tol,
+            shift=self.alpha,
+        )
+        if not val.passed:
+            # more weights give A more equations; with A known they cannot help
+            if self.known_A is None and self._add_weight_pair(t, x, val.reason):
+                return self._optimize_input(t, x)
+            return self._unverified(t, x, val.reason)
+        try:
+            self.K_identified = identified_lqr(ident.A, ident.B, self.weights[0], self.alpha)
         except (ValueError, np.linalg.LinAlgError) as exc:
-            self.K_identified = res.K.copy()
-            reason += f"; the identified model gives no LQR ({exc}), keeping the learned gain"
+            return self._unverified(t, x, f"{val.reason}, but it gives no LQR ({exc})")
+        self.K_final = self.K_identified
+        reason = f"{val.reason}; LQR of the identified model for the first weights"
+        if self.alpha:
+            reason += f" (worst case A + {self.alpha:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
-        return -self.K_identified @ x
+        return -self.K_final @ x
+
+    def _unverified(self, t, x, reason):
+        self.K_final = self._K_last
+        self._log(t, Stage.UNVERIFIED, None, f"{reason}; keeping the last learned gain")
+        return -self.K_final @ x

@@ -14,7 +14,8 @@ Both variants rest on one identity. For any gain ``K`` with cost matrix ``P`` so
   ``2 (u + Kx)'B'P x`` vanishes for the on-policy input ``u = -Kx`` of the seed, and keeps the
   equation exact when the input is held between samples or exploration is added.
 
-Integrals are computed by the controller from its own samples (see :class:`WindowRecorder`).
+Integrals are computed by the controller from its own samples (see
+:class:`intuitive_control.method.windows.WindowRecorder`).
 """
 
 from __future__ import annotations
@@ -29,8 +30,10 @@ from .windows import WindowData, reduced_coeffs, sym_from_reduced
 __all__ = [
     "OptimizeSettings",
     "IterationResult",
+    "off_policy_evaluation",
     "off_policy_iteration",
     "policy_evaluation",
+    "se_matrix",
 ]
 
 
@@ -57,11 +60,9 @@ class OptimizeSettings:
         An iteration ends when ``||P_k - P_k-1||_F <= tol * ||P_k||_F``.
     max_iterations : int
         Upper bound on iterations per phase.
-    divergence_factor : float
-        The gain handed to a phase is declared non-stabilizing when ``|x|`` exceeds this factor
-        times the largest ``|x|`` seen before the phase began.
     hold : int
-        Samples over which the learning input is held (1, 2 or 4); see :class:`WindowRecorder`.
+        Samples over which the learning input is held (1, 2 or 4); see
+        :class:`~intuitive_control.method.windows.WindowRecorder`.
     """
 
     window: float = 0.01
@@ -71,7 +72,6 @@ class OptimizeSettings:
     max_windows: int = 5000
     tol: float = 1e-8
     max_iterations: int = 50
-    divergence_factor: float = 100.0
     hold: int = 2
 
     def __post_init__(self):
@@ -89,8 +89,6 @@ class OptimizeSettings:
             raise ConfigError("the convergence tolerance must lie in (0, 1)")
         if self.max_iterations < 1:
             raise ConfigError("max_iterations must be >= 1")
-        if not self.divergence_factor > 1:
-            raise ConfigError("divergence_factor must be > 1")
         if self.hold not in (1, 2, 4):
             raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
 
@@ -143,6 +141,22 @@ def _lstsq(Theta: np.ndarray, Xi: np.ndarray) -> tuple[np.ndarray, float, np.nda
     return z / norms, cond, np.sqrt(var) / norms
 
 
+def se_matrix(se_pbar: np.ndarray, n: int) -> np.ndarray:
+    """Standard errors of the entries of ``P`` from those of ``Pbar`` (symmetric matrix).
+
+    Parameters
+    ----------
+    se_pbar : ndarray, shape (n(n+1)/2,)
+        Standard errors of ``Pbar = [p11, 2 p12, ..., pnn]``.
+    n : int
+        Size of ``P``.
+    """
+    iu = np.triu_indices(n)
+    S = np.zeros((n, n))
+    S[iu] = np.where(iu[0] == iu[1], 1.0, 0.5) * se_pbar
+    return S + np.triu(S, 1).T
+
+
 def _frobenius_se(se_pbar: np.ndarray, n: int) -> float:
     """Standard error of ``||P||_F`` terms from standard errors of ``Pbar`` entries."""
     iu = np.triu_indices(n)
@@ -191,21 +205,14 @@ def off_policy_iteration(
     trajectories (the worst-case design of seed Eq. 5.23).
     """
     n = data.Ixx.shape[-1]
-    m = data.Iux.shape[1]
     K = np.array(K0, dtype=float)
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
     P_prev = None
     for k in range(max_iterations):
-        Qk = Q + K.T @ R @ K
-        C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
-        Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
-        Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-        sol, cond, _ = _lstsq(Theta, Xi)
+        P, K, cond, _ = _off_policy_step(data, dxx, Q, R, K)
         if k == 0:
             result.condition = cond
-        P = sym_from_reduced(sol[: n * (n + 1) // 2], n)
-        K = sol[n * (n + 1) // 2 :].reshape(m, n)
         result.P_history.append(P)
         result.K_history.append(K.copy())
         result.P, result.K = P, K
@@ -216,6 +223,49 @@ def off_policy_iteration(
     return result
 
 
+def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
+    """One off-policy evaluation of ``K``: ``(P, K_next, condition, se of P)``."""
+    n = data.Ixx.shape[-1]
+    m = data.Iux.shape[1]
+    Qk = Q + K.T @ R @ K
+    C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
+    Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
+    Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
+    sol, cond, se = _lstsq(Theta, Xi)
+    nr = n * (n + 1) // 2
+    P = sym_from_reduced(sol[:nr], n)
+    return P, sol[nr:].reshape(m, n), cond, se_matrix(se[:nr], n)
+
+
+def off_policy_evaluation(
+    data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray, *, shift: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Cost matrix ``P`` of the gain ``K`` from data of any input when B is unknown.
+
+    The first step of :func:`off_policy_iteration`, with the standard error of ``P``.
+
+    Parameters
+    ----------
+    data : WindowData
+        Windows collected under any input (the gain ``K`` need not have been applied).
+    Q, R : ndarray
+        LQR weights.
+    K : ndarray, shape (m, n)
+        Gain to evaluate.
+    shift : float
+        Evaluate on ``(A + shift I, B)``.
+
+    Returns
+    -------
+    tuple
+        ``(P, K_next, condition, se)``: the cost matrix, ``R^-1 B'P``, the condition number of
+        the column-scaled regression, and the standard errors of the entries of ``P`` (a
+        symmetric matrix, see :func:`se_matrix`).
+    """
+    dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
+    return _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float))
+
+
 def policy_evaluation(
     data: WindowData,
     Q: np.ndarray,
@@ -224,6 +274,7 @@ def policy_evaluation(
     B: np.ndarray,
     *,
     shift: float = 0.0,
+    entrywise: bool = False,
 ) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
@@ -239,6 +290,9 @@ def policy_evaluation(
         The known input matrix.
     shift : float
         Evaluate on ``(A + shift I, B)``.
+    entrywise : bool
+        Return the standard errors of the entries of ``P`` (a matrix) instead of the one
+        figure in the Frobenius norm.
 
     Notes
     -----
@@ -254,4 +308,6 @@ def policy_evaluation(
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
     sol, cond, se = _lstsq(Theta, Xi)
+    if entrywise:
+        return sym_from_reduced(sol, n), cond, se_matrix(se, n)
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)

@@ -19,6 +19,7 @@ __all__ = [
     "ExcitationSettings",
     "OptimizeSettings",
     "StabilizeSettings",
+    "SupervisorSettings",
     "WeightPair",
 ]
 
@@ -51,8 +52,12 @@ class ExcitationSettings:
 
     Parameters
     ----------
-    amplitude : float
-        Amplitude of each sine (seed: 0.1).
+    amplitude : float or None
+        Amplitude of each sine (the seed's 0.1). ``None`` scales it to the plant's units: each
+        input channel's exploration gets an RMS of ``relative_amplitude`` times the RMS of the
+        input that channel received while stabilizing.
+    relative_amplitude : float
+        Exploration RMS relative to the stabilizing input's RMS (``amplitude=None`` only).
     n_sines : int
         Sines per input channel (seed: 200).
     max_frequency : float
@@ -61,10 +66,74 @@ class ExcitationSettings:
         Seed of the ``numpy.random.SeedSequence`` that draws the frequencies.
     """
 
-    amplitude: float = 0.1
+    amplitude: float | None = None
+    relative_amplitude: float = 0.3
     n_sines: int = 200
     max_frequency: float = 25.0
     seed: int = 0
+
+    def __post_init__(self):
+        if self.amplitude is not None and not (np.isfinite(self.amplitude) and self.amplitude >= 0):
+            raise ConfigError("excitation amplitude must be a finite number >= 0")
+        if not self.relative_amplitude > 0:
+            raise ConfigError("excitation relative_amplitude must be > 0")
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """What keeps the loop safe whatever the learning does.
+
+    Parameters
+    ----------
+    envelope : float
+        After the first hand-off the state must stay within this factor of the largest
+        ``|x|`` seen while stabilizing; a sample beyond it switches at once to the last
+        certified gain (and the phase or stage that produced the offending gain is abandoned).
+    explore_fraction : float
+        Exploration is halved whenever ``|x|`` exceeds this fraction of the envelope, so that
+        learning itself never drives the state to it.
+    max_bad_samples : int
+        Consecutive unusable samples (NaN, infinite, or a jump beyond ``bad_sample_factor``
+        times the envelope) after which the controller stops safely (stage ``failed``).
+    bad_sample_factor : float
+        A sample whose norm exceeds this factor times the envelope is taken as a sensor fault,
+        not as a state (a real state cannot jump that far in one sample under a certified gain).
+    validation_tol : float
+        Largest relative misfit of the identified model on fresh data, and between each
+        phase's learned ``P`` and the ``P`` the identified model implies, for the model to count
+        as verified.
+    certificate_margin : float
+        Standard errors of the estimated ``P`` that its smallest eigenvalue must exceed for a
+        gain to be certified stabilizing.
+    certificate_condition : float
+        Largest condition number of the column-scaled regression that certifies a gain (the
+        data of an adapting MRAC are less well spread than those of an exploring phase; the
+        margin in standard errors already accounts for the spread that remains).
+    """
+
+    envelope: float = 2.0
+    explore_fraction: float = 0.85
+    max_bad_samples: int = 10
+    bad_sample_factor: float = 1e3
+    validation_tol: float = 1e-2
+    certificate_margin: float = 2.0
+    certificate_condition: float = 1e6
+
+    def __post_init__(self):
+        if not self.envelope > 1:
+            raise ConfigError("supervisor envelope must be > 1")
+        if not 0 < self.explore_fraction < 1:
+            raise ConfigError("supervisor explore_fraction must lie in (0, 1)")
+        if self.max_bad_samples < 1:
+            raise ConfigError("supervisor max_bad_samples must be >= 1")
+        if not self.bad_sample_factor > 1:
+            raise ConfigError("supervisor bad_sample_factor must be > 1")
+        if not self.validation_tol > 0:
+            raise ConfigError("supervisor validation_tol must be > 0")
+        if not self.certificate_margin > 0:
+            raise ConfigError("supervisor certificate_margin must be > 0")
+        if not self.certificate_condition > 1:
+            raise ConfigError("supervisor certificate_condition must be > 1")
 
 
 @dataclass(frozen=True)
@@ -82,6 +151,8 @@ class ControllerSettings:
         Data collection and iteration.
     excitation : ExcitationSettings
         Exploration signal.
+    supervisor : SupervisorSettings
+        Envelope, bad samples, validation and certificate margins.
     max_extra_phases : int
         Weight pairs the controller may add itself when identification lacks rank.
     max_restarts : int
@@ -92,6 +163,7 @@ class ControllerSettings:
     stabilize: StabilizeSettings = field(default_factory=StabilizeSettings)
     optimize: OptimizeSettings = field(default_factory=OptimizeSettings)
     excitation: ExcitationSettings = field(default_factory=ExcitationSettings)
+    supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
     max_extra_phases: int = 2
     max_restarts: int = 3
 

@@ -38,9 +38,11 @@ started (seed Eq. 4.13) and ends when the first of these holds:
    stable plant, or an initial error too small to ever reach ``sigma``);
 3. *at rest*: ``J`` is zero to rounding (no error to adapt on, e.g. ``x0 = 0``); the initial
    gain is handed on and the optimize stage's checks catch it if it does not stabilize;
-4. *stationary*: with measurement noise ``J`` keeps growing at a steady rate and never
-   settles; the stage ends once the last three growths agree within 25 %, show no upward
-   trend, and are below half of the first interval's (the error has decayed to its floor);
+4. *stationary*: with measurement noise ``J`` keeps growing at a steady rate and may never
+   settle; after at least four checks the stage ends once the last three growths agree (the
+   largest at most 1.25 times the smallest), show no upward trend (the latest at most 1.05
+   times the one two intervals before), and the latest is below half of the first interval's
+   (the error has decayed to its noise floor);
 5. ``max_time`` has passed with ``J`` still growing, or ``|e|`` has grown beyond
    ``failure_factor`` times its initial size: stabilization has *failed*.
 """

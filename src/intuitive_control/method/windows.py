@@ -99,8 +99,10 @@ class WindowRecorder:
     smooth, so the block's integrals use a closed Newton-Cotes rule (Simpson for ``hold=2``,
     Boole for ``hold=4``), exact to fourth or sixth order in the sample time. With ``hold=1``
     the input changes at every sample and the state has a kink there; the rule is then the
-    exact integral of the product of the linear interpolants (second order). Measured on the
-    Harrier at 1 kHz: ``||P - P*||_F`` about 3e-4 (hold 1), 3e-9 (hold 2), 5e-13 (hold 4).
+    exact integral of the product of the linear interpolants (second order). Measured on
+    ``harrier-unknown-ab`` at 1 kHz (``python benchmarks/bench_convergence.py``, quoted in
+    docs/method.md): ``||P1 - P1*||_F`` is 1.8e-3 with hold 1, 1.7e-8 with hold 2 and 3.9e-13
+    with hold 4.
 
     Parameters
     ----------
@@ -129,6 +131,18 @@ class WindowRecorder:
         self._rows_xx.clear()
         self._rows_ux.clear()
         self._gram[:] = 0.0
+        self._open(t, np.array(x, dtype=float))
+
+    def reopen(self, t: float, x: np.ndarray) -> None:
+        """Drop the window in progress and begin a new one at ``(t, x)``; keeps completed ones.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
         self._open(t, np.array(x, dtype=float))
 
     def _open(self, t, x):

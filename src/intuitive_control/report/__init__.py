@@ -1,7 +1,8 @@
 """Reports of a run: plain data (JSON, time series), text and figures."""
 
+from ..experiments.record import plain, result_to_dict
 from .figures import write_plots
-from .results import plain, result_to_dict, write_json, write_series
+from .results import write_json, write_series
 from .text import summary
 
 __all__ = ["plain", "result_to_dict", "summary", "write_json", "write_plots", "write_series"]

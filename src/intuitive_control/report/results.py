@@ -1,9 +1,4 @@
-"""Results of a run as plain data: JSON-ready dicts and ``.npz`` time series.
-
-A simulation knows the true plant even though the controller does not, so every report also
-compares what was learned with the truth: ``P_i*`` solves the Riccati equation of the true
-plant for the phase's weights.
-"""
+"""Results of a run written to disk: the JSON record and the ``.npz`` time series."""
 
 from __future__ import annotations
 
@@ -12,136 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..evaluation.truth import inertia_estimate, relative_error, scenario_true_P
+from ..experiments.record import result_to_dict
 from ..experiments.run import RunResult
 
-__all__ = ["plain", "result_to_dict", "write_json", "write_series"]
-
-
-def _m(a) -> list:
-    return np.asarray(a, dtype=float).tolist()
-
-
-def plain(obj):
-    """``obj`` with NumPy scalars made Python ones and non-finite floats made ``None``.
-
-    Parameters
-    ----------
-    obj : object
-        Nested dicts, lists, arrays and scalars.
-    """
-    if isinstance(obj, dict):
-        return {k: plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return plain(obj.tolist())
-    if isinstance(obj, np.bool_ | bool):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.floating | float):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
-
-
-def result_to_dict(result: RunResult) -> dict:
-    """The run as JSON-ready data (matrices as nested lists).
-
-    Parameters
-    ----------
-    result : RunResult
-        A finished run.
-
-    Notes
-    -----
-    Keys: ``scenario``, ``final_stage``, ``t_end``, ``wall_seconds``, ``stages`` (every stage
-    change with time and reason), ``stabilize`` (``t_end``, ``K``), ``optimize`` (one entry per
-    phase: ``Q``, ``R``, ``P``, ``K``, ``iterations``, ``t_start``, ``t_end``, convergence and
-    data figures, and the errors against the truth), ``identified`` (``A``, ``B``, ``K``, the
-    rank test, errors against the truth).
-    """
-    sc, ctl, sim = result.scenario, result.controller, result.simulation
-    plant = sc.truth
-    out: dict = {
-        "scenario": {
-            "name": sc.name,
-            "case": sc.case,
-            "source": sc.source,
-            "description": sc.description,
-        },
-        "final_stage": ctl.stage.value,
-        "t_end": float(sim.t[-1]),
-        "sample_rate": sc.settings.sample_rate,
-        "wall_seconds": result.wall_seconds,
-        "stages": [
-            {"t": e.t, "stage": e.stage.value, "phase": e.phase, "reason": e.reason}
-            for e in ctl.events
-        ],
-    }
-    if ctl.stabilizing_gain is not None:
-        K0 = ctl.stabilizing_gain
-        out["stabilize"] = {
-            "t_end": ctl.t_stabilized,
-            "K": _m(K0),
-            "true_closed_loop_eigenvalues": [
-                [float(z.real), float(z.imag)] for z in np.linalg.eigvals(plant.A - plant.B @ K0)
-            ],
-        }
-    phases = []
-    for p in ctl.phases:
-        entry = {
-            "phase": p.index,
-            "Q": _m(p.weights.Q),
-            "R": _m(p.weights.R),
-            "P": _m(p.result.P),
-            "K": _m(p.result.K),
-            "K_start": _m(p.K_start),
-            "iterations": p.result.iterations,
-            "converged": p.result.converged,
-            "t_start": p.t_start,
-            "t_end": p.t_end,
-            "n_windows": p.n_windows,
-            "condition": p.condition,
-            "added_by_controller": p.added,
-        }
-        Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R)
-        if Ps is not None:
-            entry["P_star"] = _m(Ps)
-            entry["P_error"] = float(np.linalg.norm(p.result.P - Ps))
-            entry["P_error_relative"] = entry["P_error"] / float(np.linalg.norm(Ps))
-            entry["P_error_history"] = [float(np.linalg.norm(P - Ps)) for P in p.result.P_history]
-        phases.append(entry)
-    out["optimize"] = phases
-    ident = ctl.identification
-    if ident is not None:
-        A_err, A_rel = relative_error(ident.A, plant.A)
-        B_err, B_rel = relative_error(ident.B, plant.B)
-        entry = {
-            "A": _m(ident.A),
-            "B": _m(ident.B),
-            "K": _m(ctl.K_identified),
-            "A_known": ctl.known_A is not None,
-            "B_known": ctl.known_B is not None,
-            "rank": ident.rank,
-            "condition": ident.condition,
-            "residual": ident.residual,
-            "A_error": A_err,
-            "B_error": B_err,
-            "A_error_relative": A_rel,
-            "B_error_relative": B_rel,
-            "A_true": _m(plant.A),
-            "B_true": _m(plant.B),
-        }
-        if ident.A_unshifted is not None:
-            entry["alpha"] = ctl.alpha
-            entry["A_unshifted"] = _m(ident.A_unshifted)
-            entry["A_unshifted_error"], _ = relative_error(ident.A_unshifted, plant.A)
-        if sc.case == "rigid-body":
-            entry.update(inertia_estimate(ident.B, sc.plant.J))
-        out["identified"] = entry
-    out["warnings"] = list(sc.warnings)
-    return plain(out)
+__all__ = ["write_json", "write_series"]
 
 
 def write_json(result: RunResult, path) -> Path:

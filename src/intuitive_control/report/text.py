@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..experiments.record import result_to_dict
 from ..experiments.run import RunResult
-from .results import result_to_dict
 
 __all__ = ["summary"]
 
@@ -50,6 +50,11 @@ def summary(result: RunResult) -> str:
             _fmt_matrix(d["stabilize"]["K"]),
             f"  true eig(A - B K0): {eig}",
         ]
+    sup = d["supervisor"]
+    lines.append(
+        f"  supervisor: peak |x| {_g(sup['peak_stabilizing'], '.3g')} while stabilizing, "
+        f"envelope {_g(sup['envelope'], '.3g')}, {sup['bad_samples']} unusable samples"
+    )
     for p in d["optimize"]:
         extra = " (added by the controller)" if p["added_by_controller"] else ""
         lines += [
@@ -92,6 +97,14 @@ def summary(result: RunResult) -> str:
                 f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
                 f"(relative {_g(ident['B_error_relative'])})"
             )
+        if "validation" in ident:
+            v = ident["validation"]
+            lines.append(
+                f"  validation on {v['n_windows']} fresh windows: misfit "
+                f"{_g(v['window_misfit'], '.2e')}, phase misfits "
+                + ", ".join(_g(m, ".2e") for m in v["phase_misfits"])
+                + (" (verified)" if v["passed"] else " (NOT verified)")
+            )
         if "J" in ident:
             lines += [
                 "  J_hat = B_hat^-1 (symmetric part):",
@@ -101,5 +114,5 @@ def summary(result: RunResult) -> str:
             ]
     for w in d["warnings"]:
         lines += ["", f"warning: {w}"]
-    lines += ["", f"final stage: {d['final_stage']}"]
+    lines += ["", f"outcome: {d['outcome']} (final stage: {d['final_stage']})"]
     return "\n".join(lines)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import ConfigError, as_vector
+from ..method.controller import FINAL_STAGES
 from ..method.reference import zoh_discretize
 
 __all__ = ["SimulationResult", "simulate"]
@@ -78,7 +79,8 @@ def simulate(
         Initial state.
     t_final : float, optional
         Simulated duration. When omitted the run ends ``settle_time`` seconds after the
-        controller reaches a final stage (``identified`` or ``failed``), or at ``t_max``.
+        controller reaches a final stage (``identified``, ``unverified`` or ``failed``), or at
+        ``t_max``.
     t_max : float
         Longest run when ``t_final`` is omitted.
     settle_time : float
@@ -109,7 +111,7 @@ def simulate(
     U = np.empty((n_max + 1, m))
     S = np.empty(n_max + 1, dtype=object)
     Y = None
-    final = ("identified", "failed")
+    final = tuple(stage.value for stage in FINAL_STAGES)
     k_end = None
     k = 0
     for k in range(n_max + 1):
