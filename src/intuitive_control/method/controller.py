@@ -574,6 +574,7 @@ class HybridController:
             [p.weights.R for p in self.phases],
             tol=self.settings.supervisor.validation_tol,
             shift=self.alpha,
+            known_A=self.known_A is not None,
         )
         if not val.passed:
             # more weights give A more equations; with A known they cannot help

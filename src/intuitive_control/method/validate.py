@@ -6,11 +6,16 @@ Two tests, both needing only measurements:
 
       x'Mx |_t^{t+T} = int x'(A'M + MA)x + 2 int u'B'M x,
 
-  so the model ``(A_hat, B_hat)`` predicts every window's ``delta(x'Mx)`` from its integrals
+  so the model ``(A_hat, B_hat)`` predicts every window's ``delta(x x')`` from its integrals
   ``I_xx``, ``I_ux``. The windows are recorded after identification, under the last learned
-  gain plus exploration, and ``M`` runs over the learned ``P_i`` (for a rigid body the
-  gyroscopic term vanishes exactly for ``M`` proportional to ``J``, which the ``P_i`` are).
-  The misfit is the relative residual over all windows and all ``M``.
+  gain plus exploration, and ``M`` runs over a basis of the symmetric matrices. (The learned
+  ``P_i`` alone would not do: the identified model satisfies their Riccati equations by
+  construction, so an ``M = P_i`` test is blind to errors those equations do not see.) When
+  ``A`` is known (a rigid body, ``A = 0``) only ``B`` is tested, with ``M`` the learned
+  ``P_i``: the gyroscopic term vanishes exactly for ``M`` proportional to ``J``, which the
+  ``P_i`` are. The fresh windows give their own least-squares estimate of the unknown
+  matrices; the misfit is the model's relative distance from it, so a tolerance of 1 % reads
+  as "the model agrees with an independent estimate from fresh data to 1 %".
 * **consistency.** Each phase's learned ``P_i`` against the Riccati solution of the identified
   model for the phase's weights (with the Lipschitz shift ``alpha``).
 """
@@ -37,7 +42,9 @@ class Validation:
     passed : bool
         ``True`` when both misfits are within the tolerance.
     window_misfit : float
-        Relative residual of the model's predictions of the fresh windows.
+        The larger of ``||A_hat - A_w||_F / ||A_w||_F`` and ``||B_hat - B_w||_F / ||B_w||_F``
+        where ``(A_w, B_w)`` is the fresh windows' own least-squares estimate (``B`` alone when
+        ``A`` is known); ``inf`` when the windows do not determine it.
     phase_misfits : tuple of float
         ``||P_i - P_i(A_hat, B_hat)||_F / ||P_i||_F`` per phase (``inf`` without a solution).
     n_windows : int
@@ -63,6 +70,7 @@ def validate_model(
     *,
     tol: float,
     shift: float = 0.0,
+    known_A: bool = False,
 ) -> Validation:
     """Test the identified ``(A, B)`` on fresh windows and against the learned ``P_i``.
 
@@ -78,17 +86,43 @@ def validate_model(
         Largest relative misfit of each test.
     shift : float
         The phases learned the LQR of ``(A + shift I, B)``.
+    known_A : bool
+        ``A`` was known (only ``B`` identified, e.g. a rigid body with ``A = 0``).
     """
-    pred_M = 2.0 * reduced_coeffs(A @ data.Ixx + B @ data.Iux)  # rows: windows
-    meas, pred = [], []
-    for P in P_list:
-        iu = np.triu_indices(P.shape[0])
-        pbar = np.where(iu[0] == iu[1], 1.0, 2.0) * P[iu]
-        meas.append(data.dxx @ pbar)
-        pred.append(pred_M @ pbar)
-    meas, pred = np.concatenate(meas), np.concatenate(pred)
-    scale = float(np.linalg.norm(meas))
-    window_misfit = float(np.linalg.norm(pred - meas) / scale) if scale > 0 else np.inf
+    n, m = B.shape
+    W = None
+    if known_A:  # only B was estimated: weigh the windows by the learned P_i (see above)
+        iu = np.triu_indices(n)
+        W = np.array([np.where(iu[0] == iu[1], 1.0, 2.0) * P[iu] for P in P_list]).T
+
+    def predict(A_, B_):
+        rows = 2.0 * reduced_coeffs(A_ @ data.Ixx + B_ @ data.Iux)
+        return (rows if W is None else rows @ W).ravel()
+
+    # the fresh windows' own least-squares estimate of the unknown matrices
+    basis = []
+    if not known_A:
+        for k in range(n * n):
+            E = np.zeros(n * n)
+            E[k] = 1.0
+            basis.append(predict(E.reshape(n, n), np.zeros((n, m))))
+    for k in range(n * m):
+        E = np.zeros(n * m)
+        E[k] = 1.0
+        basis.append(predict(np.zeros((n, n)), E.reshape(n, m)))
+    H = np.array(basis).T
+    target = (data.dxx if W is None else data.dxx @ W).ravel()
+    if known_A:
+        target = target - predict(A, np.zeros((n, m)))
+    theta, _, rank, _ = np.linalg.lstsq(H, target, rcond=None)
+    pairs = [(B.ravel(), theta[-n * m :])]
+    if not known_A:
+        pairs.append((A.ravel(), theta[: n * n]))
+    window_misfit = (
+        max(float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300)) for a, b in pairs)
+        if rank == H.shape[1]
+        else np.inf
+    )
     misfits = []
     A_design = A + shift * np.eye(A.shape[0])
     for P, Q, R in zip(P_list, Q_list, R_list, strict=True):
@@ -101,7 +135,8 @@ def validate_model(
     passed = bool(window_misfit <= tol and worst <= tol)
     verdict = "verified" if passed else "not verified"
     reason = (
-        f"model {verdict}: misfit {window_misfit:.2g} on {data.n_windows} fresh windows, "
+        f"model {verdict}: {window_misfit:.2g} from the estimate of {data.n_windows} fresh "
+        "windows, "
         f"largest phase misfit {worst:.2g} (tolerance {tol:.2g})"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)

@@ -164,6 +164,8 @@ class WindowRecorder:
         Returns ``True`` when this sample closed a window.
         """
         x = np.array(x, dtype=float)
+        if len(self._block_x) == 1 and t <= self._block_t0:
+            return False  # the sample that (re)opened the window
         self._block_x.append(x)
         if len(self._block_x) <= self.hold:
             return False
