@@ -19,8 +19,14 @@ whose peak after the hand-off exceeds twice the peak while stabilizing, a breakd
 trait, and the worst cases with their indices (rerun one with ``--only INDEX``). When the
 result dict has an ``outcome`` key, the outcome is cross-tabulated with the class.
 
+Runs that stay unfinished simulate the whole ``t_max`` (120 s by default, 40 to 65 s of wall
+time each); on two shared cores the 200 default plants took about 17 minutes (2000 CPU
+seconds), over half of it in those runs. ``--t-max`` shortens them but also turns the runs
+that identify late (up to 107 s, when the data windows run to ``max_windows``) into
+unfinished ones, so compare only runs made with the same value.
+
 Usage: ``python benchmarks/bench_robustness.py [--plants 200] [--seed 0] [--workers 2]
-[--budget 300] [--json PATH] [--only INDEX ...]``
+[--t-max T] [--budget 300] [--json PATH] [--only INDEX ...]``
 """
 
 from __future__ import annotations

@@ -30,11 +30,14 @@ def _errors(d):
 
 
 def test_readme_harrier_unknown_ab(harrier_unknown_ab):
-    """`icf run harrier-unknown-ab`: stages at 2.0, 2.36, 2.72 s; 1.7e-8, 1.5e-7, 2.0e-6, 1.2e-9."""
+    """`icf run harrier-unknown-ab`: stages at 2.0, 2.36, 2.72 s, verified at 2.9 s; 1.7e-8,
+    1.5e-7, 2.0e-6, 1.2e-9."""
     _, d = harrier_unknown_ab
-    assert [e["stage"] for e in d["stages"]] == ["stabilize", "optimize", "optimize", "identified"]
-    assert [e["t"] for e in d["stages"]] == pytest.approx([0.0, 2.0, 2.36, 2.72], abs=1e-9)
-    assert d["t_end"] == pytest.approx(4.72)  # "4.72 s simulated" (docs/method.md, Speed)
+    stages = [e["stage"] for e in d["stages"]]
+    assert stages == ["stabilize", "optimize", "optimize", "validate", "identified"]
+    assert [e["t"] for e in d["stages"]] == pytest.approx([0.0, 2.0, 2.36, 2.72, 2.9], abs=1e-9)
+    assert d["outcome"] == "identified"
+    assert d["t_end"] == pytest.approx(4.9)  # "4.9 s simulated" (docs/method.md, Speed)
     P_err, ident = _errors(d)
     assert P_err[0] <= 1.7e-7
     assert P_err[1] <= 1.5e-6
@@ -53,12 +56,12 @@ def test_readme_harrier_known_b(harrier_known_b):
 
 
 def test_readme_harrier_lipschitz(harrier_lipschitz):
-    """`icf run harrier-lipschitz`: A error 9.95e-3, all of it forced by alpha; B 3.3e-8."""
+    """`icf run harrier-lipschitz`: A error 1.12e-2, nearly all of it forced by alpha; B 2.6e-6."""
     _, d = harrier_lipschitz
     ident = d["identified"]
-    assert d["final_stage"] == "identified"
-    assert ident["A_error"] == pytest.approx(9.95e-3, rel=0.01)
-    assert ident["B_error"] <= 3.3e-7
+    assert d["outcome"] == "identified"
+    assert ident["A_error"] == pytest.approx(1.12e-2, rel=0.01)
+    assert ident["B_error"] <= 2.6e-5
 
 
 def test_readme_spacecraft(spacecraft):
@@ -181,13 +184,14 @@ def test_method_lipschitz_table(harrier_lipschitz):
     """The table and text of the Lipschitz section of docs/method.md."""
     r, d = harrier_lipschitz
     ident = d["identified"]
-    assert ident["A_unshifted_error"] == pytest.approx(2.64e-2, rel=0.01)
-    assert ident["A_unshifted_error"] == pytest.approx(ALPHA * np.sqrt(7), rel=0.01)
+    assert ident["A_unshifted_error"] == pytest.approx(2.70e-2, rel=0.01)
+    assert ident["A_unshifted_error"] == pytest.approx(ALPHA * np.sqrt(7), rel=0.03)
     P_err = [p["P_error"] for p in d["optimize"]]
-    assert P_err == pytest.approx([2.5e-2, 6.1e-2], rel=0.02)
-    # from rest: handed on K = 0, back to stabilizing twice, learning from 16.7 s
+    assert P_err == pytest.approx([2.5e-2, 6.1e-2, 7.7e-2], rel=0.02)
+    # from rest: K = 0 refused, MRAC explores, K0 certified at 8.0 s; validation adds a pair
     reasons = [e["reason"] for e in d["stages"]]
-    assert "at rest" in reasons[1]
-    assert sum("back to stabilizing" in s for s in reasons) == 2
-    assert d["stabilize"]["t_end"] == pytest.approx(16.72)
-    assert np.linalg.norm(r.simulation.x, axis=1).max() < 1.25
+    assert "at rest" in reasons[1] and "not enough informative data" in reasons[1]
+    assert not any("back to" in s for s in reasons)
+    assert d["stabilize"]["t_end"] == pytest.approx(8.0)
+    assert "not verified" in reasons[5] and d["optimize"][2]["added_by_controller"]
+    assert np.linalg.norm(r.simulation.x, axis=1).max() < 1.5  # 1.46

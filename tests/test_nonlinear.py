@@ -53,8 +53,8 @@ def test_lipschitz_error_is_what_alpha_forces(harrier_lipschitz):
     forced = np.zeros((4, 4))
     forced[0, 0] = ALPHA
     A, A_hat = np.array(d["identified"]["A_true"]), np.array(d["identified"]["A"])
-    assert np.linalg.norm(A_hat - A - forced) < 0.05  # 0.023 (docs/method.md)
-    assert np.linalg.norm(A_hat - A) < 3 * ALPHA  # 2.4e-2
+    assert np.linalg.norm(A_hat - A - forced) < 0.01  # 5.1e-3 (docs/method.md)
+    assert np.linalg.norm(A_hat - A) == pytest.approx(ALPHA, rel=0.15)  # 1.12e-2
 
 
 def test_spacecraft_targets(spacecraft):
