@@ -34,9 +34,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import ConfigError, as_matrix
-from .certify import Certificate, certify_gain
 from .design import extra_weights, identified_lqr
 from .excitation import SumOfSines
+from .handoff import StabilizeStage
 from .identify import Identification, identify
 from .optimize import IterationResult
 from .phase import PhaseLearner
@@ -44,7 +44,7 @@ from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
 from .supervisor import Supervisor
-from .validate import Validation, validate_model
+from .validate import ValidateStage, Validation, validate_model
 from .windows import WindowRecorder
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
@@ -194,7 +194,7 @@ class HybridController:
         self.weights: list[WeightPair] = pairs
         self.reference = reference
         s = self.settings
-        self._mrac = MRAC(
+        mrac = MRAC(
             reference,
             adapt,
             s.stabilize,
@@ -209,17 +209,19 @@ class HybridController:
             max_frequency=ex.max_frequency,
             seed=ex.seed,
         )
+        self._stab = StabilizeStage(
+            mrac, self.excitation, s, pairs[0], self.n_unknowns, B=self.known_B, shift=self.alpha
+        )
+        self.certificates = self._stab.certificates
         self.supervisor = Supervisor(s.supervisor, self.m)
         opt = s.optimize
         self._hold = opt.hold
         self._min_windows = max(
             opt.min_windows or 0, int(np.ceil(opt.oversampling * self.n_unknowns))
         )
-        self._cert_recorder = WindowRecorder(self.n, self.m, opt.window, 1)
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
-        self.certificates: list[Certificate] = []
         self.identification: Identification | None = None
         self.validation: Validation | None = None
         self.K_identified: np.ndarray | None = None
@@ -230,11 +232,8 @@ class HybridController:
         self._t = None
         self._gap = False
         self._u = np.zeros(self.m)
-        self._u_stab = [np.zeros(self.m), 0]  # sum of u^2 and count while stabilizing
-        self._explore = np.ones(self.m)  # per-channel exploration scale
-        self._explore_mrac = False
+        self._explore = np.ones(self.m)  # per-channel exploration scale after the hand-off
         self._explore_cut = -np.inf
-        self._handoff_reason: str | None = None
 
     # ------------------------------------------------------------------ interface
     @property
@@ -252,9 +251,9 @@ class HybridController:
     def gain(self) -> np.ndarray:
         """The feedback gain currently applied (``u = -K x`` plus exploration)."""
         gains = {
-            Stage.STABILIZE: lambda: self._mrac.K,
+            Stage.STABILIZE: lambda: self._stab.mrac.K,
             Stage.OPTIMIZE: lambda: self._learner.K_apply,
-            Stage.VALIDATE: lambda: self._K_last,
+            Stage.VALIDATE: lambda: self._validating.K,
             Stage.IDENTIFIED: lambda: self.K_final,
             Stage.UNVERIFIED: lambda: self.K_final,
         }
@@ -286,10 +285,9 @@ class HybridController:
             u = self._bad_sample(t, bad)
         elif self._t is None:
             self.supervisor.accept(x)
-            self._mrac.reset(t, x)
-            self._cert_recorder.start(t, x)
+            self._stab.restart(t, x)
             self._log(t, Stage.STABILIZE, None, "start: adapting the gain (MRAC)")
-            u = self._stabilize_input(t, x)
+            u = self._stab.input(t, x)
         else:
             self.supervisor.accept(x)
             if self._gap:  # windows spanning unusable samples are dropped
@@ -322,8 +320,8 @@ class HybridController:
         if self.stage == Stage.OPTIMIZE:
             return self._learner.recorder
         if self.stage == Stage.VALIDATE:
-            return self._val_recorder
-        return self._cert_recorder
+            return self._validating.recorder
+        return self._stab.recorder
 
     def _dispatch(self, t, x):
         if self.stage == Stage.STABILIZE:
@@ -382,80 +380,28 @@ class HybridController:
                 f"{reason}; gave up after {self.settings.max_restarts} restarts",
             )
             return np.zeros(self.m)
-        self._mrac.reset(t, x)
-        self._cert_recorder.start(t, x)
-        self._handoff_reason = None
+        self._stab.restart(t, x)
         self._log(t, Stage.STABILIZE, None, f"{reason}; back to the certified gain, stabilizing")
-        return self._stabilize_input(t, x)
+        return self._stab.input(t, x)
 
     # ------------------------------------------------------------------ stabilize
-    def _stabilize_input(self, t, x):
-        u = self._mrac.control(t, x)
-        self._u_stab[0] += u * u
-        self._u_stab[1] += 1
-        return u + self._explore * self.excitation(t) if self._explore_mrac else u
-
     def _stabilize_step(self, t, x):
         self.supervisor.watch_stabilizing(float(np.linalg.norm(x)))
-        self._cert_recorder.add(t, x, self._u)
-        reason = self._mrac.advance(t, x)
-        if reason is not None and reason.startswith("failed"):
-            self._log(t, Stage.FAILED, None, reason)
+        stab = self._stab
+        status = stab.step(t, x, self._u)
+        if status.kind == "failed":
+            self._log(t, Stage.FAILED, None, status.reason)
             return np.zeros(self.m)
-        if reason is not None and self._handoff_reason is None:
-            self._handoff_reason, self._next_certificate = reason, t
-        if self._handoff_reason is not None and t + 1e-9 >= self._next_certificate:
-            self._next_certificate = t + self.settings.stabilize.check_interval
-            cert = self._certify()
-            if cert.certified:
-                return self._hand_off(t, x, cert)
-            if t - self._mrac.t_start >= self.settings.stabilize.max_time - 1e-9:
-                self._log(t, Stage.FAILED, None, f"no gain could be certified: {cert.reason}")
-                return np.zeros(self.m)
-            if not self._explore_mrac:
-                self._explore_mrac = True
-                self._set_exploration()
-                note = f"{self._handoff_reason}, but {cert.reason}; adapting on with exploration"
-                self._log(t, Stage.STABILIZE, None, note)
-        return self._stabilize_input(t, x)
-
-    def _certify(self) -> Certificate:
-        w = self.weights[0]
-        Q = w.Q + 1e-6 * np.trace(w.Q) / self.n * np.eye(self.n)  # Q + K'RK > 0 for the proof
-        cert = certify_gain(
-            self._cert_recorder,
-            self._mrac.K,
-            Q,
-            w.R,
-            n_unknowns=self.n_unknowns,
-            max_condition=self.settings.supervisor.certificate_condition,
-            B=self.known_B,
-            shift=self.alpha,
-            margin=self.settings.supervisor.certificate_margin,
-        )
-        self.certificates.append(cert)
-        return cert
-
-    def _set_exploration(self):
-        """Scale the exploration to the input the plant took while stabilizing (units-free)."""
-        ex = self.settings.excitation
-        if ex.amplitude is not None:
-            return
-        total, count = self._u_stab
-        rms = np.sqrt(total / max(count, 1))
-        if not np.any(rms > 0):
-            rms = np.full(self.m, 1.0)
-        rms = np.where(rms > 0, rms, rms[rms > 0].mean())
-        self._explore = ex.relative_amplitude * rms / self.excitation.rms
-
-    def _hand_off(self, t, x, cert):
-        K0 = self._mrac.K.copy()
+        if status.kind == "note":
+            self._log(t, Stage.STABILIZE, None, status.reason)
+        if status.kind != "certified":
+            return stab.input(t, x)
+        K0 = stab.mrac.K.copy()
         self.stabilizing_gain, self.t_stabilized = K0, float(t)
         self.supervisor.K_safe = K0
-        if not self._explore_mrac:
-            self._set_exploration()
-        self._explore_mrac = False
-        self._begin_phase(t, x, K0, f"{self._handoff_reason}; {cert.reason}")
+        self._explore = (stab.explore if stab.exploring else stab.scale_exploration()).copy()
+        stab.exploring = False
+        self._begin_phase(t, x, K0, status.reason)
         return self._optimize_input(t, x)
 
     # ------------------------------------------------------------------ optimize
@@ -538,11 +484,9 @@ class HybridController:
             else f"identified A{'' if self.known_B is not None else ', B'} from "
             f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
         )
-        self._val_recorder = WindowRecorder(
-            self.n, self.m, self.settings.optimize.window, self._hold
-        )
-        self._val_recorder.start(t, x)
-        self._val_windows = max(10, self._min_windows // 2)
+        rec = WindowRecorder(self.n, self.m, self.settings.optimize.window, self._hold)
+        rec.start(t, x)
+        self._validating = ValidateStage(rec, max(10, self._min_windows // 2), self._K_last)
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
 
@@ -556,17 +500,18 @@ class HybridController:
 
     # ------------------------------------------------------------------ validate
     def _validate_input(self, t, x):
-        if self._val_recorder.block_start:
-            self._u_block = -self._K_last @ x + self._explore * self.excitation(t)
+        u = self._validating.input(t, x, self._explore * self.excitation(t))
+        if u is not None:
+            self._u_block = u
         return self._u_block
 
     def _validate_step(self, t, x):
-        rec = self._val_recorder
-        if not (rec.add(t, x, self._u) and rec.n_windows >= self._val_windows):
+        data = self._validating.add(t, x, self._u)
+        if data is None:
             return self._validate_input(t, x)
         ident = self.identification
         val = self.validation = validate_model(
-            rec.data(),
+            data,
             ident.A,
             ident.B,
             [p.result.P for p in self.phases],

@@ -28,9 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from .windows import WindowData, reduced_coeffs
+from .windows import WindowData, WindowRecorder, reduced_coeffs
 
-__all__ = ["Validation", "validate_model"]
+__all__ = ["Validation", "ValidateStage", "validate_model"]
 
 
 @dataclass(frozen=True)
@@ -140,3 +140,53 @@ def validate_model(
         f"largest phase misfit {worst:.2g} (tolerance {tol:.2g})"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
+
+
+class ValidateStage:
+    """Collect fresh windows under the last learned gain plus exploration, then validate.
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        Fresh recorder (its hold fixes the input blocks), started at the first sample.
+    n_windows : int
+        Windows to collect.
+    K : ndarray, shape (m, n)
+        The last learned gain, applied while collecting.
+    """
+
+    def __init__(self, recorder: WindowRecorder, n_windows: int, K: np.ndarray):
+        self.recorder = recorder
+        self.n_windows = n_windows
+        self.K = K
+
+    def input(self, t: float, x: np.ndarray, exploration: np.ndarray) -> np.ndarray | None:
+        """``-K x + exploration`` at the start of an input block, ``None`` inside one.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        exploration : ndarray
+            Exploration input at ``t``.
+        """
+        return -self.K @ x + exploration if self.recorder.block_start else None
+
+    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> WindowData | None:
+        """Record the sample; the windows once there are enough of them, else ``None``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        u_held : ndarray
+            Input applied since the previous sample.
+        """
+        closed = self.recorder.add(t, x, u_held)
+        return (
+            self.recorder.data() if closed and self.recorder.n_windows >= self.n_windows else None
+        )

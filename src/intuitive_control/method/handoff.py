@@ -1,0 +1,183 @@
+"""The stabilize stage up to its hand-off: MRAC, the certificate of its gain, and exploration.
+
+MRAC adapts until its exit test holds; from then on the gain it would hand on is offered to the
+certificate every check interval (:mod:`~intuitive_control.method.certify`) with all windows
+recorded since the stage (re)started. A refusal keeps MRAC adapting, with exploration added to
+its input so that the next windows are informative. ``max_time`` without a certificate ends the
+stage in failure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .certify import Certificate, certify_gain
+from .excitation import SumOfSines
+from .settings import ControllerSettings, WeightPair
+from .stabilize import MRAC
+from .windows import WindowRecorder
+
+__all__ = ["HandOff", "StabilizeStage"]
+
+
+@dataclass(frozen=True)
+class HandOff:
+    """What one sample of the stabilize stage decided.
+
+    Attributes
+    ----------
+    kind : str
+        ``"go on"``, ``"note"`` (a refused certificate, logged once), ``"certified"`` or
+        ``"failed"``.
+    reason : str
+        One sentence for the stage log.
+    """
+
+    kind: str
+    reason: str = ""
+
+
+_GO_ON = HandOff("go on")
+
+
+class StabilizeStage:
+    """MRAC with a certified hand-off.
+
+    Parameters
+    ----------
+    mrac : MRAC
+        The adaptive controller.
+    excitation : SumOfSines
+        Exploration signal (unit amplitude when the settings ask for an automatic one).
+    settings : ControllerSettings
+        Stabilize, excitation and supervisor settings are used.
+    weights : WeightPair
+        Weights of the cost whose ``P`` certifies the gain.
+    n_unknowns : int
+        Unknowns of the certificate's regression.
+    B : ndarray, optional
+        The known input matrix.
+    shift : float
+        Certify ``A + shift I - B K`` (Lipschitz worst case).
+    """
+
+    def __init__(
+        self,
+        mrac: MRAC,
+        excitation: SumOfSines,
+        settings: ControllerSettings,
+        weights: WeightPair,
+        n_unknowns: int,
+        *,
+        B: np.ndarray | None = None,
+        shift: float = 0.0,
+    ):
+        self.mrac = mrac
+        self.excitation = excitation
+        self.settings = settings
+        n = weights.Q.shape[0]
+        self._Q = weights.Q + 1e-6 * np.trace(weights.Q) / n * np.eye(n)  # Q + K'RK > 0
+        self._R = weights.R
+        self.n_unknowns = n_unknowns
+        self.B = B
+        self.shift = shift
+        m = weights.R.shape[0]
+        self.recorder = WindowRecorder(n, m, settings.optimize.window, 1)
+        self.certificates: list[Certificate] = []
+        self.exploring = False
+        self.explore = np.ones(m)
+        self._u_sq, self._count = np.zeros(m), 0
+        self._reason: str | None = None
+
+    def restart(self, t: float, x: np.ndarray) -> None:
+        """(Re)start adapting at the sample ``(t, x)`` from the current gain.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        self.mrac.reset(t, x)
+        self.recorder.start(t, x)
+        self._reason = None
+
+    def input(self, t: float, x: np.ndarray) -> np.ndarray:
+        """MRAC's input, plus exploration once a certificate was refused.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        u = self.mrac.control(t, x)
+        self._u_sq += u * u
+        self._count += 1
+        return u + self.explore * self.excitation(t) if self.exploring else u
+
+    def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> HandOff:
+        """Take the sample; say whether to go on, hand off, or give up.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        u_held : ndarray
+            Input applied since the previous sample.
+        """
+        self.recorder.add(t, x, u_held)
+        reason = self.mrac.advance(t, x)
+        if reason is not None and reason.startswith("failed"):
+            return HandOff("failed", reason)
+        if reason is not None and self._reason is None:
+            self._reason, self._next = reason, t
+        if self._reason is None or t + 1e-9 < self._next:
+            return _GO_ON
+        self._next = t + self.settings.stabilize.check_interval
+        cert = self._certify()
+        if cert.certified:
+            return HandOff("certified", f"{self._reason}; {cert.reason}")
+        if t - self.mrac.t_start >= self.settings.stabilize.max_time - 1e-9:
+            return HandOff("failed", f"no gain could be certified: {cert.reason}")
+        if self.exploring:
+            return _GO_ON
+        self.exploring = True
+        self.scale_exploration()
+        return HandOff("note", f"{self._reason}, but {cert.reason}; adapting on with exploration")
+
+    def _certify(self) -> Certificate:
+        sup = self.settings.supervisor
+        cert = certify_gain(
+            self.recorder,
+            self.mrac.K,
+            self._Q,
+            self._R,
+            n_unknowns=self.n_unknowns,
+            max_condition=sup.certificate_condition,
+            B=self.B,
+            shift=self.shift,
+            margin=sup.certificate_margin,
+        )
+        self.certificates.append(cert)
+        return cert
+
+    def scale_exploration(self) -> np.ndarray:
+        """Scale the exploration to the input the plant took while stabilizing (units-free).
+
+        Returns the per-channel scale (ones when the settings give an absolute amplitude).
+        """
+        ex = self.settings.excitation
+        if ex.amplitude is None:
+            rms = np.sqrt(self._u_sq / max(self._count, 1))
+            if not np.any(rms > 0):
+                rms = np.ones_like(rms)
+            rms = np.where(rms > 0, rms, rms[rms > 0].mean())
+            self.explore = ex.relative_amplitude * rms / self.excitation.rms
+        return self.explore
