@@ -3,7 +3,7 @@
 Seeded mutations of the built-in files (values replaced by extremes, wrong types, deleted or
 unknown keys, reshaped matrices, other encodings, truncated or deeply nested text) go through
 ``icf run FILE --t-final 0.05`` (the file is parsed and checked in full first, then 50 ms are
-simulated) and through the sweep-spec parser, each under a 10 s alarm.
+simulated; such a short run ends with the outcome ``incomplete``, exit status 4) and through the sweep-spec parser, each under a 10 s alarm.
 """
 
 from __future__ import annotations
@@ -158,7 +158,7 @@ def _write(tmp_path, k: int, mutated) -> str:
 def test_fuzzed_scenarios_end_in_a_result_or_a_one_line_error(tmp_path, capsys):
     rng = np.random.default_rng(np.random.SeedSequence(SEED))
     originals = {name: _builtin("scenarios", name) for name in SCENARIOS}
-    outcomes = {0: 0, 1: 0, 2: 0}
+    outcomes = {0: 0, 1: 0, 2: 0, 3: 0, 4: 0}
     for k in range(N_SCENARIO_MUTATIONS):
         name = SCENARIOS[k % len(SCENARIOS)]
         path = _write(tmp_path, k, _mutate(originals[name], rng))
@@ -169,9 +169,9 @@ def test_fuzzed_scenarios_end_in_a_result_or_a_one_line_error(tmp_path, capsys):
         outcomes[rc] += 1
         if rc == 2:
             assert len(err) == 1 and err[0].startswith("icf: error: "), (path, err)
-    # most mutations break the file; some stay valid and run
+    # most mutations break the file; some stay valid and run (50 ms: outcome incomplete)
     assert outcomes[2] >= N_SCENARIO_MUTATIONS // 2
-    assert outcomes[0] >= 10
+    assert outcomes[4] >= 10
 
 
 def test_fuzzed_sweep_specs_parse_or_fail_with_one_line(tmp_path):

@@ -513,8 +513,9 @@ def test_cli_run_writes_json_in_the_existing_schema(tmp_path, capsys):
             str(tmp_path / "plots"),
         ]
     )
-    assert rc == 0
+    assert rc == 4  # 2.5 s end the run before a final stage: outcome incomplete
     d = json.loads(out.read_text())
+    assert d["outcome"] == "incomplete"
     assert d["scenario"]["name"] == "helicopter-ideal"
     assert d["stages"][0]["stage"] == "stabilize"
     assert (tmp_path / "plots" / "states.png").stat().st_size > 0

@@ -247,3 +247,43 @@ def test_units_of_the_input_do_not_matter(rescaled_harrier):
         errs = [rel[s][k] for s in rel]
         assert max(errs) <= 2 * min(errs), (k, rel)
     assert rel[1.0][1] < 1e-5
+
+
+# ------------------------------------------------------------------ random plants
+
+
+@pytest.fixture(scope="module")
+def quick_suite():
+    """30 plants of the robustness suite (its own seed), each run to its end."""
+    from intuitive_control.experiments.suite import (
+        case_seed,
+        classify,
+        random_plant_case,
+        run_metrics,
+    )
+
+    out = []
+    for i in range(30):
+        result = run_scenario(parse_scenario(random_plant_case(case_seed(2026, i))))
+        d = result_to_dict(result)
+        out.append((i, d, classify(d), run_metrics(result)))
+    return out
+
+
+def test_random_plants_give_no_silent_wrong_or_unfinished_answer(quick_suite):
+    for i, d, cls, _ in quick_suite:
+        assert cls != "identified but wrong", (i, d["stages"][-1])
+        if cls == "unfinished":
+            assert d["outcome"] == "incomplete", i
+        assert (d["outcome"] == "identified") == (cls == "identified, accurate"), i
+
+
+def test_random_plants_keep_the_state_in_the_envelope(quick_suite):
+    for i, _, _, m in quick_suite:
+        if m["handoff_ratio"] is not None:
+            assert m["handoff_ratio"] <= 2.05, i
+
+
+def test_random_plants_are_mostly_identified(quick_suite):
+    accurate = sum(cls == "identified, accurate" for _, _, cls, _ in quick_suite)
+    assert accurate >= 27  # of 30

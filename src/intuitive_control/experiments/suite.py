@@ -54,7 +54,13 @@ P_TOLERANCE = 1e-4
 #: Largest relative ``A`` (and, when unknown, ``B``) error of an accurate identification.
 AB_TOLERANCE = 1e-2
 #: Outcome classes of :func:`classify`, in the order a table lists them.
-CLASSES = ("identified, accurate", "identified but wrong", "unfinished", "failed")
+CLASSES = (
+    "identified, accurate",
+    "identified but wrong",
+    "unverified",
+    "unfinished",
+    "failed",
+)
 
 _KNOWN_B_SHARE = 0.15
 _UNSTABLE_SHARE = 0.5
@@ -328,14 +334,17 @@ def classify(result: dict | None) -> str:
         :data:`P_TOLERANCE` in every phase and relative ``A`` error (and ``B`` error when
         ``B`` was unknown) at most :data:`AB_TOLERANCE`; ``"identified but wrong"``: final
         stage ``identified`` and one of these bounds missed (or an error not computable);
-        ``"unfinished"``: final stage ``stabilize`` or ``optimize``; ``"failed"``: final stage
-        ``failed``, or no result.
+        ``"unverified"``: the controller refused its own model; ``"unfinished"``: final stage
+        ``stabilize``, ``optimize`` or ``validate``; ``"failed"``: final stage ``failed``, or
+        no result.
     """
     if result is None:
         return "failed"
     stage = result.get("final_stage")
-    if stage in ("stabilize", "optimize"):
+    if stage in ("stabilize", "optimize", "validate"):
         return "unfinished"
+    if stage == "unverified":
+        return "unverified"
     if stage != "identified":
         return "failed"
 
