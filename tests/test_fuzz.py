@@ -3,7 +3,8 @@
 Seeded mutations of the built-in files (values replaced by extremes, wrong types, deleted or
 unknown keys, reshaped matrices, other encodings, truncated or deeply nested text) go through
 ``icf run FILE --t-final 0.05`` (the file is parsed and checked in full first, then 50 ms are
-simulated; such a short run ends with the outcome ``incomplete``, exit status 4) and through the sweep-spec parser, each under a 10 s alarm.
+simulated; such a short run ends with the outcome ``incomplete``, exit status 4) and through
+the sweep-spec parser, each under a 10 s alarm.
 """
 
 from __future__ import annotations
