@@ -86,24 +86,9 @@ def test_printed_seed_sign_makes_V_rise():
 
 def test_continuous_law_reproduces_seed_gain_at_Ts():
     """Seed Eq. 4.41: K(Ts = 2 s) with N = I, gamma = 10, x0 = [0 0 0 2], r = 0."""
-    ref = ReferenceModel(HARRIER_AM, HARRIER_BM)
-    mrac = MRAC(ref, HARRIER_BM, StabilizeSettings(gamma=10.0))
-    A, B = HARRIER_A, HARRIER_B
+    from .test_claims import _continuous_gain_at_2s
 
-    def f(z):
-        x, xm, K = z[:4], z[4:8], z[8:].reshape(2, 4)
-        dK, _ = mrac.gain_rates(x - xm, x, np.zeros(2))
-        return np.concatenate([A @ x - B @ K @ x, ref.Am @ xm, dK.ravel()])
-
-    z = np.concatenate([[0, 0, 0, 2.0], np.zeros(4), np.zeros(8)])
-    h = 1e-3
-    for _ in range(2000):
-        k1 = f(z)
-        k2 = f(z + h / 2 * k1)
-        k3 = f(z + h / 2 * k2)
-        k4 = f(z + h * k3)
-        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    assert np.abs(z[8:].reshape(2, 4) - SEED_K_TS).max() < 2e-3
+    assert np.abs(_continuous_gain_at_2s() - SEED_K_TS).max() < 2e-3
 
 
 def test_sampled_controller_approaches_continuous_gain_as_rate_rises():

@@ -8,7 +8,7 @@ from importlib import resources
 from pathlib import Path
 
 from ..checks import ConfigError
-from .schema import LIMITS
+from .limits import LIMITS
 
 __all__ = ["builtin_names", "builtin_toml", "parse_toml", "read_toml"]
 

@@ -54,8 +54,9 @@ from ..method.settings import (
 )
 from ..plants.linear import LinearPlant
 from .files import read_toml
+from .limits import LIMITS
 from .plants import plant_parser
-from .schema import CASES, LIMITS, read_table
+from .schema import CASES, read_table
 
 __all__ = ["CASES", "Scenario", "check_budget", "load_scenario", "parse_scenario"]
 

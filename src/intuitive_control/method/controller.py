@@ -27,9 +27,7 @@ A controller for unknown A and B is built from what the user may know: the refer
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,89 +36,16 @@ from .design import extra_weights, identified_lqr
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification, identify
-from .optimize import IterationResult
 from .phase import PhaseLearner
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
+from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation, validate_model
 from .windows import WindowRecorder
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
-
-
-class Stage(enum.StrEnum):
-    """Stages of the hybrid controller."""
-
-    STABILIZE = "stabilize"
-    OPTIMIZE = "optimize"
-    VALIDATE = "validate"
-    IDENTIFIED = "identified"
-    UNVERIFIED = "unverified"
-    FAILED = "failed"
-
-
-#: Stages a run ends in; each one is an outcome of the same name.
-FINAL_STAGES = (Stage.IDENTIFIED, Stage.UNVERIFIED, Stage.FAILED)
-
-
-@dataclass(frozen=True)
-class StageEvent:
-    """One stage change of the controller.
-
-    Parameters
-    ----------
-    t : float
-        Time of the change.
-    stage : Stage
-        The stage entered (the current stage, for an event that changes none, e.g. a bad
-        sample).
-    phase : int or None
-        1-based optimize phase, ``None`` outside the optimize stage.
-    reason : str
-        Why the controller changed stage.
-    """
-
-    t: float
-    stage: Stage
-    phase: int | None
-    reason: str
-
-
-@dataclass
-class PhaseRecord:
-    """What one optimize phase learned.
-
-    Attributes
-    ----------
-    index : int
-        1-based phase number.
-    weights : WeightPair
-        ``(Q, R)`` of the phase.
-    K_start : ndarray
-        Gain applied while collecting data (the previous phase's, or the MRAC gain).
-    result : IterationResult
-        ``P``, ``K``, iteration histories and convergence.
-    t_start, t_end : float
-        When data collection began and when the phase ended.
-    n_windows : int
-        Data windows used (of the last policy evaluation, for policy iteration).
-    condition : float
-        Condition number of the column-scaled data matrix ``[I_xx, I_xu]``.
-    added : bool
-        ``True`` when the controller added this weight pair itself for identification.
-    """
-
-    index: int
-    weights: WeightPair
-    K_start: np.ndarray
-    result: IterationResult
-    t_start: float
-    t_end: float
-    n_windows: int
-    condition: float
-    added: bool = False
 
 
 #: Identification conditioned worse than this adds a weight pair (when one may be added).
