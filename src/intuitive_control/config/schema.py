@@ -316,7 +316,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "certificate_condition": Field(
             "number",
             "largest condition number of the data that certify K0",
-            "1e6",
+            "1e8",
             low=1,
             low_open=True,
         ),

@@ -117,7 +117,7 @@ class SupervisorSettings:
     bad_sample_factor: float = 1e3
     validation_tol: float = 1e-2
     certificate_margin: float = 2.0
-    certificate_condition: float = 1e6
+    certificate_condition: float = 1e8
 
     def __post_init__(self):
         if not self.envelope > 1:
