@@ -115,6 +115,7 @@ def test_list(capsys):
 
 
 def test_reach_from_a_saved_result(tmp_path, capsys):
+    pytest.importorskip("hj_reachability", reason="HJ reach tubes need the reach extra")
     run_json = tmp_path / "run.json"
     assert main(["run", "harrier-unknown-ab", "-q", "--json", str(run_json)]) == 0
     out = tmp_path / "reach.json"

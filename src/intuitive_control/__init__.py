@@ -21,8 +21,22 @@ from .method import (  # noqa: E402
 from .plants import LinearPlant, harrier  # noqa: E402
 from .sim import simulate  # noqa: E402
 
+#: Reach-tube names served from :mod:`intuitive_control.reach` on first use (importing it costs
+#: seconds, which ``icf run`` need not pay).
+_REACH = ("Ball", "Box", "ExactReach", "ReachSettings", "compare_models", "hj_reach_tube")
+
+
+def __getattr__(name):
+    if name in _REACH:
+        from . import reach
+
+        return getattr(reach, name)
+    raise AttributeError(f"module 'intuitive_control' has no attribute {name!r}")
+
+
 __all__ = [
     "__version__",
+    *_REACH,
     "ConfigError",
     "ControllerSettings",
     "ExcitationSettings",
