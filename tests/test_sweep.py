@@ -456,6 +456,12 @@ def test_summary_statistics_and_json(reference_run, tmp_path):
         np.testing.assert_allclose(phase["K"], true_gain(truth["B"], phase["R"], P), rtol=1e-12)
     md = sweep.summary_markdown(summary)
     assert "| short windows | 100 | 0.01 | 2/2 | 2 |" in md and "long windows" in md
+    # every run's outcome is counted, and the counts add up to the runs
+    for index, s in enumerate(summary["settings"]):
+        outcomes = [r["result"]["outcome"] for r in result.records if r["setting_index"] == index]
+        assert sum(s["outcomes"].values()) == len(outcomes) == 2
+        assert all(s["outcomes"][o] == outcomes.count(o) for o in s["outcomes"])
+    assert "| identified | unverified | incomplete | failed |" in md
 
 
 def test_summary_stability_uses_the_scenarios_alpha():

@@ -19,6 +19,9 @@ from ..experiments.record import plain
 from .plan import scenario_data
 from .spec import SweepSpec
 
+#: Outcomes of a run, as ``result_to_dict`` reports them.
+OUTCOMES = ("identified", "unverified", "incomplete", "failed")
+
 __all__ = ["phase_entry", "stabilizing", "summarize", "summary_markdown", "write_summary_json"]
 
 
@@ -94,8 +97,9 @@ def summarize(spec: SweepSpec, records: Iterable[dict]) -> dict:
     gains; sample standard deviation, ``ddof=1``), ``K_mean_all`` ... ``P_std_all`` (over every
     completed run), ``K_bias_relative`` and ``K_std_relative`` (mean error and spread relative
     to the truth, elementwise where the truth is nonzero; also for ``P``), the same for phase 2
-    (``K2_*``, ``P2_*``), and ``identified`` with ``A_mean``, ``A_std``, ``B_mean``, ``B_std``
-    (every identified run).
+    (``K2_*``, ``P2_*``), ``identified`` with ``A_mean``, ``A_std``, ``B_mean``, ``B_std``
+    (every run that reached identification), and ``outcomes`` (runs per outcome of the
+    controller: identified, unverified, incomplete, failed).
 
     Parameters
     ----------
@@ -152,6 +156,7 @@ def summarize(spec: SweepSpec, records: Iterable[dict]) -> dict:
                         spread = np.where(true != 0, np.array(std) / np.abs(true), np.nan)
                     entry[f"{key}{suffix}_bias_relative"] = rel.tolist()
                     entry[f"{key}{suffix}_std_relative"] = spread.tolist()
+        entry["outcomes"] = {o: sum(r["result"].get("outcome") == o for r in ok) for o in OUTCOMES}
         idents = [r["result"]["identified"] for r in ok if "identified" in r["result"]]
         entry["identified"] = len(idents)
         for key in ("A", "B"):
@@ -243,6 +248,17 @@ def summary_markdown(summary: dict) -> str:
             f"| {s['label']} | {s['identified']}/{s['runs']} | {_fmt(s['A_mean'])} | "
             f"{_fmt(s['A_std'])} | {_fmt(s['B_mean'])} | {_fmt(s['B_std'])} | "
             f"{s['restarts']} |"
+        )
+    lines += [
+        "",
+        "Outcomes of the controller (runs per setting):",
+        "",
+        "| setting | " + " | ".join(OUTCOMES) + " |",
+        "| --- | " + " | ".join("---:" for _ in OUTCOMES) + " |",
+    ]
+    for s in summary["settings"]:
+        lines.append(
+            f"| {s['label']} | " + " | ".join(str(s["outcomes"][o]) for o in OUTCOMES) + " |"
         )
     return "\n".join(lines) + "\n"
 
