@@ -17,6 +17,7 @@ __all__ = [
     "check_positive_definite",
     "check_positive_semidefinite",
     "check_stabilizable",
+    "pbh_singular_values",
     "symmetric_part_error",
 ]
 
@@ -173,6 +174,31 @@ def check_hurwitz(M: np.ndarray, name: str) -> None:
         )
 
 
+def pbh_singular_values(A: np.ndarray, B: np.ndarray, eigenvalues=None) -> np.ndarray:
+    """Smallest singular value of ``[lambda I - A, B]`` at each eigenvalue (the PBH test).
+
+    Parameters
+    ----------
+    A, B : ndarray
+        State and input matrices.
+    eigenvalues : array_like, optional
+        The eigenvalues of ``A`` to test (all of them by default).
+
+    Notes
+    -----
+    Zero means a mode that no input moves.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[0]
+    lams = np.linalg.eigvals(A) if eigenvalues is None else np.asarray(eigenvalues)
+    out = [
+        np.linalg.svd(np.hstack([lam * np.eye(n) - A, B.astype(complex)]), compute_uv=False)[-1]
+        for lam in lams
+    ]
+    return np.array(out, dtype=float)
+
+
 def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> None:
     """Raise unless every unstable mode of ``A`` is controllable through ``B`` (PBH test).
 
@@ -183,14 +209,11 @@ def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> No
     name : str
         Name of the pair used in the error message.
     """
-    n = A.shape[0]
     scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
-    for lam in np.linalg.eigvals(A):
-        if lam.real < -1e-9 * scale:
-            continue
-        M = np.hstack([lam * np.eye(n) - A, B.astype(complex)])
-        sv = np.linalg.svd(M, compute_uv=False)
-        if sv[-1] <= 1e-9 * scale:
+    lams = np.linalg.eigvals(A)
+    unstable = lams.real >= -1e-9 * scale
+    for lam, sv in zip(lams[unstable], pbh_singular_values(A, B, lams[unstable]), strict=True):
+        if sv <= 1e-9 * scale:
             raise ConfigError(
                 f"the pair {name} is not stabilizable: the mode at {lam:.4g} cannot be "
                 "moved by any input"

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 
 from ..checks import ConfigError
 
-__all__ = ["check_keys", "number", "value"]
+__all__ = ["check_keys", "value"]
 
 
 def check_keys(table, allowed, where: str) -> None:
@@ -30,40 +30,6 @@ def check_keys(table, allowed, where: str) -> None:
             f"unknown key(s) in [{where}]: {', '.join(unknown)} (allowed: "
             f"{', '.join(sorted(allowed))})"
         )
-
-
-def number(
-    table: dict,
-    key: str,
-    where: str,
-    kind=float,
-    *,
-    low: float | None = None,
-    high: float | None = None,
-    low_open: bool = False,
-):
-    """``table[key]`` as a finite float (or int) within bounds, or a one-line
-    :class:`ConfigError` naming ``where.key``.
-
-    Parameters
-    ----------
-    table : dict
-        A parsed TOML table.
-    key : str
-        The key to read.
-    where : str
-        Name of the table in messages (``"top level"`` names the key alone).
-    kind : type
-        ``float`` or ``int``.
-    low, high : float, optional
-        Inclusive bounds (``low`` exclusive with ``low_open``).
-    low_open : bool
-        Require ``value > low`` instead of ``value >= low``.
-    """
-    name = key if where == "top level" else f"{where}.{key}"
-    return value(
-        table[key], "int" if kind is int else "float", name, low=low, high=high, low_open=low_open
-    )
 
 
 def value(

@@ -32,7 +32,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
+
+from ..checks import pbh_singular_values
+from ..method.design import lqr_gain
+from ..method.settings import WeightPair
 
 __all__ = [
     "AB_TOLERANCE",
@@ -110,15 +113,8 @@ def pbh_margin(A, B) -> float:
     means an uncontrollable mode. The ratio does not change when ``A`` and ``B`` are scaled
     together.
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
-    n = A.shape[0]
     scale = float(np.linalg.norm(np.hstack([A, B]), 2))
-    worst = math.inf
-    for lam in np.linalg.eigvals(A):
-        M = np.hstack([lam * np.eye(n) - A, B.astype(complex)])
-        worst = min(worst, float(np.linalg.svd(M, compute_uv=False)[-1]))
-    return worst / scale
+    return float(pbh_singular_values(A, B).min()) / scale
 
 
 def _orthogonal(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -272,8 +268,7 @@ def random_plant_case(
         raise RuntimeError(f"no plant of the class found for {_seed_label(ss)}")
 
     q_ref = math.exp(rng.uniform(math.log(2.0), math.log(20.0)))
-    P_ref = solve_continuous_are(A, B, q_ref * np.eye(n), np.eye(m))
-    K_ref = B.T @ P_ref
+    K_ref = lqr_gain(A, B, WeightPair(q_ref * np.eye(n), np.eye(m)))
     Am = A - B @ K_ref
 
     q2 = np.exp(rng.uniform(math.log(0.3), math.log(5.0), n))

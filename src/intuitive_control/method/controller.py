@@ -32,7 +32,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..checks import ConfigError, as_matrix
-from .design import extra_weights, identified_lqr
+from .design import extra_weights, lqr_gain
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification, identify
@@ -205,7 +205,8 @@ class HybridController:
             raise ValueError(f"state must have shape ({self.n},), got {x.shape}")
         if self._t is not None and not t > self._t:
             raise ValueError(f"sample times must increase (got {t} after {self._t})")
-        bad = self.supervisor.screen(x)
+        xn = float(np.linalg.norm(x))
+        bad = self.supervisor.screen(x, xn)
         if bad and self.stage != Stage.FAILED:
             u = self._bad_sample(t, bad)
         elif self._t is None:
@@ -218,8 +219,8 @@ class HybridController:
             if self._gap:  # windows spanning unusable samples are dropped
                 self._gap = False
                 self._current_recorder().reopen(t, x)
-            u = self._dispatch(t, x)
-        if self._t is not None or not bad:
+            u = self._dispatch(t, x, xn)
+        if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
         self._u = u
         return u.copy()
@@ -248,10 +249,9 @@ class HybridController:
             return self._validating.recorder
         return self._stab.recorder
 
-    def _dispatch(self, t, x):
+    def _dispatch(self, t, x, xn):
         if self.stage == Stage.STABILIZE:
-            return self._stabilize_step(t, x)
-        xn = float(np.linalg.norm(x))
+            return self._stabilize_step(t, x, xn)
         if self.stage in (Stage.OPTIMIZE, Stage.VALIDATE, Stage.IDENTIFIED):
             if self.supervisor.breached(xn):
                 return self._breach(t, x, xn)
@@ -310,8 +310,8 @@ class HybridController:
         return self._stab.input(t, x)
 
     # ------------------------------------------------------------------ stabilize
-    def _stabilize_step(self, t, x):
-        self.supervisor.watch_stabilizing(float(np.linalg.norm(x)))
+    def _stabilize_step(self, t, x, xn):
+        self.supervisor.watch_stabilizing(xn)
         stab = self._stab
         status = stab.step(t, x, self._u)
         if status.kind == "failed":
@@ -452,7 +452,7 @@ class HybridController:
                 return self._optimize_input(t, x)
             return self._unverified(t, x, val.reason)
         try:
-            self.K_identified = identified_lqr(ident.A, ident.B, self.weights[0], self.alpha)
+            self.K_identified = lqr_gain(ident.A, ident.B, self.weights[0], self.alpha)
         except (ValueError, np.linalg.LinAlgError) as exc:
             return self._unverified(t, x, f"{val.reason}, but it gives no LQR ({exc})")
         self.K_final = self.K_identified

@@ -7,16 +7,16 @@ from scipy.linalg import solve_continuous_are
 
 from .settings import WeightPair
 
-__all__ = ["extra_weights", "identified_lqr", "is_positive_definite"]
+__all__ = ["extra_weights", "lqr_gain", "is_positive_definite"]
 
 
-def identified_lqr(A: np.ndarray, B: np.ndarray, weights: WeightPair, alpha: float = 0.0):
-    """LQR gain of the model ``(A, B)`` for ``weights``; worst case ``A + alpha I`` (Eq. 5.23).
+def lqr_gain(A: np.ndarray, B: np.ndarray, weights: WeightPair, alpha: float = 0.0):
+    """LQR gain of ``(A, B)`` for ``weights``; worst case ``A + alpha I`` (Eq. 5.23).
 
     Parameters
     ----------
     A, B : ndarray
-        The identified model.
+        The model (the identified one, in the controller).
     weights : WeightPair
         ``(Q, R)`` of the design.
     alpha : float

@@ -43,17 +43,18 @@ class Supervisor:
         """Largest ``|x|`` allowed after the first hand-off (infinite before any sample)."""
         return self.settings.envelope * self.peak if self.peak > 0 else np.inf
 
-    def screen(self, x: np.ndarray) -> str:
+    def screen(self, x: np.ndarray, xn: float) -> str:
         """Why the sample ``x`` is unusable, or ``""`` when it is fine.
 
         Parameters
         ----------
         x : ndarray
             Measured state.
+        xn : float
+            Its norm (computed once per sample by the caller).
         """
-        if not np.all(np.isfinite(x)):
-            return "the sample is not finite"
-        xn = float(np.linalg.norm(x))
+        if not np.isfinite(xn):
+            return "the sample is not finite" if not np.all(np.isfinite(x)) else "|x| overflows"
         limit = self.settings.bad_sample_factor * self.envelope
         if xn > limit:
             return f"|x| = {xn:.3g} jumped beyond {limit:.3g}, taken as a sensor fault"
