@@ -195,3 +195,32 @@ def test_method_lipschitz_table(harrier_lipschitz):
     assert d["stabilize"]["t_end"] == pytest.approx(8.0)
     assert "not verified" in reasons[5] and d["optimize"][2]["added_by_controller"]
     assert np.linalg.norm(r.simulation.x, axis=1).max() < 1.5  # 1.46
+
+
+# ------------------------------------------------------------------ the safety stages
+
+
+def _margin(d):
+    c = d["certificate"]
+    return c["min_eigenvalue"] / c["standard_error"]
+
+
+def test_method_certificates_and_validation_misfits(
+    harrier_unknown_ab, harrier_known_b, harrier_lipschitz, spacecraft
+):
+    """README and docs/method.md: K0 certified with 430 (unknown-ab) and 115 (known-b) standard
+    errors at 2.0 s and 1.0 s; the rigid body and the Harrier at rest certified at 4.0 s and
+    8.0 s; validation misfits 1.2e-6, 2.2e-6, 3.1e-3, 4.3e-12."""
+    expected = [
+        (harrier_unknown_ab[1], 2.0, 430, 1.2e-6),
+        (harrier_known_b[1], 1.0, 115, 2.2e-6),
+        (harrier_lipschitz[1], 8.0, None, 3.1e-3),
+        (spacecraft[1], 4.0, None, 4.3e-12),
+    ]
+    for d, t_cert, margin, misfit in expected:
+        assert d["certificate"]["certified"]
+        assert d["stabilize"]["t_end"] == pytest.approx(t_cert)
+        if margin is not None:
+            assert margin / 10 <= _margin(d) <= 10 * margin
+        v = d["identified"]["validation"]
+        assert v["passed"] and v["window_misfit"] <= 10 * misfit

@@ -54,7 +54,7 @@ def test_certificate_accepts_the_mrac_gain_and_refuses_a_destabilizing_one(harri
 
     Acl = HARRIER_A - HARRIER_B @ K0
     P_true = solve_continuous_lyapunov(Acl.T, -(Q + K0.T @ R @ K0))
-    assert np.linalg.norm(good.P - P_true) <= 1e-2 * np.linalg.norm(P_true)  # 9e-4
+    assert np.linalg.norm(good.P - P_true) <= 9e-3 * np.linalg.norm(P_true)  # 9e-4
 
 
 def test_certificate_needs_informative_data():
@@ -168,7 +168,7 @@ def test_validation_refuses_a_model_that_the_riccati_equations_cannot_tell_apart
     Q = [p.weights.Q for p in ctl.phases]
     R = [p.weights.R for p in ctl.phases]
     good = validate_model(rec.data(), HARRIER_A, HARRIER_B, P, Q, R, tol=1e-2)
-    assert good.passed and good.window_misfit < 1e-5  # 1.4e-7
+    assert good.passed and good.window_misfit < 1.5e-8  # 1.5e-9
     rng = np.random.default_rng(np.random.SeedSequence(7))
     dA = rng.standard_normal((4, 4))
     dA *= np.linalg.norm(HARRIER_A) / np.linalg.norm(dA)
