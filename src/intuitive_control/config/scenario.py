@@ -24,8 +24,8 @@ same schema (documented in ``docs/scenarios.md``)::
     Q = [[...]]                  # or a scalar (times I) or a list (diagonal)
     R = [[...]]
 
-    [stabilize]    sigma, T, settle_ratio, max_time
-    [optimize]     window, oversampling, min_windows, max_condition, max_windows, tol,
+    [stabilize]    sigma, T, settle_ratio, max_time, replacement_after
+    [optimize]     window, oversampling, min_windows, max_condition, max_windows, se_tol, tol,
                    max_iterations, hold
     [excitation]   amplitude, relative_amplitude, n_sines, max_frequency, seed
     [supervisor]   envelope, explore_fraction, max_bad_samples, bad_sample_factor,
@@ -238,6 +238,7 @@ def _parse(data: dict, source: str) -> Scenario:
         ("T", "check_interval"),
         ("settle_ratio", "settle_ratio"),
         ("max_time", "max_time"),
+        ("replacement_after", "replacement_after"),
     ):
         if key in st:
             stab_kw[attr] = st[key]

@@ -193,6 +193,14 @@ SCHEMA: dict[str, dict[str, Field]] = {
             low_open=True,
             high=1e7,
         ),
+        "replacement_after": Field(
+            "number",
+            "seconds of refused MRAC gains after which the least-squares model's LQR gain is "
+            "offered to the certificate too",
+            "15",
+            low=0,
+            high=1e7,
+        ),
     },
     "optimize": {
         "window": Field(
@@ -210,12 +218,20 @@ SCHEMA: dict[str, dict[str, Field]] = {
         ),
         "max_condition": Field(
             "number",
-            "collect until the column-scaled data matrix is this well conditioned",
+            "test the end of collection at every window once the column-scaled data matrix is "
+            "this well conditioned (else when the windows grew by a quarter)",
             "1e4",
             low=1,
             low_open=True,
         ),
         "max_windows": Field("integer", "then use what there is", "5000", low=1),
+        "se_tol": Field(
+            "number",
+            "collect until the relative standard error of the applied gain's `P` is this small",
+            "1e-7",
+            low=0,
+            low_open=True,
+        ),
         "tol": Field(
             "number",
             "stop iterating when `‖P_k − P_k−1‖_F <= tol ‖P_k‖_F`",

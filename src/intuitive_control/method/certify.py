@@ -19,6 +19,21 @@ with ``D = diag(P)``, which have the inertia of ``P`` (Sylvester) and do not dep
 units of the states: the smallest eigenvalue of the scaled ``P`` must exceed ``margin`` times
 the Frobenius norm of the scaled standard errors (Weyl: an error ``E`` moves eigenvalues by at
 most ``||E||_2 <= ||E||_F``).
+
+The quadratic regression has ``n(n+1)/2 + mn`` columns; with many states and one input the
+stabilize stage's data can leave it rank deficient or conditioned beyond ``max_condition`` for
+a long time although they determine the plant well. :func:`certify_from_model` is the second
+proof, from the linear regression ``dx = A int x + B int u`` of the same windows
+(:mod:`~intuitive_control.method.estimate`, ``n + m`` columns). With the estimate
+``(A_hat, B_hat)``, ``A_c = A_hat - B_hat K`` and ``P`` solving ``A_c'P + P A_c = -I``, the
+true closed loop is ``A_c + D`` with ``D = (A - A_hat) - (B - B_hat) K``, and ::
+
+    (A_c + D)'P + P(A_c + D) = -I + D'P + P D  <  0    whenever  2 ||P||_2 ||D||_2 < 1.
+
+Row ``i`` of ``D`` is the error of row ``i`` of ``[A B]`` times ``[I; -K]``, whose covariance is
+``sigma_i^2 (Z'Z)^-1``; so ``||D||_F`` has the standard error
+``s_D = sqrt(sum_i sigma_i^2 tr([I; -K]'(Z'Z)^-1 [I; -K]))``, and the gain is certified when
+``2 ||P||_2 margin s_D < 1`` (``||D||_2 <= ||D||_F``).
 """
 
 from __future__ import annotations
@@ -26,11 +41,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
 
+from .estimate import integral_least_squares
 from .optimize import off_policy_evaluation, policy_evaluation
 from .windows import WindowRecorder
 
-__all__ = ["Certificate", "certify_gain"]
+__all__ = ["Certificate", "certify_from_model", "certify_gain"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +68,10 @@ class Certificate:
         Rank and condition number of the column-scaled regression.
     reason : str
         One sentence for the stage log.
+    kind : str
+        ``"off-policy"`` (:func:`certify_gain`) or ``"model"`` (:func:`certify_from_model`,
+        where ``P`` is the model's Lyapunov matrix, ``min_eigenvalue`` the robustness
+        ``1 / (2 ||P||_2 s_D)`` and ``standard_error`` ``s_D``).
     """
 
     certified: bool
@@ -60,6 +81,7 @@ class Certificate:
     rank: int
     condition: float
     reason: str
+    kind: str = "off-policy"
 
 
 def certify_gain(
@@ -151,3 +173,70 @@ def certify_gain(
         f"{lam_min:.3g}, {lam_min / se if se > 0 else np.inf:.3g} standard errors; condition "
         f"{cond:.3g})",
     )
+
+
+def certify_from_model(
+    recorder: WindowRecorder,
+    K: np.ndarray,
+    *,
+    max_condition: float,
+    B: np.ndarray | None = None,
+    shift: float = 0.0,
+    margin: float = 3.0,
+) -> Certificate:
+    """Certify (or refuse) ``K`` from the linear least-squares model of the windows and its
+    error bar (the second proof of the module docstring).
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        Windows recorded under any input.
+    K : ndarray, shape (m, n)
+        The candidate gain.
+    max_condition : float
+        Largest condition number of the column-scaled regressor ``[int x, int u]``.
+    B : ndarray, optional
+        The known input matrix; ``None`` when B is unknown.
+    shift : float
+        Certify ``A + shift I - B K`` (Lipschitz worst case).
+    margin : float
+        Standard errors of the closed-loop error ``D`` that the robustness bound must cover.
+    """
+    n = K.shape[1]
+    p = n if B is not None else n + K.shape[0]
+    if recorder.n_windows <= p:
+        return _model_refusal(f"not enough windows for the model ({recorder.n_windows})")
+    est = integral_least_squares(recorder.data(), B)
+    if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
+        return _model_refusal("the windows do not determine the model (rank deficient)")
+    if not est.condition <= max_condition:
+        return _model_refusal(
+            f"the model's data are too poorly conditioned (condition {est.condition:.3g})",
+            condition=est.condition,
+        )
+    Ac = est.A + shift * np.eye(n) - est.B @ K
+    if not np.linalg.eigvals(Ac).real.max() < 0:
+        return _model_refusal(
+            "the gain does not stabilize the least-squares model", condition=est.condition
+        )
+    P = solve_continuous_lyapunov(Ac.T, -np.eye(n))
+    C = np.eye(n) if B is not None else np.vstack([np.eye(n), -K])
+    s_D = float(np.sqrt(est.residual_variance.sum() * np.trace(C.T @ est.gram_inverse @ C)))
+    robustness = 1.0 / (2.0 * np.linalg.norm(P, 2) * s_D) if s_D > 0 else np.inf
+    certified = bool(robustness > margin)
+    verdict = "gain certified" if certified else "the model's error bar does not prove the gain"
+    return Certificate(
+        certified,
+        P,
+        robustness,
+        s_D,
+        p,
+        est.condition,
+        f"{verdict} from the least-squares model of {est.n_windows} windows: robust to "
+        f"{robustness:.3g} standard errors of its closed loop (condition {est.condition:.3g})",
+        "model",
+    )
+
+
+def _model_refusal(why: str, *, condition: float = np.inf) -> Certificate:
+    return Certificate(False, None, np.nan, np.inf, 0, condition, why, "model")

@@ -321,7 +321,7 @@ class HybridController:
             self._log(t, Stage.STABILIZE, None, status.reason)
         if status.kind != "certified":
             return stab.input(t, x)
-        K0 = stab.mrac.K.copy()
+        K0 = stab.certified_gain.copy()
         self.stabilizing_gain, self.t_stabilized = K0, float(t)
         self.supervisor.K_safe = K0
         self._explore = (stab.explore if stab.exploring else stab.scale_exploration()).copy()

@@ -3,8 +3,14 @@
 MRAC adapts until its exit test holds; from then on the gain it would hand on is offered to the
 certificate every check interval (:mod:`~intuitive_control.method.certify`) with all windows
 recorded since the stage (re)started. A refusal keeps MRAC adapting, with exploration added to
-its input so that the next windows are informative. ``max_time`` without a certificate ends the
-stage in failure.
+its input so that the next windows are informative. MRAC's gain need not converge to a
+stabilizing one (without persistent excitation it only makes the error vanish along the
+trajectory taken), so once MRAC's gains have been refused for ``replacement_after`` seconds
+each check also offers a second candidate: the LQR gain, for the first weight pair, of the
+least-squares model of the same windows (:mod:`~intuitive_control.method.estimate`). Each
+candidate is tried with the model-free certificate first and with the model's error-bar
+certificate second; the first that is proved stabilizing is handed on. ``max_time`` without a
+certificate ends the stage in failure.
 """
 
 from __future__ import annotations
@@ -13,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .certify import Certificate, certify_gain
+from .certify import Certificate, certify_from_model, certify_gain
+from .design import lqr_gain
+from .estimate import integral_least_squares
 from .excitation import SumOfSines
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
@@ -84,8 +92,10 @@ class StabilizeStage:
         self.B = B
         self.shift = shift
         m = weights.R.shape[0]
+        self.n, self.m = n, m
         self.recorder = WindowRecorder(n, m, settings.optimize.window, 1)
         self.certificates: list[Certificate] = []
+        self.certified_gain: np.ndarray | None = None
         self.exploring = False
         self.explore = np.ones(m)
         self._u_sq, self._count = np.zeros(m), 0
@@ -101,6 +111,8 @@ class StabilizeStage:
         x : ndarray
             Measured state.
         """
+        if self.certified_gain is not None:  # after a hand-off, adapt on from the safe gain
+            self.mrac.K = self.certified_gain.copy()
         self.mrac.reset(t, x)
         self.recorder.start(t, x)
         self._reason = None
@@ -144,6 +156,14 @@ class StabilizeStage:
         cert = self._certify()
         if cert.certified:
             return HandOff("certified", f"{self._reason}; {cert.reason}")
+        late = t - self.mrac.t_start >= self.settings.stabilize.replacement_after - 1e-9
+        alternative = self._certify_alternatives() if late else cert
+        if alternative.certified:
+            return HandOff(
+                "certified",
+                f"{self._reason}; MRAC's gain refused ({cert.reason}), its replacement: "
+                f"{alternative.reason}",
+            )
         if t - self.mrac.t_start >= self.settings.stabilize.max_time - 1e-9:
             return HandOff("failed", f"no gain could be certified: {cert.reason}")
         if self.exploring:
@@ -152,21 +172,41 @@ class StabilizeStage:
         self.scale_exploration()
         return HandOff("note", f"{self._reason}, but {cert.reason}; adapting on with exploration")
 
-    def _certify(self) -> Certificate:
+    def _certify(self, K: np.ndarray | None = None, *, model: bool = False) -> Certificate:
+        """Offer ``K`` (MRAC's gain by default) to one certificate; remember a certified gain."""
         sup = self.settings.supervisor
-        cert = certify_gain(
-            self.recorder,
-            self.mrac.K,
-            self._Q,
-            self._R,
-            n_unknowns=self.n_unknowns,
+        K = self.mrac.K.copy() if K is None else K
+        common = dict(
             max_condition=sup.certificate_condition,
             B=self.B,
             shift=self.shift,
             margin=sup.certificate_margin,
         )
+        if model:
+            cert = certify_from_model(self.recorder, K, **common)
+        else:
+            cert = certify_gain(
+                self.recorder, K, self._Q, self._R, n_unknowns=self.n_unknowns, **common
+            )
         self.certificates.append(cert)
+        if cert.certified:
+            self.certified_gain = K
         return cert
+
+    def _certify_alternatives(self) -> Certificate:
+        """MRAC's gain by the model's certificate, then the model's LQR gain by both."""
+        cert = self._certify(model=True)
+        if cert.certified or self.recorder.n_windows <= self.n + self.m:
+            return cert
+        est = integral_least_squares(self.recorder.data(), self.B)
+        try:
+            K = lqr_gain(est.A, est.B, WeightPair(self._Q, self._R), self.shift)
+        except (ValueError, np.linalg.LinAlgError):
+            return cert
+        if not np.all(np.isfinite(K)):
+            return cert
+        first = self._certify(K)
+        return first if first.certified else self._certify(K, model=True)
 
     def scale_exploration(self) -> np.ndarray:
         """Scale the exploration to the input the plant took while stabilizing (units-free).

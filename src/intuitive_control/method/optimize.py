@@ -12,7 +12,9 @@ Both variants rest on one identity. For any gain ``K`` with cost matrix ``P`` so
 * **Integral policy iteration** (B known; Vrabie et al. 2009, seed Eqs. 3.19-3.20). The only
   unknown is ``P``; ``K_next = R^-1 B'P`` uses the known B. The correction term
   ``2 (u + Kx)'B'P x`` vanishes for the on-policy input ``u = -Kx`` of the seed, and keeps the
-  equation exact when the input is held between samples or exploration is added.
+  equation exact when the input is held between samples or exploration is added -- for *any*
+  ``K``, so one batch of exploring data evaluates every policy of the iteration
+  (:func:`known_b_iteration`), where the seed collects fresh on-policy data for each.
 
 Integrals are computed by the controller from its own samples (see
 :class:`intuitive_control.method.windows.WindowRecorder`).
@@ -30,6 +32,7 @@ from .windows import WindowData, reduced_coeffs, sym_from_reduced
 __all__ = [
     "OptimizeSettings",
     "IterationResult",
+    "known_b_iteration",
     "off_policy_evaluation",
     "off_policy_iteration",
     "policy_evaluation",
@@ -52,10 +55,15 @@ class OptimizeSettings:
         Collect at least this many windows (the seed's ``N`` of Ch. 8); overrides
         ``oversampling`` when larger.
     max_condition : float
-        Collection goes on until the column-scaled regression matrix has at most this
-        condition number (and the rank condition holds).
+        While the column-scaled regression matrix has full rank and at most this condition
+        number, the end of collection is tested at every window; otherwise only when the
+        windows have grown by a quarter since the last test.
     max_windows : int
         Give up collecting after this many windows and use what there is (reported).
+    se_tol : float
+        Collection ends once the residual standard error of the applied gain's ``P`` (the
+        first policy evaluation) is at most ``se_tol ||P||_F`` in the Frobenius norm, or at
+        ``max_windows``.
     tol : float
         An iteration ends when ``||P_k - P_k-1||_F <= tol * ||P_k||_F``.
     max_iterations : int
@@ -70,6 +78,7 @@ class OptimizeSettings:
     min_windows: int | None = None
     max_condition: float = 1e4
     max_windows: int = 5000
+    se_tol: float = 1e-7
     tol: float = 1e-8
     max_iterations: int = 50
     hold: int = 2
@@ -85,6 +94,8 @@ class OptimizeSettings:
             raise ConfigError("max_condition must be > 1")
         if self.max_windows < 1:
             raise ConfigError("max_windows must be >= 1")
+        if not self.se_tol > 0:
+            raise ConfigError("se_tol must be > 0")
         if not 0 < self.tol < 1:
             raise ConfigError("the convergence tolerance must lie in (0, 1)")
         if self.max_iterations < 1:
@@ -211,6 +222,60 @@ def off_policy_iteration(
     P_prev = None
     for k in range(max_iterations):
         P, K, cond, _ = _off_policy_step(data, dxx, Q, R, K)
+        if k == 0:
+            result.condition = cond
+        result.P_history.append(P)
+        result.K_history.append(K.copy())
+        result.P, result.K = P, K
+        if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
+            result.converged = True
+            break
+        P_prev = P
+    return result
+
+
+def known_b_iteration(
+    data: WindowData,
+    Q: np.ndarray,
+    R: np.ndarray,
+    K0: np.ndarray,
+    B: np.ndarray,
+    *,
+    tol: float = 1e-8,
+    max_iterations: int = 50,
+    shift: float = 0.0,
+) -> IterationResult:
+    """Policy iteration with the known ``B`` on one batch of windows (seed Eqs. 3.19-3.20).
+
+    Parameters
+    ----------
+    data : WindowData
+        Windows collected under any input (a stabilizing gain plus exploration).
+    Q, R : ndarray
+        LQR weights of the phase.
+    K0 : ndarray, shape (m, n)
+        Stabilizing gain that starts the iteration.
+    B : ndarray, shape (n, m)
+        The known input matrix.
+    tol : float
+        Relative tolerance on ``||P_k - P_k-1||_F``.
+    max_iterations : int
+        Upper bound on iterations.
+    shift : float
+        Learn the LQR of ``(A + shift I, B)``.
+
+    Notes
+    -----
+    Each step is :func:`policy_evaluation` of ``K_k`` on the same data, then
+    ``K_k+1 = R^-1 B'P_k``; it stops on ``||P_k - P_k-1||_F <= tol ||P_k||_F``.
+    """
+    n = data.Ixx.shape[-1]
+    K = np.array(K0, dtype=float)
+    result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
+    P_prev = None
+    for k in range(max_iterations):
+        P, cond, _ = policy_evaluation(data, Q, R, K, B, shift=shift)
+        K = np.linalg.solve(R, B.T @ P)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)

@@ -2,9 +2,8 @@
 
 A :class:`PhaseLearner` is told each sample and answers with a :class:`PhaseStatus`: go on
 collecting, the phase is learned (an :class:`IterationResult`), or the data show that the gain
-it started from does not stabilize. Off-policy iteration (B unknown) learns from one batch of
-windows; integral policy iteration (B known) evaluates each policy on fresh windows and stops
-at the tolerance or at the noise floor of two independent evaluations.
+it started from does not stabilize. Both variants learn from one batch of windows: off-policy
+iteration when B is unknown, integral policy iteration with the known B otherwise.
 """
 
 from __future__ import annotations
@@ -14,11 +13,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import is_positive_definite
-from .optimize import IterationResult, OptimizeSettings, off_policy_iteration, policy_evaluation
+from .optimize import (
+    IterationResult,
+    OptimizeSettings,
+    known_b_iteration,
+    off_policy_evaluation,
+    off_policy_iteration,
+    policy_evaluation,
+)
 from .settings import WeightPair
 from .windows import WindowRecorder
 
-__all__ = ["PhaseLearner", "PhaseStatus"]
+__all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +50,10 @@ class PhaseStatus:
 
 
 _GO_ON = PhaseStatus()
+
+#: Largest condition number of the column-scaled regression at which its standard errors are
+#: trusted to end a phase's collection (:meth:`PhaseLearner.relative_standard_error`).
+MAX_SE_CONDITION = 1e10
 
 
 class PhaseLearner:
@@ -93,9 +103,7 @@ class PhaseLearner:
         n, m = self.K_start.shape[1], self.K_start.shape[0]
         nr = n * (n + 1) // 2
         self.n_unknowns = nr if B is not None else nr + m * n
-        self._P_hist: list[np.ndarray] = []
-        self._se_hist: list[float] = []
-        self._K_hist: list[np.ndarray] = [self.K_start.copy()]
+        self._next_se_check = min_windows
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin collecting at the sample ``(t, x)``.
@@ -126,63 +134,49 @@ class PhaseLearner:
             return _GO_ON
         opt = self.settings
         rank, cond = self.recorder.condition(with_input=self.B is None)
-        if not (rank == self.n_unknowns and cond <= opt.max_condition) and (
-            self.recorder.n_windows < opt.max_windows
-        ):
-            return _GO_ON
+        n_windows = self.recorder.n_windows
+        if n_windows < opt.max_windows:
+            conditioned = rank == self.n_unknowns and cond <= opt.max_condition
+            if not conditioned and n_windows < self._next_se_check:
+                return _GO_ON
+            self._next_se_check = int(np.ceil(1.25 * n_windows))
+            if self.relative_standard_error() > opt.se_tol:
+                return _GO_ON
         data = self.recorder.data()
         w = self.weights
+        common = dict(tol=opt.tol, max_iterations=opt.max_iterations, shift=self.shift)
         if self.B is None:
-            res = off_policy_iteration(
-                data,
-                w.Q,
-                w.R,
-                self.K_start,
-                tol=opt.tol,
-                max_iterations=opt.max_iterations,
-                shift=self.shift,
-            )
-            if not is_positive_definite(res.P_history[0]):
-                return self._refuse("the starting gain", cond)
-            if not is_positive_definite(res.P):
-                # noisy data can lead the iteration to a non-stabilizing Riccati solution
-                return PhaseStatus(
-                    refused=f"the iteration of phase {self.index} ended at a P that is not "
-                    "positive definite (not the stabilizing solution)",
-                    condition=cond,
-                )
-            return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond)
-        P0, _, se = policy_evaluation(data, w.Q, w.R, self.K_apply, self.B, shift=self.shift)
-        if not is_positive_definite(P0):
-            return self._refuse(
-                "the starting gain" if not self._P_hist else "an iterated gain", cond
-            )
-        # integral policy iteration: one evaluation per batch of fresh on-policy data
-        self._P_hist.append(P0)
-        self._se_hist.append(se)
-        K_next = np.linalg.solve(w.R, self.B.T @ P0)
-        self._K_hist.append(K_next)
-        # Fresh data in every evaluation put a noise floor under ||P_k - P_k-1||: besides the
-        # tolerance, the phase ends once a step is within three standard errors of the
-        # difference of two independent estimates.
-        converged = floor = False
-        if len(self._P_hist) >= 2:
-            step = float(np.linalg.norm(P0 - self._P_hist[-2]))
-            converged = step <= opt.tol * np.linalg.norm(P0)
-            floor = step <= 3.0 * float(np.hypot(se, self._se_hist[-2]))
-        if converged or floor or len(self._P_hist) >= opt.max_iterations:
-            res = IterationResult(
-                P=P0,
-                K=K_next,
-                P_history=list(self._P_hist),
-                K_history=list(self._K_hist),
-                converged=converged or floor,
+            res = off_policy_iteration(data, w.Q, w.R, self.K_start, **common)
+        else:
+            res = known_b_iteration(data, w.Q, w.R, self.K_start, self.B, **common)
+        if not is_positive_definite(res.P_history[0]):
+            return self._refuse("the starting gain", cond)
+        if not is_positive_definite(res.P):
+            # noisy data can lead the iteration to a non-stabilizing Riccati solution
+            return PhaseStatus(
+                refused=f"the iteration of phase {self.index} ended at a P that is not "
+                "positive definite (not the stabilizing solution)",
                 condition=cond,
             )
-            return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond)
-        self.K_apply = K_next
-        self.recorder.start(t, x)
-        return _GO_ON
+        return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond)
+
+    def relative_standard_error(self) -> float:
+        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on the windows so far.
+
+        ``inf`` while the regression's condition number exceeds :data:`MAX_SE_CONDITION`,
+        beyond which rounding, not the residual, limits the precision of ``P``.
+        """
+        data, w = self.recorder.data(), self.weights
+        if self.B is None:
+            P, _, cond, se = off_policy_evaluation(data, w.Q, w.R, self.K_apply, shift=self.shift)
+        else:
+            P, cond, se = policy_evaluation(
+                data, w.Q, w.R, self.K_apply, self.B, shift=self.shift, entrywise=True
+            )
+        norm = float(np.linalg.norm(P))
+        if not (cond <= MAX_SE_CONDITION and norm > 0):
+            return np.inf
+        return float(np.linalg.norm(se)) / norm
 
     def _refuse(self, what: str, cond: float) -> PhaseStatus:
         return PhaseStatus(

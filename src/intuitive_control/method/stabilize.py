@@ -88,6 +88,10 @@ class StabilizeSettings:
     failure_factor : float
         Stabilization has failed as soon as ``|e|`` exceeds this factor times its size when the
         stage (re)started.
+    replacement_after : float
+        Seconds after the stage (re)started from which a refused MRAC gain is followed by a
+        second candidate, the LQR gain of the least-squares model of the stage's windows
+        (:class:`~intuitive_control.method.handoff.StabilizeStage`).
     """
 
     gamma: float | None = None
@@ -98,6 +102,7 @@ class StabilizeSettings:
     settle_ratio: float = 0.05
     max_time: float = 60.0
     failure_factor: float = 1e3
+    replacement_after: float = 15.0
 
     def __post_init__(self):
         if self.gamma is not None and not self.gamma > 0:
@@ -114,6 +119,8 @@ class StabilizeSettings:
             raise ConfigError("max_time must be at least one check interval")
         if not self.failure_factor > 1:
             raise ConfigError("failure_factor must be > 1")
+        if not self.replacement_after >= 0:
+            raise ConfigError("replacement_after must be >= 0")
 
 
 class MRAC:

@@ -73,11 +73,20 @@ class WindowData:
         ``integral x x' dt`` per window.
     Iux : ndarray, shape (l, m, n)
         ``integral u x' dt`` per window.
+    dx : ndarray, shape (l, n)
+        ``x(t_j) - x(t_j-1)`` per window.
+    Ix : ndarray, shape (l, n)
+        ``integral x dt`` per window.
+    Iu : ndarray, shape (l, m)
+        ``integral u dt`` per window.
     """
 
     dxx: np.ndarray
     Ixx: np.ndarray
     Iux: np.ndarray
+    dx: np.ndarray
+    Ix: np.ndarray
+    Iu: np.ndarray
 
     @property
     def n_windows(self) -> int:
@@ -122,6 +131,7 @@ class WindowRecorder:
         self._rows_dxx: list[np.ndarray] = []
         self._rows_xx: list[np.ndarray] = []
         self._rows_ux: list[np.ndarray] = []
+        self._rows_lin: list[np.ndarray] = []
         nr = n * (n + 1) // 2
         self._gram = np.zeros((nr + n * m, nr + n * m))
 
@@ -130,6 +140,7 @@ class WindowRecorder:
         self._rows_dxx.clear()
         self._rows_xx.clear()
         self._rows_ux.clear()
+        self._rows_lin.clear()
         self._gram[:] = 0.0
         self._open(t, np.array(x, dtype=float))
 
@@ -147,9 +158,12 @@ class WindowRecorder:
 
     def _open(self, t, x):
         self._t_window_start = t
+        self._x0 = x
         self._xbar0 = np.outer(x, x)[self._iu]
         self._Sxx = np.zeros((self.n, self.n))
         self._Sux = np.zeros((self.m, self.n))
+        self._Sx = np.zeros(self.n)
+        self._Su = np.zeros(self.m)
         self._block_x = [x]
         self._block_t0 = t
 
@@ -176,10 +190,14 @@ class WindowRecorder:
             d = b - a
             self._Sxx += 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
             self._Sux += 0.5 * h * np.outer(u_held, a + b)
+            self._Sx += 0.5 * h * (a + b)
         else:
             w = NEWTON_COTES[self.hold] * h
+            wX = w @ X
             self._Sxx += (X.T * w) @ X
-            self._Sux += np.outer(u_held, w @ X)
+            self._Sux += np.outer(u_held, wX)
+            self._Sx += wX
+        self._Su += (self.hold * h) * u_held
         self._block_x = [x]
         self._block_t0 = t
         if t - self._t_window_start + 1e-6 * self.window < self.window:
@@ -187,6 +205,7 @@ class WindowRecorder:
         self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
         self._rows_xx.append(self._Sxx)
         self._rows_ux.append(self._Sux)
+        self._rows_lin.append(np.concatenate([x - self._x0, self._Sx, self._Su]))
         row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
         self._gram += np.outer(row, row)
         self._open(t, x)
@@ -204,10 +223,15 @@ class WindowRecorder:
 
     def data(self) -> WindowData:
         """The completed windows as arrays."""
+        n = self.n
+        lin = np.array(self._rows_lin).reshape(-1, 2 * n + self.m)
         return WindowData(
             np.array(self._rows_dxx).reshape(-1, len(self._iu[0])),
-            np.array(self._rows_xx).reshape(-1, self.n, self.n),
-            np.array(self._rows_ux).reshape(-1, self.m, self.n),
+            np.array(self._rows_xx).reshape(-1, n, n),
+            np.array(self._rows_ux).reshape(-1, self.m, n),
+            lin[:, :n],
+            lin[:, n : 2 * n],
+            lin[:, 2 * n :],
         )
 
 

@@ -1,0 +1,97 @@
+"""Direct integral least squares of ``[A B]`` from the data windows (the plain baseline).
+
+Integrating ``xdot = A x + B u`` over a window ``[t_j-1, t_j]`` gives ::
+
+    x(t_j) - x(t_j-1) = A int x dt + B int u dt,
+
+one linear equation per state and window in the ``n (n + m)`` entries of ``[A B]``, whatever
+input was applied (the feedback and the exploration included). Stacking the windows gives an
+ordinary least-squares problem with only ``n + m`` regressors, far better conditioned than the
+``n(n+1)/2 + mn`` columns of the quadratic (off-policy) regression. The estimate serves two
+purposes: it proposes a candidate gain while stabilizing (whose certificate still comes from
+the model-free off-policy identity, :mod:`~intuitive_control.method.certify`), and it is
+reported beside the model identified from the learned Riccati solutions, so that a user sees
+which estimate to trust when.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .windows import WindowData
+
+__all__ = ["LinearEstimate", "integral_least_squares"]
+
+
+@dataclass(frozen=True)
+class LinearEstimate:
+    """``[A B]`` estimated by :func:`integral_least_squares`.
+
+    Attributes
+    ----------
+    A, B : ndarray
+        The estimate (``B`` is the given matrix when it was known).
+    se_A, se_B : ndarray
+        Standard errors of the entries (zeros for a known ``B``), from the residual covariance.
+    condition : float
+        Condition number of the column-scaled regressor ``Z = [int x, int u]``.
+    n_windows : int
+        Windows used.
+    gram_inverse : ndarray, shape (p, p)
+        ``(Z'Z)^-1`` (``p = n + m``, or ``n`` when ``B`` is known).
+    residual_variance : ndarray, shape (n,)
+        Residual variance of each state's regression.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    se_A: np.ndarray
+    se_B: np.ndarray
+    condition: float
+    n_windows: int
+    gram_inverse: np.ndarray
+    residual_variance: np.ndarray
+
+
+def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> LinearEstimate:
+    """Least-squares ``[A B]`` from ``dx = A I_x + B I_u`` over the windows of ``data``.
+
+    Parameters
+    ----------
+    data : WindowData
+        Windows under any input.
+    B : ndarray, shape (n, m), optional
+        The known input matrix; then only ``A`` is estimated.
+
+    Notes
+    -----
+    Each state's row of ``[A B]`` is an independent regression on the same regressor
+    ``Z = [I_x, I_u]`` (``l`` windows by ``n + m``); its standard errors are
+    ``sigma_i sqrt(diag((Z'Z)^-1))`` with ``sigma_i^2`` the residual variance of row ``i``.
+    """
+    n, m = data.Ix.shape[1], data.Iu.shape[1]
+    Y = data.dx if B is None else data.dx - data.Iu @ B.T
+    Z = np.hstack([data.Ix, data.Iu]) if B is None else data.Ix
+    rows, p = Z.shape
+    norms = np.linalg.norm(Z, axis=0)
+    norms[norms == 0] = 1.0
+    U, sv, Vt = np.linalg.svd(Z / norms, full_matrices=False)
+    keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
+    theta = (Vt[keep].T @ ((U[:, keep].T @ Y) / sv[keep][:, None])) / norms[:, None]  # p x n
+    resid = Z @ theta - Y
+    dof = rows - int(keep.sum())
+    sigma2 = (resid * resid).sum(axis=0) / dof if dof > 0 else np.full(n, np.inf)
+    V = Vt[keep].T / sv[keep] / norms[:, None]
+    gram_inverse = V @ V.T  # (Z'Z)^-1
+    se = np.sqrt(np.outer(np.diag(gram_inverse), sigma2))  # p x n
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    if keep.sum() < p:
+        theta = np.full_like(theta, np.nan)
+    A_hat, se_A = theta[:n].T, se[:n].T
+    if B is None:
+        B_hat, se_B = theta[n:].T, se[n:].T
+    else:
+        B_hat, se_B = np.array(B, dtype=float), np.zeros((n, m))
+    return LinearEstimate(A_hat, B_hat, se_A, se_B, cond, rows, gram_inverse, sigma2)
