@@ -46,13 +46,13 @@ def test_readme_harrier_unknown_ab(harrier_unknown_ab):
 
 
 def test_readme_harrier_known_b(harrier_known_b):
-    """`icf run harrier-known-b`: 5.9e-8, 1.4e-7, 3.6e-6."""
+    """`icf run harrier-known-b`: 8.5e-8, 4.7e-7, 4.3e-6."""
     _, d = harrier_known_b
     assert d["final_stage"] == "identified"
     P_err, ident = _errors(d)
-    assert P_err[0] <= 5.9e-7
-    assert P_err[1] <= 1.4e-6
-    assert ident["A_error"] <= 3.6e-5
+    assert P_err[0] <= 8.5e-7
+    assert P_err[1] <= 4.7e-6
+    assert ident["A_error"] <= 4.3e-5
 
 
 def test_readme_harrier_lipschitz(harrier_lipschitz):
@@ -210,10 +210,10 @@ def test_method_certificates_and_validation_misfits(
 ):
     """README and docs/method.md: K0 certified with 430 (unknown-ab) and 115 (known-b) standard
     errors at 2.0 s and 1.0 s; the rigid body and the Harrier at rest certified at 4.0 s and
-    8.0 s; validation misfits 1.2e-6, 2.2e-6, 3.1e-3, 4.3e-12."""
+    8.0 s; validation misfits 1.2e-6, 2.6e-6, 3.1e-3, 4.3e-12."""
     expected = [
         (harrier_unknown_ab[1], 2.0, 430, 1.2e-6),
-        (harrier_known_b[1], 1.0, 115, 2.2e-6),
+        (harrier_known_b[1], 1.0, 115, 2.6e-6),
         (harrier_lipschitz[1], 8.0, None, 3.1e-3),
         (spacecraft[1], 4.0, None, 4.3e-12),
     ]

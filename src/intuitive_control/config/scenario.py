@@ -31,6 +31,7 @@ same schema (documented in ``docs/scenarios.md``)::
     [supervisor]   envelope, explore_fraction, max_bad_samples, bad_sample_factor,
                    validation_tol, certificate_margin
     [simulation]   sample_rate, t_max, settle_time, substeps
+    [measurement]  noise, scale, quantization, seed   (what the controller sees)
 
 Every key, with its range and default, is in :data:`intuitive_control.config.schema.SCHEMA`.
 """
@@ -53,6 +54,8 @@ from ..method.settings import (
     WeightPair,
 )
 from ..plants.linear import LinearPlant
+from ..sim.measurement import MeasurementModel
+from .fields import value
 from .files import read_toml
 from .limits import LIMITS
 from .plants import plant_parser
@@ -261,7 +264,7 @@ def _parse(data: dict, source: str) -> Scenario:
         plant=spec.plant,
         truth=truth,
         x0=spec.x0,
-        measure=spec.measure,
+        measure=_measurement(data.get("measurement"), n, spec.measure),
         reference=reference,
         weights=tuple(weights),
         settings=settings,
@@ -274,6 +277,33 @@ def _parse(data: dict, source: str) -> Scenario:
     )
     check_budget(scenario)
     return scenario
+
+
+def _per_state(raw, name: str, n: int) -> np.ndarray:
+    """A number (every state) or a vector of ``n`` numbers, each finite and >= 0."""
+    v = (
+        np.full(n, float(value(raw, "float", name)))
+        if np.isscalar(raw)
+        else as_vector(raw, name, n)
+    )
+    if np.any(v < 0):
+        raise ConfigError(f"{name} must be >= 0")
+    return v
+
+
+def _measurement(table, n: int, base):
+    """The ``[measurement]`` table as a :class:`MeasurementModel` (``base`` when absent)."""
+    if table is None:
+        return base
+    t = read_table(table, "measurement")
+    noise = _per_state(t.get("noise", 0.0), "measurement.noise", n)
+    if "scale" in t:
+        scale = _per_state(t["scale"], "measurement.scale", n)
+        if not np.all(scale > 0):
+            raise ConfigError("measurement.scale must be > 0")
+        noise = noise * scale
+    q = _per_state(t.get("quantization", 0.0), "measurement.quantization", n)
+    return MeasurementModel(noise, q, t.get("seed", 0), base)
 
 
 def check_budget(scenario: Scenario) -> None:

@@ -109,6 +109,9 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
         "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
         "simulation": Field("table", "sample rate and run length", "defaults"),
+        "measurement": Field(
+            "table", "noise and quantization of what the controller sees", "exact state"
+        ),
     },
     "plant": {
         "model": Field(
@@ -359,6 +362,21 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "substeps": Field(
             "integer", "Runge-Kutta steps per sample for nonlinear plants", "2", low=1, high=1000
         ),
+    },
+    "measurement": {
+        "noise": Field(
+            "vector",
+            "standard deviation of white noise on each measured state (a number applies to "
+            "all); relative to `scale` when that is given",
+            "0",
+        ),
+        "scale": Field(
+            "vector",
+            "scale of each state (e.g. its RMS); with it `noise` is a fraction of the scale",
+            "none",
+        ),
+        "quantization": Field("vector", "quantization step of each measured state (0: none)", "0"),
+        "seed": Field("integer", "seed of the `SeedSequence` of the noise", "0", low=0),
     },
 }
 

@@ -85,6 +85,7 @@ def result_to_dict(result: RunResult) -> dict:
         c = ctl.certificates[-1]
         out["certificate"] = {
             "certified": c.certified,
+            "kind": c.kind,
             "attempts": len(ctl.certificates),
             "P": None if c.P is None else _m(c.P),
             "min_eigenvalue": c.min_eigenvalue,

@@ -215,13 +215,23 @@ def off_policy_iteration(
     equation of the shifted closed loop adds ``2 shift x'Px`` to ``d/dt x'Px`` along the true
     trajectories (the worst-case design of seed Eq. 5.23).
     """
-    n = data.Ixx.shape[-1]
-    K = np.array(K0, dtype=float)
-    result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
+
+    def step(K):
+        P, K_next, cond, _ = _off_policy_step(data, dxx, Q, R, K)
+        return P, K_next, cond
+
+    return _iterate(step, K0, tol, max_iterations)
+
+
+def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
+    """Policy iteration ``K_k -> (P_k, K_k+1, condition)`` until ``P_k`` settles."""
+    K = np.array(K0, dtype=float)
+    n = K.shape[1]
+    result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     P_prev = None
     for k in range(max_iterations):
-        P, K, cond, _ = _off_policy_step(data, dxx, Q, R, K)
+        P, K, cond = step(K)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)
@@ -269,23 +279,12 @@ def known_b_iteration(
     Each step is :func:`policy_evaluation` of ``K_k`` on the same data, then
     ``K_k+1 = R^-1 B'P_k``; it stops on ``||P_k - P_k-1||_F <= tol ||P_k||_F``.
     """
-    n = data.Ixx.shape[-1]
-    K = np.array(K0, dtype=float)
-    result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
-    P_prev = None
-    for k in range(max_iterations):
+
+    def step(K):
         P, cond, _ = policy_evaluation(data, Q, R, K, B, shift=shift)
-        K = np.linalg.solve(R, B.T @ P)
-        if k == 0:
-            result.condition = cond
-        result.P_history.append(P)
-        result.K_history.append(K.copy())
-        result.P, result.K = P, K
-        if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
-            result.converged = True
-            break
-        P_prev = P
-    return result
+        return P, np.linalg.solve(R, B.T @ P), cond
+
+    return _iterate(step, K0, tol, max_iterations)
 
 
 def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
