@@ -286,4 +286,4 @@ def test_random_plants_keep_the_state_in_the_envelope(quick_suite):
 
 def test_random_plants_are_mostly_identified(quick_suite):
     accurate = sum(cls == "identified, accurate" for _, _, cls, _ in quick_suite)
-    assert accurate >= 27  # of 30
+    assert accurate >= 29  # of 30 (30 measured)

@@ -25,8 +25,8 @@ same schema (documented in ``docs/scenarios.md``)::
     R = [[...]]
 
     [stabilize]    sigma, T, settle_ratio, max_time, replacement_after
-    [optimize]     window, oversampling, min_windows, max_condition, max_windows, se_tol, tol,
-                   max_iterations, hold
+    [optimize]     window, oversampling, min_windows, max_condition, max_windows, se_tol,
+                   se_limit, tol, max_iterations, hold
     [excitation]   amplitude, relative_amplitude, n_sines, max_frequency, seed
     [supervisor]   envelope, explore_fraction, max_bad_samples, bad_sample_factor,
                    validation_tol, certificate_margin

@@ -235,6 +235,14 @@ SCHEMA: dict[str, dict[str, Field]] = {
             low=0,
             low_open=True,
         ),
+        "se_limit": Field(
+            "number",
+            "well-conditioned data end collection only with a relative standard error of `P` "
+            "at most this and no noise bias found (a Hausman test)",
+            "1e-2",
+            low=0,
+            low_open=True,
+        ),
         "tol": Field(
             "number",
             "stop iterating when `‖P_k − P_k−1‖_F <= tol ‖P_k‖_F`",

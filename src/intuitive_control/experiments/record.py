@@ -58,9 +58,12 @@ def result_to_dict(result: RunResult) -> dict:
     and event with time and reason), ``certificate`` (the last certificate of the stabilizing
     gain), ``supervisor`` (peak ``|x|`` while stabilizing, the envelope, bad samples),
     ``stabilize`` (``t_end``, ``K``), ``optimize`` (one entry per phase: ``Q``, ``R``, ``P``,
-    ``K``, ``iterations``, ``t_start``, ``t_end``, convergence and data figures, and the errors
-    against the truth), ``identified`` (``A``, ``B``, the final ``K``, ``verified``, the rank
-    test, the validation on fresh data, errors against the truth).
+    ``K``, their standard errors ``P_se`` and ``K_se``, the ``estimator``, ``iterations``,
+    ``t_start``, ``t_end``, convergence and data figures, and the errors against the truth),
+    ``baseline`` (the direct integral least-squares ``A``, ``B`` of the same windows, with
+    standard errors and errors against the truth), ``identified`` (``A``, ``B``, the final
+    ``K``, ``verified``, the rank test, the validation on fresh data, errors against the
+    truth).
     """
     sc, ctl, sim = result.scenario, result.controller, result.simulation
     plant = sc.truth
@@ -124,6 +127,9 @@ def result_to_dict(result: RunResult) -> dict:
             "n_windows": p.n_windows,
             "condition": p.condition,
             "added_by_controller": p.added,
+            "estimator": "instrumental variables" if p.result.instrumental else "least squares",
+            "P_se": None if p.result.P_se is None else _m(p.result.P_se),
+            "K_se": None if p.result.K_se is None else _m(p.result.K_se),
         }
         Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R)
         if Ps is not None:
@@ -133,6 +139,23 @@ def result_to_dict(result: RunResult) -> dict:
             entry["P_error_history"] = [float(np.linalg.norm(P - Ps)) for P in p.result.P_history]
         phases.append(entry)
     out["optimize"] = phases
+    base = ctl.baseline
+    if base is not None:
+        A_err, A_rel = relative_error(base.A, plant.A)
+        B_err, B_rel = relative_error(base.B, plant.B)
+        out["baseline"] = {
+            "method": "integral least squares of [A B] on the windows of every phase",
+            "A": _m(base.A),
+            "B": _m(base.B),
+            "A_se": _m(base.se_A),
+            "B_se": _m(base.se_B),
+            "condition": base.condition,
+            "n_windows": base.n_windows,
+            "A_error": A_err,
+            "B_error": B_err,
+            "A_error_relative": A_rel,
+            "B_error_relative": B_rel,
+        }
     ident = ctl.identification
     if ident is not None:
         A_err, A_rel = relative_error(ident.A, plant.A)

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..checks import ConfigError, as_matrix
 from .design import extra_weights, lqr_gain
+from .estimate import LinearEstimate, integral_least_squares
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification, identify
@@ -43,7 +44,7 @@ from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation, validate_model
-from .windows import WindowRecorder
+from .windows import WindowData, WindowRecorder
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
 
@@ -147,6 +148,11 @@ class HybridController:
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
+        self._phase_data: list = []
+        #: Direct integral least squares of ``[A B]`` on the windows of every phase
+        #: (:func:`~intuitive_control.method.estimate.integral_least_squares`), reported beside
+        #: the model identified from the learned ``P_i``.
+        self.baseline: LinearEstimate | None = None
         self.identification: Identification | None = None
         self.validation: Validation | None = None
         self.K_identified: np.ndarray | None = None
@@ -375,6 +381,10 @@ class HybridController:
                 status.condition,
                 self._phase_added,
             )
+        )
+        self._phase_data.append(status.data)
+        self.baseline = integral_least_squares(
+            WindowData.concatenate(self._phase_data), self.known_B
         )
         if index < len(self.weights):
             self._begin_phase(

@@ -33,6 +33,7 @@ __all__ = [
     "OptimizeSettings",
     "IterationResult",
     "known_b_iteration",
+    "needs_instruments",
     "off_policy_evaluation",
     "off_policy_iteration",
     "policy_evaluation",
@@ -60,6 +61,10 @@ class OptimizeSettings:
         windows have grown by a quarter since the last test.
     max_windows : int
         Give up collecting after this many windows and use what there is (reported).
+    se_limit : float
+        Well-conditioned data end collection only while the relative standard error of ``P``
+        is at most ``se_limit`` and a Hausman test finds no noise bias
+        (:func:`needs_instruments`); noisy data wait for ``se_tol`` or ``max_windows``.
     se_tol : float
         Collection ends once the residual standard error of the applied gain's ``P`` (the
         first policy evaluation) is at most ``se_tol ||P||_F`` in the Frobenius norm, or at
@@ -79,6 +84,7 @@ class OptimizeSettings:
     max_condition: float = 1e4
     max_windows: int = 5000
     se_tol: float = 1e-7
+    se_limit: float = 1e-2
     tol: float = 1e-8
     max_iterations: int = 50
     hold: int = 2
@@ -96,6 +102,8 @@ class OptimizeSettings:
             raise ConfigError("max_windows must be >= 1")
         if not self.se_tol > 0:
             raise ConfigError("se_tol must be > 0")
+        if not self.se_limit > 0:
+            raise ConfigError("se_limit must be > 0")
         if not 0 < self.tol < 1:
             raise ConfigError("the convergence tolerance must lie in (0, 1)")
         if self.max_iterations < 1:
@@ -118,6 +126,12 @@ class IterationResult:
         Whether ``||P_k - P_k-1||_F <= tol ||P_k||_F`` was reached.
     condition : float
         Condition number of the column-scaled regression at the first iteration.
+    P_se, K_se : ndarray or None
+        Standard errors of the entries of the final ``P`` and ``K`` from the last regression
+        (the batch sandwich of :func:`_lstsq`; ``K = R^-1 B'P`` propagates those of ``P``
+        when B is known).
+    instrumental : bool
+        Whether the iteration solved by instrumental variables.
     """
 
     P: np.ndarray
@@ -126,6 +140,9 @@ class IterationResult:
     K_history: list = field(default_factory=list)
     converged: bool = False
     condition: float = np.nan
+    P_se: np.ndarray | None = None
+    K_se: np.ndarray | None = None
+    instrumental: bool = False
 
     @property
     def iterations(self) -> int:
@@ -133,23 +150,49 @@ class IterationResult:
         return len(self.P_history)
 
 
-def _lstsq(Theta: np.ndarray, Xi: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
-    """Column-scaled least squares; returns ``(solution, condition, standard errors)``.
+def _lstsq(
+    Theta: np.ndarray, Xi: np.ndarray, Z: np.ndarray | None = None
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """Column-scaled least squares, or instrumental variables with instruments ``Z``.
 
-    The standard errors come from the residual: ``sigma^2 (Theta'Theta)^-1`` with
-    ``sigma^2 = |r|^2 / (rows - columns)``.
+    Returns ``(solution, condition, standard errors)``.
+
+    Least squares solves ``min |Theta p - Xi|``; instrumental variables (``Z`` with at least
+    as many columns as ``Theta``) solve ``min |P_Z (Theta p - Xi)|``, two-stage least squares
+    on the orthonormal basis of ``Z``, which stays consistent when the rows of ``Theta`` carry
+    noise that ``Z`` does not (the end points of each window, see ``WindowData.instruments``).
+
+    The standard errors are the batch sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with
+    ``s_g = sum_{j in g} a_j r_j`` over contiguous batches ``g`` of about ``sqrt(l)`` windows
+    (``a_j`` the rows of the projected regressor, ``r_j`` the residuals). Consecutive windows
+    share an end point, so the noise of their ``delta_xx`` is a differenced white noise whose
+    contributions cancel along a batch; the usual ``sigma^2 (A'A)^-1`` treats the rows as
+    independent and overstates the error by an order of magnitude.
     """
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
-    U, sv, Vt = np.linalg.svd(Theta / norms, full_matrices=False)
+    A = Theta / norms
+    if Z is not None:
+        zn = np.linalg.norm(Z, axis=0)
+        zn[zn == 0] = 1.0
+        Qz, _ = np.linalg.qr(Z / zn)
+        A = Qz @ (Qz.T @ A)  # P_Z Theta
+    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
-    dof = Theta.shape[0] - int(keep.sum())
     resid = Theta @ (z / norms) - Xi
-    sigma2 = float(resid @ resid) / dof if dof > 0 else np.inf
-    var = sigma2 * ((Vt[keep].T / sv[keep]) ** 2).sum(axis=1)
+    # scores in the SVD basis, s_j = U_j r_j, summed over contiguous batches
+    rows = Theta.shape[0]
+    size = int(np.ceil(np.sqrt(rows)))
+    scores = U[:, keep] * resid[:, None]
+    batches = np.add.reduceat(scores, np.arange(0, rows, size), axis=0)
+    Vs = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
+    var = ((batches @ Vs.T) ** 2).sum(axis=0)
+    dof = rows - int(keep.sum())
+    g = batches.shape[0]
+    var = var * (g / (g - 1)) * (rows / dof) if dof > 0 and g > 1 else np.full_like(var, np.inf)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
-    return z / norms, cond, np.sqrt(var) / norms
+    return z / norms, cond, np.sqrt(np.maximum(var, 0.0)) / norms
 
 
 def se_matrix(se_pbar: np.ndarray, n: int) -> np.ndarray:
@@ -184,6 +227,7 @@ def off_policy_iteration(
     tol: float = 1e-8,
     max_iterations: int = 50,
     shift: float = 0.0,
+    instrumental: bool = False,
 ) -> IterationResult:
     """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
 
@@ -201,6 +245,9 @@ def off_policy_iteration(
         Upper bound on iterations.
     shift : float
         Learn the LQR of ``(A + shift I, B)`` (see below).
+    instrumental : bool
+        Solve by instrumental variables (:func:`_lstsq`) with ``data.instruments()``, consistent
+        under measurement noise; ``data`` should then be :meth:`WindowData.compensated`.
 
     Notes
     -----
@@ -216,22 +263,24 @@ def off_policy_iteration(
     trajectories (the worst-case design of seed Eq. 5.23).
     """
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
+    Z = data.instruments() if instrumental else None
 
     def step(K):
-        P, K_next, cond, _ = _off_policy_step(data, dxx, Q, R, K)
-        return P, K_next, cond
+        return _off_policy_step(data, dxx, Q, R, K, Z)
 
-    return _iterate(step, K0, tol, max_iterations)
+    result = _iterate(step, K0, tol, max_iterations)
+    result.instrumental = instrumental
+    return result
 
 
 def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
-    """Policy iteration ``K_k -> (P_k, K_k+1, condition)`` until ``P_k`` settles."""
+    """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K))`` until ``P_k`` settles."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     P_prev = None
     for k in range(max_iterations):
-        P, K, cond = step(K)
+        P, K, cond, (result.P_se, result.K_se) = step(K)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)
@@ -254,6 +303,7 @@ def known_b_iteration(
     tol: float = 1e-8,
     max_iterations: int = 50,
     shift: float = 0.0,
+    instrumental: bool = False,
 ) -> IterationResult:
     """Policy iteration with the known ``B`` on one batch of windows (seed Eqs. 3.19-3.20).
 
@@ -273,6 +323,8 @@ def known_b_iteration(
         Upper bound on iterations.
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
+    instrumental : bool
+        Solve by instrumental variables, as in :func:`off_policy_iteration`.
 
     Notes
     -----
@@ -280,29 +332,42 @@ def known_b_iteration(
     ``K_k+1 = R^-1 B'P_k``; it stops on ``||P_k - P_k-1||_F <= tol ||P_k||_F``.
     """
 
+    G = np.linalg.solve(R, B.T)  # K = G P
+
     def step(K):
-        P, cond, _ = policy_evaluation(data, Q, R, K, B, shift=shift)
-        return P, np.linalg.solve(R, B.T @ P), cond
+        P, cond, se = policy_evaluation(
+            data, Q, R, K, B, shift=shift, entrywise=True, instrumental=instrumental
+        )
+        # independent entries: var(K_ij) = sum_k G_ik^2 var(P_kj)
+        return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2))
 
-    return _iterate(step, K0, tol, max_iterations)
+    result = _iterate(step, K0, tol, max_iterations)
+    result.instrumental = instrumental
+    return result
 
 
-def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
-    """One off-policy evaluation of ``K``: ``(P, K_next, condition, se of P)``."""
+def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, Z=None):
+    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se of P, se of K_next))``."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     Qk = Q + K.T @ R @ K
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi)
+    sol, cond, se = _lstsq(Theta, Xi, Z)
     nr = n * (n + 1) // 2
     P = sym_from_reduced(sol[:nr], n)
-    return P, sol[nr:].reshape(m, n), cond, se_matrix(se[:nr], n)
+    return P, sol[nr:].reshape(m, n), cond, (se_matrix(se[:nr], n), se[nr:].reshape(m, n))
 
 
 def off_policy_evaluation(
-    data: WindowData, Q: np.ndarray, R: np.ndarray, K: np.ndarray, *, shift: float = 0.0
+    data: WindowData,
+    Q: np.ndarray,
+    R: np.ndarray,
+    K: np.ndarray,
+    *,
+    shift: float = 0.0,
+    instrumental: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data of any input when B is unknown.
 
@@ -318,6 +383,8 @@ def off_policy_evaluation(
         Gain to evaluate.
     shift : float
         Evaluate on ``(A + shift I, B)``.
+    instrumental : bool
+        Solve by instrumental variables, as in :func:`off_policy_iteration`.
 
     Returns
     -------
@@ -327,7 +394,9 @@ def off_policy_evaluation(
         symmetric matrix, see :func:`se_matrix`).
     """
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
-    return _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float))
+    Z = data.instruments() if instrumental else None
+    P, K_next, cond, (se, _) = _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float), Z)
+    return P, K_next, cond, se
 
 
 def policy_evaluation(
@@ -339,6 +408,7 @@ def policy_evaluation(
     *,
     shift: float = 0.0,
     entrywise: bool = False,
+    instrumental: bool = False,
 ) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
@@ -357,6 +427,9 @@ def policy_evaluation(
     entrywise : bool
         Return the standard errors of the entries of ``P`` (a matrix) instead of the one
         figure in the Frobenius norm.
+    instrumental : bool
+        Solve by instrumental variables with ``data.instruments()`` (quadratic and input
+        instruments: more instruments than unknowns, two-stage least squares).
 
     Notes
     -----
@@ -371,7 +444,54 @@ def policy_evaluation(
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi)
+    sol, cond, se = _lstsq(Theta, Xi, data.instruments() if instrumental else None)
     if entrywise:
         return sym_from_reduced(sol, n), cond, se_matrix(se, n)
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
+
+
+#: Standard errors by which least squares and instrumental variables may differ before the
+#: noise is taken to bias least squares (:func:`needs_instruments`).
+HAUSMAN_THRESHOLD = 3.0
+
+
+def needs_instruments(
+    data: WindowData,
+    Q: np.ndarray,
+    R: np.ndarray,
+    K: np.ndarray,
+    *,
+    B: np.ndarray | None = None,
+    shift: float = 0.0,
+) -> bool:
+    """Whether measurement noise biases the least-squares evaluation of ``K`` (a Hausman test).
+
+    Both estimators are consistent without noise, and least squares is the more precise; with
+    noise on the windows' end points only instrumental variables stay consistent. So ``P(K)``
+    is computed both ways, and instruments are needed when the two differ by more than
+    :data:`HAUSMAN_THRESHOLD` times the Frobenius norm of the instrumental estimate's standard
+    errors.
+
+    Parameters
+    ----------
+    data : WindowData
+        The windows.
+    Q, R : ndarray
+        LQR weights.
+    K : ndarray, shape (m, n)
+        The gain evaluated (the one applied while collecting).
+    B : ndarray, optional
+        The known input matrix (``None``: off-policy evaluation).
+    shift : float
+        Evaluate on ``(A + shift I, B)``.
+    """
+    if B is None:
+        P_ls = off_policy_evaluation(data, Q, R, K, shift=shift)[0]
+        P_iv, _, _, se = off_policy_evaluation(data, Q, R, K, shift=shift, instrumental=True)
+    else:
+        P_ls = policy_evaluation(data, Q, R, K, B, shift=shift)[0]
+        P_iv, _, se = policy_evaluation(
+            data, Q, R, K, B, shift=shift, entrywise=True, instrumental=True
+        )
+    gap = float(np.linalg.norm(P_iv - P_ls))
+    return bool(np.isfinite(gap) and gap > HAUSMAN_THRESHOLD * float(np.linalg.norm(se)))

@@ -17,12 +17,13 @@ from .optimize import (
     IterationResult,
     OptimizeSettings,
     known_b_iteration,
+    needs_instruments,
     off_policy_evaluation,
     off_policy_iteration,
     policy_evaluation,
 )
 from .settings import WeightPair
-from .windows import WindowRecorder
+from .windows import WindowData, WindowRecorder
 
 __all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus"]
 
@@ -41,12 +42,15 @@ class PhaseStatus:
         Windows of the (last) evaluation.
     condition : float
         Condition number of the column-scaled data matrix.
+    data : WindowData or None
+        The windows the phase learned from (when done).
     """
 
     result: IterationResult | None = None
     refused: str = ""
     n_windows: int = 0
     condition: float = np.nan
+    data: WindowData | None = None
 
 
 _GO_ON = PhaseStatus()
@@ -104,6 +108,9 @@ class PhaseLearner:
         nr = n * (n + 1) // 2
         self.n_unknowns = nr if B is not None else nr + m * n
         self._next_se_check = min_windows
+        #: Measurement noise biases least squares on these data (found by a Hausman test);
+        #: the phase then solves by instrumental variables and ends on its standard error.
+        self.instrumental = False
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin collecting at the sample ``(t, x)``.
@@ -135,16 +142,34 @@ class PhaseLearner:
         opt = self.settings
         rank, cond = self.recorder.condition(with_input=self.B is None)
         n_windows = self.recorder.n_windows
-        if n_windows < opt.max_windows:
-            conditioned = rank == self.n_unknowns and cond <= opt.max_condition
-            if not conditioned and n_windows < self._next_se_check:
+        ready = rank == self.n_unknowns and cond <= opt.max_condition and not self.instrumental
+        if ready:
+            # well-conditioned data are enough only when noise does not bias least squares
+            # and the estimate is precise to se_limit; otherwise collection waits for the
+            # standard error (or max_windows)
+            w = self.weights
+            self.instrumental = needs_instruments(
+                self.recorder.data(), w.Q, w.R, self.K_apply, B=self.B, shift=self.shift
+            )
+            ready = not self.instrumental and self.relative_standard_error() <= opt.se_limit
+        if not ready and n_windows < opt.max_windows:
+            if n_windows < self._next_se_check:
                 return _GO_ON
             self._next_se_check = int(np.ceil(1.25 * n_windows))
             if self.relative_standard_error() > opt.se_tol:
                 return _GO_ON
         data = self.recorder.data()
         w = self.weights
-        common = dict(tol=opt.tol, max_iterations=opt.max_iterations, shift=self.shift)
+        if not self.instrumental:
+            self.instrumental = needs_instruments(
+                data, w.Q, w.R, self.K_start, B=self.B, shift=self.shift
+            )
+        common = dict(
+            tol=opt.tol,
+            max_iterations=opt.max_iterations,
+            shift=self.shift,
+            instrumental=self.instrumental,
+        )
         if self.B is None:
             res = off_policy_iteration(data, w.Q, w.R, self.K_start, **common)
         else:
@@ -158,7 +183,7 @@ class PhaseLearner:
                 "positive definite (not the stabilizing solution)",
                 condition=cond,
             )
-        return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond)
+        return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond, data=data)
 
     def relative_standard_error(self) -> float:
         """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on the windows so far.
@@ -168,10 +193,19 @@ class PhaseLearner:
         """
         data, w = self.recorder.data(), self.weights
         if self.B is None:
-            P, _, cond, se = off_policy_evaluation(data, w.Q, w.R, self.K_apply, shift=self.shift)
+            P, _, cond, se = off_policy_evaluation(
+                data, w.Q, w.R, self.K_apply, shift=self.shift, instrumental=self.instrumental
+            )
         else:
             P, cond, se = policy_evaluation(
-                data, w.Q, w.R, self.K_apply, self.B, shift=self.shift, entrywise=True
+                data,
+                w.Q,
+                w.R,
+                self.K_apply,
+                self.B,
+                shift=self.shift,
+                entrywise=True,
+                instrumental=self.instrumental,
             )
         norm = float(np.linalg.norm(P))
         if not (cond <= MAX_SE_CONDITION and norm > 0):

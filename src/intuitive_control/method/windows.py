@@ -79,6 +79,12 @@ class WindowData:
         ``integral x dt`` per window.
     Iu : ndarray, shape (l, m)
         ``integral u dt`` per window.
+    Zxx, Zux : ndarray, shapes (l, n, n) and (l, m, n)
+        ``I_xx`` and ``I_ux`` over the window's blocks but the first and the last: instruments
+        free of the noise of the window's end points.
+    noise : ndarray, shape (n, n)
+        Measurement-noise covariance estimated from the samples
+        (:meth:`WindowRecorder.noise_covariance`).
     """
 
     dxx: np.ndarray
@@ -87,11 +93,32 @@ class WindowData:
     dx: np.ndarray
     Ix: np.ndarray
     Iu: np.ndarray
+    Zxx: np.ndarray
+    Zux: np.ndarray
+    noise: np.ndarray
 
     @property
     def n_windows(self) -> int:
         """Number of windows ``l``."""
         return self.dxx.shape[0]
+
+    @classmethod
+    def concatenate(cls, parts) -> WindowData:
+        """The windows of several batches as one (the noise estimate of the first).
+
+        Parameters
+        ----------
+        parts : sequence of WindowData
+            Batches of the same plant.
+        """
+        parts = list(parts)
+        fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu", "Zxx", "Zux")
+        joined = {f: np.concatenate([getattr(p, f) for p in parts]) for f in fields}
+        return cls(**joined, noise=parts[0].noise)
+
+    def instruments(self, *, with_input: bool = True) -> np.ndarray:
+        """Instrument matrix ``[Z_xx (reduced), Z_ux]``, one row per window."""
+        return _regressors(self.Zxx, self.Zux, with_input)
 
 
 #: Newton-Cotes weights (times the sample interval) for an input held over ``q`` samples.
@@ -132,6 +159,11 @@ class WindowRecorder:
         self._rows_xx: list[np.ndarray] = []
         self._rows_ux: list[np.ndarray] = []
         self._rows_lin: list[np.ndarray] = []
+        self._rows_zxx: list[np.ndarray] = []
+        self._rows_zux: list[np.ndarray] = []
+        self._dd_sum = np.zeros((n, n))
+        self._dd_count = 0
+        self._recent: list[np.ndarray] = []
         nr = n * (n + 1) // 2
         self._gram = np.zeros((nr + n * m, nr + n * m))
 
@@ -141,7 +173,11 @@ class WindowRecorder:
         self._rows_xx.clear()
         self._rows_ux.clear()
         self._rows_lin.clear()
+        self._rows_zxx.clear()
+        self._rows_zux.clear()
         self._gram[:] = 0.0
+        self._dd_sum[:] = 0.0
+        self._dd_count = 0
         self._open(t, np.array(x, dtype=float))
 
     def reopen(self, t: float, x: np.ndarray) -> None:
@@ -157,6 +193,7 @@ class WindowRecorder:
         self._open(t, np.array(x, dtype=float))
 
     def _open(self, t, x):
+        self._recent = [x]  # second differences do not span a gap
         self._t_window_start = t
         self._x0 = x
         self._xbar0 = np.outer(x, x)[self._iu]
@@ -164,6 +201,7 @@ class WindowRecorder:
         self._Sux = np.zeros((self.m, self.n))
         self._Sx = np.zeros(self.n)
         self._Su = np.zeros(self.m)
+        self._first_block = self._last_block = None
         self._block_x = [x]
         self._block_t0 = t
 
@@ -180,6 +218,7 @@ class WindowRecorder:
         x = np.array(x, dtype=float)
         if len(self._block_x) == 1 and t <= self._block_t0:
             return False  # the sample that (re)opened the window
+        self._second_difference(x)
         self._block_x.append(x)
         if len(self._block_x) <= self.hold:
             return False
@@ -188,16 +227,21 @@ class WindowRecorder:
         if self.hold == 1:
             a, b = X
             d = b - a
-            self._Sxx += 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
-            self._Sux += 0.5 * h * np.outer(u_held, a + b)
+            bxx = 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
+            bux = 0.5 * h * np.outer(u_held, a + b)
             self._Sx += 0.5 * h * (a + b)
         else:
             w = NEWTON_COTES[self.hold] * h
             wX = w @ X
-            self._Sxx += (X.T * w) @ X
-            self._Sux += np.outer(u_held, wX)
+            bxx = (X.T * w) @ X
+            bux = np.outer(u_held, wX)
             self._Sx += wX
+        self._Sxx += bxx
+        self._Sux += bux
         self._Su += (self.hold * h) * u_held
+        if self._first_block is None:
+            self._first_block = (bxx, bux)
+        self._last_block = (bxx, bux)
         self._block_x = [x]
         self._block_t0 = t
         if t - self._t_window_start + 1e-6 * self.window < self.window:
@@ -206,10 +250,38 @@ class WindowRecorder:
         self._rows_xx.append(self._Sxx)
         self._rows_ux.append(self._Sux)
         self._rows_lin.append(np.concatenate([x - self._x0, self._Sx, self._Su]))
+        # instruments: the window's blocks but its first and last, whose samples (and the
+        # input computed from the first sample) share the noise of the window's end points
+        fx, fu = self._first_block
+        lx, lu = self._last_block
+        self._rows_zxx.append(self._Sxx - fx - lx)
+        self._rows_zux.append(self._Sux - fu - lu)
         row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
         self._gram += np.outer(row, row)
         self._open(t, x)
         return True
+
+    def _second_difference(self, y: np.ndarray) -> None:
+        """Accumulate ``d d'`` of the second difference ``d = y_k-2 - 2 y_k-1 + y_k``."""
+        recent = self._recent
+        if len(recent) == 2:
+            d = recent[0] - 2.0 * recent[1] + y
+            self._dd_sum += np.outer(d, d)
+            self._dd_count += 1
+            recent.pop(0)
+        recent.append(y)
+
+    def noise_covariance(self) -> np.ndarray:
+        """Covariance of white measurement noise estimated from the samples so far.
+
+        Second differences ``d_k = y_k-1 - 2 y_k + y_k+1`` of a smooth state are of order
+        ``h^2`` (the state's curvature, and the input's change at block boundaries times
+        ``h``); white noise of covariance ``S`` gives ``E[d d'] = 6 S``. Zeros before three
+        samples.
+        """
+        if self._dd_count == 0:
+            return np.zeros((self.n, self.n))
+        return self._dd_sum / (6.0 * self._dd_count)
 
     def condition(self, *, with_input: bool = True) -> tuple[int, float]:
         """:func:`regression_condition` of the windows so far, in O(1) per call."""
@@ -223,15 +295,18 @@ class WindowRecorder:
 
     def data(self) -> WindowData:
         """The completed windows as arrays."""
-        n = self.n
-        lin = np.array(self._rows_lin).reshape(-1, 2 * n + self.m)
+        n, m = self.n, self.m
+        lin = np.array(self._rows_lin).reshape(-1, 2 * n + m)
         return WindowData(
             np.array(self._rows_dxx).reshape(-1, len(self._iu[0])),
             np.array(self._rows_xx).reshape(-1, n, n),
-            np.array(self._rows_ux).reshape(-1, self.m, n),
+            np.array(self._rows_ux).reshape(-1, m, n),
             lin[:, :n],
             lin[:, n : 2 * n],
             lin[:, 2 * n :],
+            np.array(self._rows_zxx).reshape(-1, n, n),
+            np.array(self._rows_zux).reshape(-1, m, n),
+            self.noise_covariance(),
         )
 
 

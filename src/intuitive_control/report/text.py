@@ -64,6 +64,11 @@ def summary(result: RunResult) -> str:
             f"data condition {_g(p['condition'], '.3g')}",
         ]
         lines += ["  P:", _fmt_matrix(p["P"]), "  K:", _fmt_matrix(p["K"])]
+        if p["P_se"] is not None:
+            lines.append(
+                f"  {p['estimator']}; largest standard error of P {_g(np.max(p['P_se']), '.2e')}"
+                f", of K {_g(np.max(p['K_se']), '.2e')}"
+            )
         if "P_error" in p:
             lines.append(
                 f"  ||P - P*||_F = {p['P_error']:.3e} (relative {p['P_error_relative']:.3e})"
@@ -104,6 +109,14 @@ def summary(result: RunResult) -> str:
                 f"{_g(v['window_misfit'], '.2e')}, phase misfits "
                 + ", ".join(_g(m, ".2e") for m in v["phase_misfits"])
                 + (" (verified)" if v["passed"] else " (NOT verified)")
+            )
+        if "baseline" in d:
+            b = d["baseline"]
+            lines.append(
+                f"  baseline, integral least squares of [A B] on the same {b['n_windows']} "
+                f"windows: ||A - A_true||_F = {b['A_error']:.3e}"
+                + ("" if ident["B_known"] else f", ||B - B_true||_F = {b['B_error']:.3e}")
+                + f" (largest standard error {_g(np.max(b['A_se']), '.2e')})"
             )
         if "J" in ident:
             lines += [
