@@ -165,6 +165,7 @@ def result_to_dict(result: RunResult) -> dict:
             "B": _m(ident.B),
             "K": None if ctl.K_final is None else _m(ctl.K_final),
             "verified": ctl.outcome == "identified",
+            "source": ctl.model_source,
             "A_known": ctl.known_A is not None,
             "B_known": ctl.known_B is not None,
             "rank": ident.rank,

@@ -28,6 +28,7 @@ A controller for unknown A and B is built from what the user may know: the refer
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -153,6 +154,10 @@ class HybridController:
         #: (:func:`~intuitive_control.method.estimate.integral_least_squares`), reported beside
         #: the model identified from the learned ``P_i``.
         self.baseline: LinearEstimate | None = None
+        #: Where the identified model comes from: ``"riccati"`` (the learned ``P_i``, the
+        #: method's own) or ``"integral least squares"`` (the baseline, when only it passed
+        #: validation).
+        self.model_source = "riccati"
         self.identification: Identification | None = None
         self.validation: Validation | None = None
         self.K_identified: np.ndarray | None = None
@@ -421,7 +426,13 @@ class HybridController:
         )
         rec = WindowRecorder(self.n, self.m, self.settings.optimize.window, self._hold)
         rec.start(t, x)
-        self._validating = ValidateStage(rec, max(10, self._min_windows // 2), self._K_last)
+        self._validating = ValidateStage(
+            rec,
+            max(10, self._min_windows // 2),
+            self._K_last,
+            tol=self.settings.supervisor.validation_tol,
+            max_windows=self.settings.optimize.max_windows,
+        )
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
 
@@ -445,17 +456,35 @@ class HybridController:
         if data is None:
             return self._validate_input(t, x)
         ident = self.identification
-        val = self.validation = validate_model(
-            data,
-            ident.A,
-            ident.B,
-            [p.result.P for p in self.phases],
-            [p.weights.Q for p in self.phases],
-            [p.weights.R for p in self.phases],
-            tol=self.settings.supervisor.validation_tol,
-            shift=self.alpha,
-            known_A=self.known_A is not None,
-        )
+
+        def check(A, B):
+            return validate_model(
+                data,
+                A,
+                B,
+                [p.result.P for p in self.phases],
+                [p.weights.Q for p in self.phases],
+                [p.weights.R for p in self.phases],
+                tol=self.settings.supervisor.validation_tol,
+                shift=self.alpha,
+                known_A=self.known_A is not None,
+            )
+
+        val = self.validation = check(ident.A, ident.B)
+        base = self.baseline
+        if not val.passed and base is not None and self.known_A is None and not self.alpha:
+            # The model from the learned P_i amplifies their errors by cond(H); under
+            # measurement noise the direct least-squares model of the same windows is the
+            # better estimate. It is accepted only when it passes the same validation.
+            val_base = check(base.A, base.B)
+            if val_base.passed:
+                self.identification = ident = replace(ident, A=base.A, B=base.B)
+                self.model_source = "integral least squares"
+                val = self.validation = replace(
+                    val_base,
+                    reason=f"{val_base.reason} (the integral least-squares model; the one from "
+                    f"the learned P_i was off by {val.window_misfit:.2g})",
+                )
         if not val.passed:
             # more weights give A more equations; with A known they cannot help
             if self.known_A is None and self._add_weight_pair(t, x, val.reason):

@@ -450,6 +450,13 @@ def policy_evaluation(
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
 
 
+#: Estimated measurement noise, relative to the measured state, below which least squares is
+#: kept whatever the Hausman test says: there a gap between the estimators comes from the
+#: model (the gyroscopic term of a rigid body, a Lipschitz perturbation), not from noise, and
+#: instruments would only cost precision. Second differences of noise-free samples at 1 kHz
+#: put the estimate near 1e-7.
+NOISE_FLOOR = 1e-6
+
 #: Standard errors by which least squares and instrumental variables may differ before the
 #: noise is taken to bias least squares (:func:`needs_instruments`).
 HAUSMAN_THRESHOLD = 3.0
@@ -470,7 +477,7 @@ def needs_instruments(
     noise on the windows' end points only instrumental variables stay consistent. So ``P(K)``
     is computed both ways, and instruments are needed when the two differ by more than
     :data:`HAUSMAN_THRESHOLD` times the Frobenius norm of the instrumental estimate's standard
-    errors.
+    errors, and the samples' estimated noise is above :data:`NOISE_FLOOR`.
 
     Parameters
     ----------
@@ -485,6 +492,8 @@ def needs_instruments(
     shift : float
         Evaluate on ``(A + shift I, B)``.
     """
+    if data.relative_noise < NOISE_FLOOR:
+        return False
     if B is None:
         P_ls = off_policy_evaluation(data, Q, R, K, shift=shift)[0]
         P_iv, _, _, se = off_policy_evaluation(data, Q, R, K, shift=shift, instrumental=True)

@@ -14,6 +14,7 @@ import numpy as np
 
 from .design import is_positive_definite
 from .optimize import (
+    NOISE_FLOOR,
     IterationResult,
     OptimizeSettings,
     known_b_iteration,
@@ -142,21 +143,22 @@ class PhaseLearner:
         opt = self.settings
         rank, cond = self.recorder.condition(with_input=self.B is None)
         n_windows = self.recorder.n_windows
-        ready = rank == self.n_unknowns and cond <= opt.max_condition and not self.instrumental
-        if ready:
-            # well-conditioned data are enough only when noise does not bias least squares
-            # and the estimate is precise to se_limit; otherwise collection waits for the
-            # standard error (or max_windows)
-            w = self.weights
-            self.instrumental = needs_instruments(
-                self.recorder.data(), w.Q, w.R, self.K_apply, B=self.B, shift=self.shift
-            )
-            ready = not self.instrumental and self.relative_standard_error() <= opt.se_limit
+        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
+        ready = conditioned and not self.instrumental and self._clean()
         if not ready and n_windows < opt.max_windows:
             if n_windows < self._next_se_check:
                 return _GO_ON
             self._next_se_check = int(np.ceil(1.25 * n_windows))
-            if self.relative_standard_error() > opt.se_tol:
+            se = self.relative_standard_error()
+            if conditioned and not self.instrumental:
+                # noisy samples: well-conditioned data are enough only when noise does not
+                # bias least squares and P is precise to se_limit
+                w = self.weights
+                self.instrumental = needs_instruments(
+                    self.recorder.data(), w.Q, w.R, self.K_apply, B=self.B, shift=self.shift
+                )
+                ready = not self.instrumental and se <= opt.se_limit
+            if not ready and se > opt.se_tol:
                 return _GO_ON
         data = self.recorder.data()
         w = self.weights
@@ -184,6 +186,10 @@ class PhaseLearner:
                 condition=cond,
             )
         return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond, data=data)
+
+    def _clean(self) -> bool:
+        """The samples' estimated noise is below :data:`~.optimize.NOISE_FLOOR`."""
+        return self.recorder.relative_noise() < NOISE_FLOOR
 
     def relative_standard_error(self) -> float:
         """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on the windows so far.

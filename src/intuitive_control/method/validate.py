@@ -14,7 +14,9 @@ Two tests, both needing only measurements:
   ``A`` is known (a rigid body, ``A = 0``) only ``B`` is tested, with ``M`` the learned
   ``P_i``: the gyroscopic term vanishes exactly for ``M`` proportional to ``J``, which the
   ``P_i`` are. The fresh windows give their own least-squares estimate of the unknown
-  matrices; the misfit is the model's relative distance from it, so a tolerance of 1 % reads
+  matrices (from the linear identity ``x(t_j) - x(t_j-1) = A int x + B int u`` when the samples
+  are noisy, which that noise does not bias); the misfit is the model's relative distance from
+  it, so a tolerance of 1 % reads
   as "the model agrees with an independent estimate from fresh data to 1 %".
 * **consistency.** Each phase's learned ``P_i`` against the Riccati solution of the identified
   model for the phase's weights (with the Lipschitz shift ``alpha``).
@@ -28,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from .estimate import integral_least_squares
+from .optimize import NOISE_FLOOR
 from .windows import WindowData, WindowRecorder, reduced_coeffs
 
 __all__ = ["Validation", "ValidateStage", "validate_model"]
@@ -115,6 +119,12 @@ def validate_model(
     if known_A:
         target = target - predict(A, np.zeros((n, m)))
     theta, _, rank, _ = np.linalg.lstsq(H, target, rcond=None)
+    if not known_A and data.relative_noise >= NOISE_FLOOR:
+        # noisy samples bias the quadratic regression (errors in variables); the linear one
+        # of the same windows, x(t_j) - x(t_j-1) = A int x + B int u, is not
+        est = integral_least_squares(data)
+        theta = np.concatenate([est.A.ravel(), est.B.ravel()])
+        rank = H.shape[1] if np.all(np.isfinite(theta)) else 0
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
@@ -153,12 +163,28 @@ class ValidateStage:
         Windows to collect.
     K : ndarray, shape (m, n)
         The last learned gain, applied while collecting.
+    tol : float
+        Validation tolerance; with noisy samples collection goes on until the fresh estimate's
+        relative standard error is a third of it.
+    max_windows : int
+        Most windows to collect.
     """
 
-    def __init__(self, recorder: WindowRecorder, n_windows: int, K: np.ndarray):
+    def __init__(
+        self,
+        recorder: WindowRecorder,
+        n_windows: int,
+        K: np.ndarray,
+        *,
+        tol: float = 1e-2,
+        max_windows: int = 5000,
+    ):
         self.recorder = recorder
         self.n_windows = n_windows
         self.K = K
+        self.tol = tol
+        self.max_windows = max_windows
+        self._next_check = n_windows
 
     def input(self, t: float, x: np.ndarray, exploration: np.ndarray) -> np.ndarray | None:
         """``-K x + exploration`` at the start of an input block, ``None`` inside one.
@@ -187,6 +213,17 @@ class ValidateStage:
             Input applied since the previous sample.
         """
         closed = self.recorder.add(t, x, u_held)
-        return (
-            self.recorder.data() if closed and self.recorder.n_windows >= self.n_windows else None
-        )
+        n = self.recorder.n_windows
+        if not (closed and n >= self._next_check):
+            return None
+        data = self.recorder.data()
+        if n < self.max_windows and data.relative_noise >= NOISE_FLOOR:
+            # noisy samples: collect until the fresh estimate is precise to a third of the
+            # tolerance (its standard errors relative to it, in the Frobenius norm)
+            est = integral_least_squares(data)
+            se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
+            size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
+            if not se <= self.tol / 3.0 * size:
+                self._next_check = int(np.ceil(1.25 * n))
+                return None
+        return data

@@ -85,6 +85,8 @@ class WindowData:
     noise : ndarray, shape (n, n)
         Measurement-noise covariance estimated from the samples
         (:meth:`WindowRecorder.noise_covariance`).
+    window : float
+        Nominal window length in seconds.
     """
 
     dxx: np.ndarray
@@ -96,6 +98,7 @@ class WindowData:
     Zxx: np.ndarray
     Zux: np.ndarray
     noise: np.ndarray
+    window: float = 1.0
 
     @property
     def n_windows(self) -> int:
@@ -114,7 +117,13 @@ class WindowData:
         parts = list(parts)
         fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu", "Zxx", "Zux")
         joined = {f: np.concatenate([getattr(p, f) for p in parts]) for f in fields}
-        return cls(**joined, noise=parts[0].noise)
+        return cls(**joined, noise=parts[0].noise, window=parts[0].window)
+
+    @property
+    def relative_noise(self) -> float:
+        """``sqrt(tr S / mean |y|^2)``: the estimated noise relative to the measured state."""
+        power = float(np.einsum("lii->", self.Ixx)) / (self.n_windows * self.window)
+        return float(np.sqrt(np.trace(self.noise) / power)) if power > 0 else 0.0
 
     def instruments(self, *, with_input: bool = True) -> np.ndarray:
         """Instrument matrix ``[Z_xx (reduced), Z_ux]``, one row per window."""
@@ -163,7 +172,7 @@ class WindowRecorder:
         self._rows_zux: list[np.ndarray] = []
         self._dd_sum = np.zeros((n, n))
         self._dd_count = 0
-        self._recent: list[np.ndarray] = []
+        self._trace_sum = 0.0
         nr = n * (n + 1) // 2
         self._gram = np.zeros((nr + n * m, nr + n * m))
 
@@ -178,6 +187,7 @@ class WindowRecorder:
         self._gram[:] = 0.0
         self._dd_sum[:] = 0.0
         self._dd_count = 0
+        self._trace_sum = 0.0
         self._open(t, np.array(x, dtype=float))
 
     def reopen(self, t: float, x: np.ndarray) -> None:
@@ -193,7 +203,6 @@ class WindowRecorder:
         self._open(t, np.array(x, dtype=float))
 
     def _open(self, t, x):
-        self._recent = [x]  # second differences do not span a gap
         self._t_window_start = t
         self._x0 = x
         self._xbar0 = np.outer(x, x)[self._iu]
@@ -218,7 +227,6 @@ class WindowRecorder:
         x = np.array(x, dtype=float)
         if len(self._block_x) == 1 and t <= self._block_t0:
             return False  # the sample that (re)opened the window
-        self._second_difference(x)
         self._block_x.append(x)
         if len(self._block_x) <= self.hold:
             return False
@@ -236,6 +244,10 @@ class WindowRecorder:
             bxx = (X.T * w) @ X
             bux = np.outer(u_held, wX)
             self._Sx += wX
+            # second differences inside the block, where the input is constant
+            D = X[:-2] - 2.0 * X[1:-1] + X[2:]
+            self._dd_sum += D.T @ D
+            self._dd_count += D.shape[0]
         self._Sxx += bxx
         self._Sux += bux
         self._Su += (self.hold * h) * u_held
@@ -248,6 +260,7 @@ class WindowRecorder:
             return False
         self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
         self._rows_xx.append(self._Sxx)
+        self._trace_sum += float(np.trace(self._Sxx))
         self._rows_ux.append(self._Sux)
         self._rows_lin.append(np.concatenate([x - self._x0, self._Sx, self._Su]))
         # instruments: the window's blocks but its first and last, whose samples (and the
@@ -261,23 +274,18 @@ class WindowRecorder:
         self._open(t, x)
         return True
 
-    def _second_difference(self, y: np.ndarray) -> None:
-        """Accumulate ``d d'`` of the second difference ``d = y_k-2 - 2 y_k-1 + y_k``."""
-        recent = self._recent
-        if len(recent) == 2:
-            d = recent[0] - 2.0 * recent[1] + y
-            self._dd_sum += np.outer(d, d)
-            self._dd_count += 1
-            recent.pop(0)
-        recent.append(y)
+    def relative_noise(self) -> float:
+        """:attr:`WindowData.relative_noise` of the windows so far, in O(1)."""
+        power = self._trace_sum / (self.n_windows * self.window) if self.n_windows else 0.0
+        return float(np.sqrt(np.trace(self.noise_covariance()) / power)) if power > 0 else 0.0
 
     def noise_covariance(self) -> np.ndarray:
         """Covariance of white measurement noise estimated from the samples so far.
 
-        Second differences ``d_k = y_k-1 - 2 y_k + y_k+1`` of a smooth state are of order
-        ``h^2`` (the state's curvature, and the input's change at block boundaries times
-        ``h``); white noise of covariance ``S`` gives ``E[d d'] = 6 S``. Zeros before three
-        samples.
+        Second differences ``d_k = y_k-1 - 2 y_k + y_k+1`` inside the blocks of ``hold >= 2``
+        samples, where the input is constant, are of order ``h^2`` for a smooth state (its
+        curvature); white noise of covariance ``S`` gives ``E[d d'] = 6 S``. Zeros for
+        ``hold = 1`` and before the first block.
         """
         if self._dd_count == 0:
             return np.zeros((self.n, self.n))
@@ -307,6 +315,7 @@ class WindowRecorder:
             np.array(self._rows_zxx).reshape(-1, n, n),
             np.array(self._rows_zux).reshape(-1, m, n),
             self.noise_covariance(),
+            self.window,
         )
 
 
