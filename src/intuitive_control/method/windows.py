@@ -142,7 +142,8 @@ class WindowRecorder:
 
     The input is held constant over blocks of ``hold`` samples; inside a block the state is
     smooth, so the block's integrals use a closed Newton-Cotes rule (Simpson for ``hold=2``,
-    Boole for ``hold=4``), exact to fourth or sixth order in the sample time. With ``hold=1``
+    on the block's actual sample times; Boole for ``hold=4``), exact to fourth or sixth order
+    in the sample time. With ``hold=1``
     the input changes at every sample and the state has a kink there; the rule is then the
     exact integral of the product of the linear interpolants (second order). Measured on
     ``harrier-unknown-ab`` at 1 kHz (``python benchmarks/bench_convergence.py``, quoted in
@@ -213,6 +214,7 @@ class WindowRecorder:
         self._first_block = self._last_block = None
         self._block_x = [x]
         self._block_t0 = t
+        self._block_t = [t]
 
     @property
     def block_start(self) -> bool:
@@ -228,6 +230,7 @@ class WindowRecorder:
         if len(self._block_x) == 1 and t <= self._block_t0:
             return False  # the sample that (re)opened the window
         self._block_x.append(x)
+        self._block_t.append(t)
         if len(self._block_x) <= self.hold:
             return False
         X = np.array(self._block_x)
@@ -239,13 +242,17 @@ class WindowRecorder:
             bux = 0.5 * h * np.outer(u_held, a + b)
             self._Sx += 0.5 * h * (a + b)
         else:
-            w = NEWTON_COTES[self.hold] * h
+            w = _simpson(*np.diff(self._block_t)) if self.hold == 2 else NEWTON_COTES[4] * h
             wX = w @ X
             bxx = (X.T * w) @ X
             bux = np.outer(u_held, wX)
             self._Sx += wX
-            # second differences inside the block, where the input is constant
-            D = X[:-2] - 2.0 * X[1:-1] + X[2:]
+            # second differences inside the block, where the input is constant, scaled to the
+            # mean step: y_k-1 - 2 y_k + y_k+1 on an even grid, O(h^2) for a smooth state on
+            # an uneven one (sample-time jitter is not noise)
+            dt = np.diff(self._block_t)[:, None] / h
+            slopes = np.diff(X, axis=0) / dt
+            D = (slopes[1:] - slopes[:-1]) * (0.5 * (dt[1:] + dt[:-1]))
             self._dd_sum += D.T @ D
             self._dd_count += D.shape[0]
         self._Sxx += bxx
@@ -256,6 +263,7 @@ class WindowRecorder:
         self._last_block = (bxx, bux)
         self._block_x = [x]
         self._block_t0 = t
+        self._block_t = [t]
         if t - self._t_window_start + 1e-6 * self.window < self.window:
             return False
         self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
@@ -317,6 +325,16 @@ class WindowRecorder:
             self.noise_covariance(),
             self.window,
         )
+
+
+def _simpson(h1: float, h2: float) -> np.ndarray:
+    """Simpson weights for three nodes spaced ``h1`` and ``h2`` (``h/3 [1, 4, 1]`` when equal).
+
+    The exact integral of the parabola through the nodes, so that a real-time loop with
+    jittered sample times keeps the fourth-order accuracy of the even grid.
+    """
+    H = h1 + h2
+    return np.array([2.0 - h2 / h1, H * H / (h1 * h2), 2.0 - h1 / h2]) * (H / 6.0)
 
 
 def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:
