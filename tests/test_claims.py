@@ -46,13 +46,13 @@ def test_readme_harrier_unknown_ab(harrier_unknown_ab):
 
 
 def test_readme_harrier_known_b(harrier_known_b):
-    """`icf run harrier-known-b`: 7.6e-7, 7.2e-7, 7.5e-6."""
+    """`icf run harrier-known-b`: 6.0e-9, 2.2e-7, 1.4e-6."""
     _, d = harrier_known_b
     assert d["final_stage"] == "identified"
     P_err, ident = _errors(d)
-    assert P_err[0] <= 7.6e-6
-    assert P_err[1] <= 7.2e-6
-    assert ident["A_error"] <= 7.5e-5
+    assert P_err[0] <= 6.0e-8
+    assert P_err[1] <= 2.2e-6
+    assert ident["A_error"] <= 1.4e-5
 
 
 def test_readme_harrier_lipschitz(harrier_lipschitz):
@@ -210,10 +210,10 @@ def test_method_certificates_and_validation_misfits(
 ):
     """README and docs/method.md: K0 certified with 329 (unknown-ab) and 61 (known-b) standard
     errors at 2.0 s and 1.0 s; the rigid body and the Harrier at rest certified at 4.0 s and
-    8.0 s; validation misfits 1.2e-6, 4.5e-6, 3.1e-3, 4.3e-12."""
+    8.0 s; validation misfits 1.2e-6, 8.8e-7, 3.1e-3, 4.3e-12."""
     expected = [
         (harrier_unknown_ab[1], 2.0, 329, 1.2e-6),
-        (harrier_known_b[1], 1.0, 61, 4.5e-6),
+        (harrier_known_b[1], 1.0, 61, 8.8e-7),
         (harrier_lipschitz[1], 8.0, None, 3.1e-3),
         (spacecraft[1], 4.0, None, 4.3e-12),
     ]

@@ -7,48 +7,24 @@ from scipy.linalg import solve_continuous_lyapunov
 from intuitive_control.config import load_scenario, parse_scenario
 from intuitive_control.experiments import result_to_dict, run_scenario
 from intuitive_control.method.estimate import integral_least_squares
-from intuitive_control.method.excitation import SumOfSines
 from intuitive_control.method.optimize import needs_instruments, off_policy_evaluation
-from intuitive_control.method.reference import zoh_discretize
-from intuitive_control.method.windows import WindowRecorder
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.sim import MeasurementModel
 
 from .conftest import HARRIER_AM, HARRIER_BM, scenario_dict
-from .test_optimize import K0, Q, R
+from .test_optimize import K0, Q, R, collect
 
-SIGMA = 5e-5  # noise of each measured state in the windows below (about 4e-4 of its RMS)
-
-
-def noisy_windows(sigma, *, windows=2000, seed=3):
-    """Harrier under ``u = -K0 y + d`` with ``y = x + v`` (1 kHz, hold 2); the recorder sees y."""
-    h = 1e-3
-    Phi, Gam = zoh_discretize(HARRIER_A, HARRIER_B, h)
-    d = SumOfSines(2, amplitude=0.1, seed=seed)
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    x, t = np.array([0.1, 0.2, -0.1, 0.5]), 0.0
-    y = x + sigma * rng.standard_normal(4)
-    rec = WindowRecorder(4, 2, 0.01, 2)
-    rec.start(t, y)
-    u = np.zeros(2)
-    while rec.n_windows < windows:
-        if rec.block_start:
-            u = -K0 @ y + d(t)
-        x = Phi @ x + Gam @ u
-        t += h
-        y = x + sigma * rng.standard_normal(4)
-        rec.add(t, y, u)
-    return rec
+SIGMA = 5e-5  # noise of each measured state (about 4e-4 of its RMS in these windows)
 
 
 @pytest.fixture(scope="module")
 def noisy():
-    return noisy_windows(SIGMA).data()
+    return collect(1000.0, windows=2000, window=0.01, sigma=SIGMA).data()
 
 
 @pytest.fixture(scope="module")
 def exact():
-    return noisy_windows(0.0).data()
+    return collect(1000.0, windows=2000, window=0.01).data()
 
 
 def _P0():

@@ -23,21 +23,32 @@ K0 = np.array([[0.0049, 2.1728, 0.3314, 3.1665], [0.2112, 0.5760, -1.9938, 1.921
 Q, R = np.eye(4), np.eye(2)
 
 
-def collect(rate, *, hold=2, windows=50, window=0.04, amplitude=0.1, K=K0, seed=3):
-    """Run the Harrier under u = -K x + d with exact plant integration; return the data."""
+def collect(rate, *, hold=2, windows=50, window=0.04, amplitude=0.1, K=K0, seed=3, sigma=0.0):
+    """Run the Harrier under u = -K y + d with exact plant integration; return the recorder.
+
+    The controller and the recorder see ``y = x + v``, white noise of standard deviation
+    ``sigma`` on each state (none by default).
+    """
     h = 1.0 / rate
     Phi, Gam = zoh_discretize(HARRIER_A, HARRIER_B, h)
     d = SumOfSines(2, amplitude=amplitude, seed=seed)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
     x, t = np.array([0.1, 0.2, -0.1, 0.5]), 0.0
+
+    def measure(x):
+        return x + sigma * rng.standard_normal(4) if sigma else x
+
+    y = measure(x)
     rec = WindowRecorder(4, 2, window, hold)
-    rec.start(t, x)
+    rec.start(t, y)
     u = np.zeros(2)
     while rec.n_windows < windows:
         if rec.block_start:
-            u = -K @ x + d(t)
+            u = -K @ y + d(t)
         x = Phi @ x + Gam @ u
         t += h
-        rec.add(t, x, u)
+        y = measure(x)
+        rec.add(t, y, u)
     return rec
 
 

@@ -143,9 +143,11 @@ class HybridController:
         self.supervisor = Supervisor(s.supervisor, self.m)
         opt = s.optimize
         self._hold = opt.hold
-        self._min_windows = max(
-            opt.min_windows or 0, int(np.ceil(opt.oversampling * self.n_unknowns))
-        )
+        # With B known one batch evaluates every policy of the iteration, far from the applied
+        # one, so it must be as rich in the input directions as an unknown-B batch: both
+        # collect oversampling x (n(n+1)/2 + mn) windows.
+        full = self.n * (self.n + 1) // 2 + self.m * self.n
+        self._min_windows = max(opt.min_windows or 0, int(np.ceil(opt.oversampling * full)))
         self.stage = Stage.STABILIZE
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []

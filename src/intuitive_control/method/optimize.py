@@ -51,7 +51,8 @@ class OptimizeSettings:
         Length of one data window in seconds (the seed's ``T`` of Eq. 4.24).
     oversampling : float
         Data collection runs at least until there are ``oversampling`` times as many windows as
-        unknowns.
+        unknowns of the unknown-B regression, ``n(n+1)/2 + mn`` (also when B is known: its
+        one batch evaluates every policy of the iteration).
     min_windows : int or None
         Collect at least this many windows (the seed's ``N`` of Ch. 8); overrides
         ``oversampling`` when larger.
