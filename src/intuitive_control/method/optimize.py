@@ -248,7 +248,7 @@ def off_policy_iteration(
         Learn the LQR of ``(A + shift I, B)`` (see below).
     instrumental : bool
         Solve by instrumental variables (:func:`_lstsq`) with ``data.instruments()``, consistent
-        under measurement noise; ``data`` should then be :meth:`WindowData.compensated`.
+        under measurement noise (:func:`needs_instruments` decides).
 
     Notes
     -----
