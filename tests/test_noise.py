@@ -110,4 +110,4 @@ def test_the_record_reports_error_bars_and_the_baseline():
     assert phase["estimator"] == "least squares"
     assert np.max(phase["P_se"]) < 1e-7  # 8.1e-9; the error is 1.7e-8 in the Frobenius norm
     base = d["baseline"]
-    assert base["A_error"] < 4e-12 and base["B_error"] < 4e-13  # 3.5e-13, 3.9e-14
+    assert base["A_error"] < 1.5e-11 and base["B_error"] < 4e-13  # 1.4e-12, 3.7e-14

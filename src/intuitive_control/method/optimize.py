@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
-from .windows import WindowData, reduced_coeffs, sym_from_reduced
+from .windows import WindowData, batch_variance, reduced_coeffs, sym_from_reduced
 
 __all__ = [
     "OptimizeSettings",
@@ -182,18 +182,10 @@ def _lstsq(
     keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
     resid = Theta @ (z / norms) - Xi
-    # scores in the SVD basis, s_j = U_j r_j, summed over contiguous batches
-    rows = Theta.shape[0]
-    size = int(np.ceil(np.sqrt(rows)))
-    scores = U[:, keep] * resid[:, None]
-    batches = np.add.reduceat(scores, np.arange(0, rows, size), axis=0)
-    Vs = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
-    var = ((batches @ Vs.T) ** 2).sum(axis=0)
-    dof = rows - int(keep.sum())
-    g = batches.shape[0]
-    var = var * (g / (g - 1)) * (rows / dof) if dof > 0 and g > 1 else np.full_like(var, np.inf)
+    dof = Theta.shape[0] - int(keep.sum())
+    var = batch_variance(U[:, keep], resid, Vt[keep].T / sv[keep], dof)  # (A'A)^-1 A' = V S^-1 U'
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
-    return z / norms, cond, np.sqrt(np.maximum(var, 0.0)) / norms
+    return z / norms, cond, np.sqrt(var) / norms
 
 
 def se_matrix(se_pbar: np.ndarray, n: int) -> np.ndarray:

@@ -16,6 +16,7 @@ from ..checks import ConfigError
 
 __all__ = [
     "NEWTON_COTES",
+    "batch_variance",
     "WindowData",
     "WindowRecorder",
     "gram_condition",
@@ -343,6 +344,39 @@ def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarra
     if with_input:
         cols.append(Iux.reshape(Iux.shape[0], -1))
     return np.hstack(cols)
+
+
+def batch_variance(U: np.ndarray, resid: np.ndarray, W: np.ndarray, dof: int) -> np.ndarray:
+    """Variances of a least-squares solution ``W U' y`` from its residuals, batch by batch.
+
+    Consecutive windows share an end point, so their noise is correlated and the textbook
+    ``sigma^2 (Z'Z)^-1`` misstates the error. The scores ``U_j r_j`` are summed over contiguous
+    batches of about ``sqrt(l)`` windows, which captures any correlation shorter than a batch,
+    and the variance is the sum of the squared projected batch sums (a batch sandwich).
+
+    Parameters
+    ----------
+    U : ndarray, shape (l, k)
+        Left singular vectors of the (scaled, possibly projected) regressor.
+    resid : ndarray, shape (l,) or (l, q)
+        Residuals of one regression, or of ``q`` regressions on the same regressor.
+    W : ndarray, shape (p, k)
+        Map from the SVD basis to the solution (``V S^-1``, with any column scaling).
+    dof : int
+        Rows minus fitted unknowns.
+    """
+    rows = U.shape[0]
+    R = resid.reshape(rows, -1)
+    size = int(np.ceil(np.sqrt(rows)))
+    scores = U[:, :, None] * R[:, None, :]  # l x k x q
+    batches = np.add.reduceat(scores, np.arange(0, rows, size), axis=0)  # g x k x q
+    var = (np.einsum("pk,gkq->gpq", W, batches) ** 2).sum(axis=0)  # p x q
+    g = batches.shape[0]
+    if dof > 0 and g > 1:
+        var = var * (g / (g - 1)) * (rows / dof)
+    else:
+        var = np.full_like(var, np.inf)
+    return np.maximum(var, 0.0).reshape((W.shape[0],) + resid.shape[1:])
 
 
 def gram_condition(G: np.ndarray) -> tuple[int, float]:
