@@ -70,7 +70,10 @@ def test_the_integral_least_squares_baseline_is_consistent_under_noise(noisy):
     """Noise enters ``x(t_j) - x(t_j-1)``, the regressand, so the linear regression stays
     unbiased: A within 1e-3 of its norm at this noise."""
     est = integral_least_squares(noisy)
-    assert np.linalg.norm(est.A - HARRIER_A) <= 3e-3 * np.linalg.norm(HARRIER_A)  # 6.6e-4
+    err = np.linalg.norm(est.A - HARRIER_A)
+    assert err <= 3e-3 * np.linalg.norm(HARRIER_A)  # 1.2e-3 / 1.64
+    # the batch-sandwich standard errors are of the size of the error (1.24e-3 against 1.16e-3)
+    assert 0.5 < np.linalg.norm(est.se_A) / err < 3
 
 
 # ------------------------------------------------------------------ the measurement model
