@@ -72,8 +72,8 @@ def test_the_integral_least_squares_baseline_is_consistent_under_noise(noisy):
     est = integral_least_squares(noisy)
     err = np.linalg.norm(est.A - HARRIER_A)
     assert err <= 3e-3 * np.linalg.norm(HARRIER_A)  # 1.2e-3 / 1.64
-    # the batch-sandwich standard errors are of the size of the error (1.24e-3 against 1.16e-3)
-    assert 0.5 < np.linalg.norm(est.se_A) / err < 3
+    # the textbook standard errors are conservative under this differenced noise
+    assert np.linalg.norm(est.se_A) > err
 
 
 # ------------------------------------------------------------------ the measurement model

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .windows import WindowData, batch_variance
+from .windows import WindowData
 
 __all__ = ["LinearEstimate", "integral_least_squares"]
 
@@ -34,8 +34,7 @@ class LinearEstimate:
     A, B : ndarray
         The estimate (``B`` is the given matrix when it was known).
     se_A, se_B : ndarray
-        Standard errors of the entries (zeros for a known ``B``), a batch sandwich of the
-        residuals.
+        Standard errors of the entries (zeros for a known ``B``), from the residual covariance.
     condition : float
         Condition number of the column-scaled regressor ``Z = [int x, int u]``.
     n_windows : int
@@ -69,11 +68,11 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     Notes
     -----
     Each state's row of ``[A B]`` is an independent regression on the same regressor
-    ``Z = [I_x, I_u]`` (``l`` windows by ``n + m``). Its standard errors are a batch sandwich
-    (:func:`~intuitive_control.method.windows.batch_variance`): the noise of consecutive
-    windows' ``x(t_j) - x(t_j-1)`` shares an end point. ``gram_inverse`` and
-    ``residual_variance`` keep the textbook ``sigma_i^2 (Z'Z)^-1``, which the model's
-    certificate uses (conservatively).
+    ``Z = [I_x, I_u]`` (``l`` windows by ``n + m``); its standard errors are the textbook
+    ``sigma_i sqrt(diag((Z'Z)^-1))`` with ``sigma_i^2`` the residual variance of row ``i``.
+    Consecutive windows share an end point, so under measurement noise these overstate the
+    error (a batch sandwich, as in the quadratic regression, would not; the validation stage's
+    stopping rule is tuned to the conservative figure and is what a change must retest).
     """
     n, m = data.Ix.shape[1], data.Iu.shape[1]
     Y = data.dx if B is None else data.dx - data.Iu @ B.T
@@ -89,7 +88,7 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     sigma2 = (resid * resid).sum(axis=0) / dof if dof > 0 else np.full(n, np.inf)
     V = Vt[keep].T / sv[keep] / norms[:, None]
     gram_inverse = V @ V.T  # (Z'Z)^-1
-    se = np.sqrt(batch_variance(U[:, keep], resid, V, dof))  # p x n
+    se = np.sqrt(np.outer(np.diag(gram_inverse), sigma2))  # p x n
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
     if keep.sum() < p:
         theta = np.full_like(theta, np.nan)
