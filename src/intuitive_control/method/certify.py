@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from .estimate import integral_least_squares
+from .estimate import LinearEstimate, integral_least_squares
 from .optimize import needs_instruments, off_policy_evaluation, policy_evaluation
 from .windows import WindowRecorder
 
@@ -188,6 +188,7 @@ def certify_from_model(
     B: np.ndarray | None = None,
     shift: float = 0.0,
     margin: float = 3.0,
+    estimate: LinearEstimate | None = None,
 ) -> Certificate:
     """Certify (or refuse) ``K`` from the linear least-squares model of the windows and its
     error bar (the second proof of the module docstring).
@@ -206,12 +207,15 @@ def certify_from_model(
         Certify ``A + shift I - B K`` (Lipschitz worst case).
     margin : float
         Standard errors of the closed-loop error ``D`` that the robustness bound must cover.
+    estimate : LinearEstimate, optional
+        :func:`~intuitive_control.method.estimate.integral_least_squares` of the recorder's
+        windows, when the caller has it already.
     """
     n = K.shape[1]
     p = n if B is not None else n + K.shape[0]
     if recorder.n_windows <= p:
         return _model_refusal(f"not enough windows for the model ({recorder.n_windows})")
-    est = integral_least_squares(recorder.data(), B)
+    est = integral_least_squares(recorder.data(), B) if estimate is None else estimate
     if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
         return _model_refusal("the windows do not determine the model (rank deficient)")
     if not est.condition <= max_condition:

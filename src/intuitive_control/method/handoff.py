@@ -172,8 +172,14 @@ class StabilizeStage:
         self.scale_exploration()
         return HandOff("note", f"{self._reason}, but {cert.reason}; adapting on with exploration")
 
-    def _certify(self, K: np.ndarray | None = None, *, model: bool = False) -> Certificate:
-        """Offer ``K`` (MRAC's gain by default) to one certificate; remember a certified gain."""
+    def _certify(
+        self, K: np.ndarray | None = None, *, model: bool = False, estimate=None
+    ) -> Certificate:
+        """Offer ``K`` (MRAC's gain by default) to one certificate; remember a certified gain.
+
+        ``model`` selects the least-squares model's certificate (``estimate``: that model of
+        the recorder's windows, when already fitted).
+        """
         sup = self.settings.supervisor
         K = self.mrac.K.copy() if K is None else K
         common = dict(
@@ -183,7 +189,7 @@ class StabilizeStage:
             margin=sup.certificate_margin,
         )
         if model:
-            cert = certify_from_model(self.recorder, K, **common)
+            cert = certify_from_model(self.recorder, K, estimate=estimate, **common)
         else:
             cert = certify_gain(
                 self.recorder, K, self._Q, self._R, n_unknowns=self.n_unknowns, **common
@@ -195,10 +201,12 @@ class StabilizeStage:
 
     def _certify_alternatives(self) -> Certificate:
         """MRAC's gain by the model's certificate, then the model's LQR gain by both."""
-        cert = self._certify(model=True)
-        if cert.certified or self.recorder.n_windows <= self.n + self.m:
+        if self.recorder.n_windows <= self.n + self.m:
+            return self._certify(model=True)  # refused: too few windows for the model
+        est = integral_least_squares(self.recorder.data(), self.B)  # fitted once per check
+        cert = self._certify(model=True, estimate=est)
+        if cert.certified:
             return cert
-        est = integral_least_squares(self.recorder.data(), self.B)
         try:
             K = lqr_gain(est.A, est.B, WeightPair(self._Q, self._R), self.shift)
         except (ValueError, np.linalg.LinAlgError):
@@ -206,7 +214,7 @@ class StabilizeStage:
         if not np.all(np.isfinite(K)):
             return cert
         first = self._certify(K)
-        return first if first.certified else self._certify(K, model=True)
+        return first if first.certified else self._certify(K, model=True, estimate=est)
 
     def scale_exploration(self) -> np.ndarray:
         """Scale the exploration to the input the plant took while stabilizing (units-free).

@@ -123,8 +123,8 @@ class WindowData:
     @property
     def relative_noise(self) -> float:
         """``sqrt(tr S / mean |y|^2)``: the estimated noise relative to the measured state."""
-        power = float(np.einsum("lii->", self.Ixx)) / (self.n_windows * self.window)
-        return float(np.sqrt(np.trace(self.noise) / power)) if power > 0 else 0.0
+        trace_sum = float(np.einsum("lii->", self.Ixx))
+        return _relative_noise(self.noise, trace_sum, self.n_windows, self.window)
 
     def instruments(self, *, with_input: bool = True) -> np.ndarray:
         """Instrument matrix ``[Z_xx (reduced), Z_ux]``, one row per window."""
@@ -285,8 +285,9 @@ class WindowRecorder:
 
     def relative_noise(self) -> float:
         """:attr:`WindowData.relative_noise` of the windows so far, in O(1)."""
-        power = self._trace_sum / (self.n_windows * self.window) if self.n_windows else 0.0
-        return float(np.sqrt(np.trace(self.noise_covariance()) / power)) if power > 0 else 0.0
+        return _relative_noise(
+            self.noise_covariance(), self._trace_sum, self.n_windows, self.window
+        )
 
     def noise_covariance(self) -> np.ndarray:
         """Covariance of white measurement noise estimated from the samples so far.
@@ -326,6 +327,12 @@ class WindowRecorder:
             self.noise_covariance(),
             self.window,
         )
+
+
+def _relative_noise(S: np.ndarray, trace_sum: float, n_windows: int, window: float) -> float:
+    """``sqrt(tr S / mean |y|^2)`` with ``mean |y|^2`` from the summed traces of ``I_xx``."""
+    power = trace_sum / (n_windows * window) if n_windows else 0.0
+    return float(np.sqrt(np.trace(S) / power)) if power > 0 else 0.0
 
 
 def _simpson(h1: float, h2: float) -> np.ndarray:
