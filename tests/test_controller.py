@@ -141,7 +141,7 @@ def test_real_time_loop_with_jittered_sample_times():
         h = 1e-3 * (1 + 0.05 * rng.uniform(-1, 1))
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
         x, t = Phi @ x + Gam @ u, t + h
-    assert ctl.stage in (Stage.OPTIMIZE, Stage.IDENTIFIED)
+    assert ctl.stage in (Stage.OPTIMIZE, Stage.VALIDATE, Stage.IDENTIFIED)
     assert ctl.phases and np.all(
         np.linalg.eigvals(plant.A - plant.B @ ctl.phases[0].result.K).real < 0
     )

@@ -7,7 +7,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from intuitive_control.config import load_scenario, parse_scenario
 from intuitive_control.experiments import result_to_dict, run_scenario
 from intuitive_control.method.estimate import integral_least_squares
-from intuitive_control.method.optimize import needs_instruments, off_policy_evaluation
+from intuitive_control.method.optimize import off_policy_evaluation
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.sim import MeasurementModel
 

@@ -237,9 +237,8 @@ SCHEMA: dict[str, dict[str, Field]] = {
         ),
         "se_limit": Field(
             "number",
-            "well-conditioned data end collection only with a relative standard error of `P` "
-            "at most this and no noise bias found (a Hausman test)",
-            "1e-2",
+            "noisy samples end collection once the relative standard error of `P` is this small",
+            "3e-4",
             low=0,
             low_open=True,
         ),

@@ -127,7 +127,7 @@ def result_to_dict(result: RunResult) -> dict:
             "n_windows": p.n_windows,
             "condition": p.condition,
             "added_by_controller": p.added,
-            "estimator": "instrumental variables" if p.result.instrumental else "least squares",
+            "estimator": "test functions" if p.result.modulated else "least squares",
             "P_se": None if p.result.P_se is None else _m(p.result.P_se),
             "K_se": None if p.result.K_se is None else _m(p.result.K_se),
         }

@@ -44,7 +44,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from .estimate import LinearEstimate, integral_least_squares
-from .optimize import needs_instruments, off_policy_evaluation, policy_evaluation
+from .optimize import off_policy_evaluation, policy_evaluation
 from .windows import WindowRecorder
 
 __all__ = ["Certificate", "certify_from_model", "certify_gain"]
@@ -129,15 +129,10 @@ def certify_gain(
             f"not enough informative data to certify the gain (rank {rank} of {n_unknowns})",
         )
     data = recorder.data()
-    instrumental = needs_instruments(data, Q, R, K, B=B, shift=shift)
     if B is None:
-        P, _, cond, se_P = off_policy_evaluation(
-            data, Q, R, K, shift=shift, instrumental=instrumental
-        )
+        P, _, cond, se_P = off_policy_evaluation(data, Q, R, K, shift=shift)
     else:
-        P, cond, se_P = policy_evaluation(
-            data, Q, R, K, B, shift=shift, entrywise=True, instrumental=instrumental
-        )
+        P, cond, se_P = policy_evaluation(data, Q, R, K, B, shift=shift, entrywise=True)
     d = np.diag(P)
     if not (np.all(np.isfinite(P)) and np.all(d > 0)):
         lam_min, se = -np.inf, np.inf

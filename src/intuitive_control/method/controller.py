@@ -355,6 +355,7 @@ class HybridController:
             self._min_windows,
             B=self.known_B,
             shift=self.alpha,
+            prior=WindowData.concatenate(self._phase_data) if self._phase_data else None,
         )
         self._learner.start(t, x)
         self._t_phase, self._phase_added = float(t), added

@@ -70,14 +70,17 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     Each state's row of ``[A B]`` is an independent regression on the same regressor
     ``Z = [I_x, I_u]`` (``l`` windows by ``n + m``); its standard errors are the textbook
     ``sigma_i sqrt(diag((Z'Z)^-1))`` with ``sigma_i^2`` the residual variance of row ``i``.
-    Consecutive windows share an end point, so under measurement noise these overstate the
-    error (a batch sandwich, as in the quadratic regression, would not; the validation stage's
-    stopping rule is tuned to the conservative figure and is what a change must retest).
+    Noisy samples are fitted on their test-function equations
+    (:meth:`~.windows.WindowData.learning`), whose left side averages the noise over every
+    sample instead of differencing two.
     """
+    data = data.learning()
     n, m = data.Ix.shape[1], data.Iu.shape[1]
     Y = data.dx if B is None else data.dx - data.Iu @ B.T
     Z = np.hstack([data.Ix, data.Iu]) if B is None else data.Ix
     rows, p = Z.shape
+    if rows == 0:
+        Z, Y = np.zeros((1, p)), np.zeros((1, n))
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
     U, sv, Vt = np.linalg.svd(Z / norms, full_matrices=False)

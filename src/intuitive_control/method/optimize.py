@@ -33,7 +33,6 @@ __all__ = [
     "OptimizeSettings",
     "IterationResult",
     "known_b_iteration",
-    "needs_instruments",
     "off_policy_evaluation",
     "off_policy_iteration",
     "policy_evaluation",
@@ -63,9 +62,9 @@ class OptimizeSettings:
     max_windows : int
         Give up collecting after this many windows and use what there is (reported).
     se_limit : float
-        Well-conditioned data end collection only while the relative standard error of ``P``
-        is at most ``se_limit`` and a Hausman test finds no noise bias
-        (:func:`needs_instruments`); noisy data wait for ``se_tol`` or ``max_windows``.
+        With noisy samples (:attr:`~.windows.WindowData.noisy`) collection ends once the
+        relative standard error of the applied gain's ``P`` is at most ``se_limit``, or at
+        ``max_windows``.
     se_tol : float
         Collection ends once the residual standard error of the applied gain's ``P`` (the
         first policy evaluation) is at most ``se_tol ||P||_F`` in the Frobenius norm, or at
@@ -85,7 +84,7 @@ class OptimizeSettings:
     max_condition: float = 1e4
     max_windows: int = 5000
     se_tol: float = 1e-7
-    se_limit: float = 1e-2
+    se_limit: float = 3e-4
     tol: float = 1e-8
     max_iterations: int = 50
     hold: int = 2
@@ -131,8 +130,9 @@ class IterationResult:
         Standard errors of the entries of the final ``P`` and ``K`` from the last regression
         (the batch sandwich of :func:`_lstsq`; ``K = R^-1 B'P`` propagates those of ``P``
         when B is known).
-    instrumental : bool
-        Whether the iteration solved by instrumental variables.
+    modulated : bool
+        Whether the iteration learned from test-function equations
+        (:meth:`~.windows.WindowData.learning`: the samples were noisy).
     """
 
     P: np.ndarray
@@ -143,7 +143,7 @@ class IterationResult:
     condition: float = np.nan
     P_se: np.ndarray | None = None
     K_se: np.ndarray | None = None
-    instrumental: bool = False
+    modulated: bool = False
 
     @property
     def iterations(self) -> int:
@@ -152,39 +152,39 @@ class IterationResult:
 
 
 def _lstsq(
-    Theta: np.ndarray, Xi: np.ndarray, Z: np.ndarray | None = None
+    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True
 ) -> tuple[np.ndarray, float, np.ndarray]:
-    """Column-scaled least squares, or instrumental variables with instruments ``Z``.
+    """Column-scaled least squares ``min |Theta p - Xi|``.
 
     Returns ``(solution, condition, standard errors)``.
 
-    Least squares solves ``min |Theta p - Xi|``; instrumental variables (``Z`` with at least
-    as many columns as ``Theta``) solve ``min |P_Z (Theta p - Xi)|``, two-stage least squares
-    on the orthonormal basis of ``Z``, which stays consistent when the rows of ``Theta`` carry
-    noise that ``Z`` does not (the end points of each window, see ``WindowData.instruments``).
-
-    The standard errors are the batch sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with
-    ``s_g = sum_{j in g} a_j r_j`` over contiguous batches ``g`` of about ``sqrt(l)`` windows
-    (``a_j`` the rows of the projected regressor, ``r_j`` the residuals). Consecutive windows
-    share an end point, so the noise of their ``delta_xx`` is a differenced white noise whose
-    contributions cancel along a batch; the usual ``sigma^2 (A'A)^-1`` treats the rows as
-    independent and overstates the error by an order of magnitude.
+    With ``windows`` (rows that are the windows' own equations) the standard errors are the
+    batch sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j``
+    over contiguous batches ``g`` of about ``sqrt(l)`` rows (``a_j`` the rows of the scaled
+    regressor, ``r_j`` the residuals): consecutive windows share an end point, so the noise of
+    their ``delta_xx`` is a differenced white noise that the usual ``sigma^2 (A'A)^-1``
+    misstates. Test-function rows (``windows=False``) average the noise over their support
+    and keep the textbook figure: on 30 seeded noisy Harrier batches of 2000 windows its 95 %
+    intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
+    (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
     """
+    rows, cols = Theta.shape
+    if rows == 0:
+        return np.full(cols, np.nan), np.inf, np.full(cols, np.inf)
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
     A = Theta / norms
-    if Z is not None:
-        zn = np.linalg.norm(Z, axis=0)
-        zn[zn == 0] = 1.0
-        Qz, _ = np.linalg.qr(Z / zn)
-        A = Qz @ (Qz.T @ A)  # P_Z Theta
     U, sv, Vt = np.linalg.svd(A, full_matrices=False)
     keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
     resid = Theta @ (z / norms) - Xi
-    dof = Theta.shape[0] - int(keep.sum())
-    var = batch_variance(U[:, keep], resid, Vt[keep].T / sv[keep], dof)  # (A'A)^-1 A' = V S^-1 U'
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+    dof = rows - int(keep.sum())
+    W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
+    if windows:
+        var = batch_variance(U[:, keep], resid, W, dof)
+    else:
+        var = (W**2).sum(axis=1) * (resid @ resid / dof if dof > 0 else np.inf)
+    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
     return z / norms, cond, np.sqrt(var) / norms
 
 
@@ -220,7 +220,6 @@ def off_policy_iteration(
     tol: float = 1e-8,
     max_iterations: int = 50,
     shift: float = 0.0,
-    instrumental: bool = False,
 ) -> IterationResult:
     """Off-policy iteration for unknown A and B (Jiang & Jiang 2012; seed Eq. 4.27-4.30).
 
@@ -238,9 +237,6 @@ def off_policy_iteration(
         Upper bound on iterations.
     shift : float
         Learn the LQR of ``(A + shift I, B)`` (see below).
-    instrumental : bool
-        Solve by instrumental variables (:func:`_lstsq`) with ``data.instruments()``, consistent
-        under measurement noise (:func:`needs_instruments` decides).
 
     Notes
     -----
@@ -254,15 +250,18 @@ def off_policy_iteration(
     ``shift`` learns the LQR of ``(A + shift I, B)`` from data of ``(A, B)``: the Lyapunov
     equation of the shifted closed loop adds ``2 shift x'Px`` to ``d/dt x'Px`` along the true
     trajectories (the worst-case design of seed Eq. 5.23).
+
+    Noisy samples are learned from their test-function equations
+    (:meth:`~.windows.WindowData.learning`).
     """
-    dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
-    Z = data.instruments() if instrumental else None
+    rows = data.learning()
+    dxx = rows.dxx + 2.0 * shift * reduced_coeffs(rows.Ixx) if shift else rows.dxx
 
     def step(K):
-        return _off_policy_step(data, dxx, Q, R, K, Z)
+        return _off_policy_step(rows, dxx, Q, R, K)
 
     result = _iterate(step, K0, tol, max_iterations)
-    result.instrumental = instrumental
+    result.modulated = rows is not data
     return result
 
 
@@ -296,7 +295,6 @@ def known_b_iteration(
     tol: float = 1e-8,
     max_iterations: int = 50,
     shift: float = 0.0,
-    instrumental: bool = False,
 ) -> IterationResult:
     """Policy iteration with the known ``B`` on one batch of windows (seed Eqs. 3.19-3.20).
 
@@ -316,8 +314,6 @@ def known_b_iteration(
         Upper bound on iterations.
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
-    instrumental : bool
-        Solve by instrumental variables, as in :func:`off_policy_iteration`.
 
     Notes
     -----
@@ -326,20 +322,19 @@ def known_b_iteration(
     """
 
     G = np.linalg.solve(R, B.T)  # K = G P
+    rows = data.learning()
 
     def step(K):
-        P, cond, se = policy_evaluation(
-            data, Q, R, K, B, shift=shift, entrywise=True, instrumental=instrumental
-        )
+        P, cond, se = policy_evaluation(rows, Q, R, K, B, shift=shift, entrywise=True)
         # independent entries: var(K_ij) = sum_k G_ik^2 var(P_kj)
         return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2))
 
     result = _iterate(step, K0, tol, max_iterations)
-    result.instrumental = instrumental
+    result.modulated = rows is not data
     return result
 
 
-def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, Z=None):
+def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
     """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se of P, se of K_next))``."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
@@ -347,7 +342,7 @@ def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, Z=None):
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi, Z)
+    sol, cond, se = _lstsq(Theta, Xi, windows=not data.span)
     nr = n * (n + 1) // 2
     P = sym_from_reduced(sol[:nr], n)
     return P, sol[nr:].reshape(m, n), cond, (se_matrix(se[:nr], n), se[nr:].reshape(m, n))
@@ -360,7 +355,6 @@ def off_policy_evaluation(
     K: np.ndarray,
     *,
     shift: float = 0.0,
-    instrumental: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data of any input when B is unknown.
 
@@ -376,8 +370,6 @@ def off_policy_evaluation(
         Gain to evaluate.
     shift : float
         Evaluate on ``(A + shift I, B)``.
-    instrumental : bool
-        Solve by instrumental variables, as in :func:`off_policy_iteration`.
 
     Returns
     -------
@@ -386,9 +378,9 @@ def off_policy_evaluation(
         the column-scaled regression, and the standard errors of the entries of ``P`` (a
         symmetric matrix, see :func:`se_matrix`).
     """
+    data = data.learning()
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
-    Z = data.instruments() if instrumental else None
-    P, K_next, cond, (se, _) = _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float), Z)
+    P, K_next, cond, (se, _) = _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float))
     return P, K_next, cond, se
 
 
@@ -401,7 +393,6 @@ def policy_evaluation(
     *,
     shift: float = 0.0,
     entrywise: bool = False,
-    instrumental: bool = False,
 ) -> tuple[np.ndarray, float, float]:
     """Cost matrix ``P`` of the gain ``K`` from data when B is known (seed Eq. 3.19).
 
@@ -420,9 +411,6 @@ def policy_evaluation(
     entrywise : bool
         Return the standard errors of the entries of ``P`` (a matrix) instead of the one
         figure in the Frobenius norm.
-    instrumental : bool
-        Solve by instrumental variables with ``data.instruments()`` (quadratic and input
-        instruments: more instruments than unknowns, two-stage least squares).
 
     Notes
     -----
@@ -431,69 +419,14 @@ def policy_evaluation(
     ``se`` estimates the standard error of ``P`` in the Frobenius norm from the residual.
     ``shift`` evaluates ``K`` on ``(A + shift I, B)`` as in :func:`off_policy_iteration`.
     """
+    data = data.learning()
     n = data.Ixx.shape[-1]
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi, data.instruments() if instrumental else None)
+    sol, cond, se = _lstsq(Theta, Xi, windows=not data.span)
     if entrywise:
         return sym_from_reduced(sol, n), cond, se_matrix(se, n)
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
-
-
-#: Estimated measurement noise, relative to the measured state, below which least squares is
-#: kept whatever the Hausman test says: there a gap between the estimators comes from the
-#: model (the gyroscopic term of a rigid body, a Lipschitz perturbation), not from noise, and
-#: instruments would only cost precision. Second differences of noise-free samples at 1 kHz
-#: put the estimate near 1e-7.
-NOISE_FLOOR = 1e-6
-
-#: Standard errors by which least squares and instrumental variables may differ before the
-#: noise is taken to bias least squares (:func:`needs_instruments`).
-HAUSMAN_THRESHOLD = 3.0
-
-
-def needs_instruments(
-    data: WindowData,
-    Q: np.ndarray,
-    R: np.ndarray,
-    K: np.ndarray,
-    *,
-    B: np.ndarray | None = None,
-    shift: float = 0.0,
-) -> bool:
-    """Whether measurement noise biases the least-squares evaluation of ``K`` (a Hausman test).
-
-    Both estimators are consistent without noise, and least squares is the more precise; with
-    noise on the windows' end points only instrumental variables stay consistent. So ``P(K)``
-    is computed both ways, and instruments are needed when the two differ by more than
-    :data:`HAUSMAN_THRESHOLD` times the Frobenius norm of the instrumental estimate's standard
-    errors, and the samples' estimated noise is above :data:`NOISE_FLOOR`.
-
-    Parameters
-    ----------
-    data : WindowData
-        The windows.
-    Q, R : ndarray
-        LQR weights.
-    K : ndarray, shape (m, n)
-        The gain evaluated (the one applied while collecting).
-    B : ndarray, optional
-        The known input matrix (``None``: off-policy evaluation).
-    shift : float
-        Evaluate on ``(A + shift I, B)``.
-    """
-    if data.relative_noise < NOISE_FLOOR:
-        return False
-    if B is None:
-        P_ls = off_policy_evaluation(data, Q, R, K, shift=shift)[0]
-        P_iv, _, _, se = off_policy_evaluation(data, Q, R, K, shift=shift, instrumental=True)
-    else:
-        P_ls = policy_evaluation(data, Q, R, K, B, shift=shift)[0]
-        P_iv, _, se = policy_evaluation(
-            data, Q, R, K, B, shift=shift, entrywise=True, instrumental=True
-        )
-    gap = float(np.linalg.norm(P_iv - P_ls))
-    return bool(np.isfinite(gap) and gap > HAUSMAN_THRESHOLD * float(np.linalg.norm(se)))

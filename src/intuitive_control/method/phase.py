@@ -3,7 +3,9 @@
 A :class:`PhaseLearner` is told each sample and answers with a :class:`PhaseStatus`: go on
 collecting, the phase is learned (an :class:`IterationResult`), or the data show that the gain
 it started from does not stabilize. Both variants learn from one batch of windows: off-policy
-iteration when B is unknown, integral policy iteration with the known B otherwise.
+iteration when B is unknown, integral policy iteration with the known B otherwise. The batch
+includes the windows of earlier phases: the identity they rest on holds for any input, so
+data collected under an earlier gain serve every later weight pair.
 """
 
 from __future__ import annotations
@@ -14,17 +16,15 @@ import numpy as np
 
 from .design import is_positive_definite
 from .optimize import (
-    NOISE_FLOOR,
     IterationResult,
     OptimizeSettings,
     known_b_iteration,
-    needs_instruments,
     off_policy_evaluation,
     off_policy_iteration,
     policy_evaluation,
 )
 from .settings import WeightPair
-from .windows import WindowData, WindowRecorder
+from .windows import NOISE_FLOOR, WindowData, WindowRecorder
 
 __all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus"]
 
@@ -44,7 +44,7 @@ class PhaseStatus:
     condition : float
         Condition number of the column-scaled data matrix.
     data : WindowData or None
-        The windows the phase learned from (when done).
+        The windows this phase collected (when done; the learning also used earlier phases').
     """
 
     result: IterationResult | None = None
@@ -82,6 +82,8 @@ class PhaseLearner:
         The known input matrix (integral policy iteration); ``None`` for off-policy iteration.
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
+    prior : WindowData, optional
+        Windows of earlier phases, learned from together with this phase's.
     """
 
     def __init__(
@@ -95,6 +97,7 @@ class PhaseLearner:
         *,
         B: np.ndarray | None = None,
         shift: float = 0.0,
+        prior: WindowData | None = None,
     ):
         self.index = index
         self.weights = weights
@@ -108,10 +111,8 @@ class PhaseLearner:
         n, m = self.K_start.shape[1], self.K_start.shape[0]
         nr = n * (n + 1) // 2
         self.n_unknowns = nr if B is not None else nr + m * n
+        self.prior = prior
         self._next_se_check = min_windows
-        #: Measurement noise biases least squares on these data (found by a Hausman test);
-        #: the phase then solves by instrumental variables and ends on its standard error.
-        self.instrumental = False
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin collecting at the sample ``(t, x)``.
@@ -143,35 +144,17 @@ class PhaseLearner:
         opt = self.settings
         rank, cond = self.recorder.condition(with_input=self.B is None)
         n_windows = self.recorder.n_windows
-        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
-        ready = conditioned and not self.instrumental and self._clean()
+        clean = self.recorder.relative_noise() < NOISE_FLOOR
+        ready = clean and rank == self.n_unknowns and cond <= opt.max_condition
         if not ready and n_windows < opt.max_windows:
             if n_windows < self._next_se_check:
                 return _GO_ON
             self._next_se_check = int(np.ceil(1.25 * n_windows))
-            se = self.relative_standard_error()
-            if conditioned and not self.instrumental:
-                # noisy samples: well-conditioned data are enough only when noise does not
-                # bias least squares and P is precise to se_limit
-                w = self.weights
-                self.instrumental = needs_instruments(
-                    self.recorder.data(), w.Q, w.R, self.K_apply, B=self.B, shift=self.shift
-                )
-                ready = not self.instrumental and se <= opt.se_limit
-            if not ready and se > opt.se_tol:
+            if self.relative_standard_error() > (opt.se_tol if clean else opt.se_limit):
                 return _GO_ON
-        data = self.recorder.data()
+        data = self.data()
         w = self.weights
-        if not self.instrumental:
-            self.instrumental = needs_instruments(
-                data, w.Q, w.R, self.K_start, B=self.B, shift=self.shift
-            )
-        common = dict(
-            tol=opt.tol,
-            max_iterations=opt.max_iterations,
-            shift=self.shift,
-            instrumental=self.instrumental,
-        )
+        common = dict(tol=opt.tol, max_iterations=opt.max_iterations, shift=self.shift)
         if self.B is None:
             res = off_policy_iteration(data, w.Q, w.R, self.K_start, **common)
         else:
@@ -185,11 +168,14 @@ class PhaseLearner:
                 "positive definite (not the stabilizing solution)",
                 condition=cond,
             )
-        return PhaseStatus(result=res, n_windows=data.n_windows, condition=cond, data=data)
+        return PhaseStatus(
+            result=res, n_windows=n_windows, condition=cond, data=self.recorder.data()
+        )
 
-    def _clean(self) -> bool:
-        """The samples' estimated noise is below :data:`~.optimize.NOISE_FLOOR`."""
-        return self.recorder.relative_noise() < NOISE_FLOOR
+    def data(self) -> WindowData:
+        """This phase's windows so far, after those of earlier phases."""
+        own = self.recorder.data()
+        return own if self.prior is None else WindowData.concatenate([self.prior, own])
 
     def relative_standard_error(self) -> float:
         """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on the windows so far.
@@ -197,21 +183,12 @@ class PhaseLearner:
         ``inf`` while the regression's condition number exceeds :data:`MAX_SE_CONDITION`,
         beyond which rounding, not the residual, limits the precision of ``P``.
         """
-        data, w = self.recorder.data(), self.weights
+        data, w = self.data(), self.weights
         if self.B is None:
-            P, _, cond, se = off_policy_evaluation(
-                data, w.Q, w.R, self.K_apply, shift=self.shift, instrumental=self.instrumental
-            )
+            P, _, cond, se = off_policy_evaluation(data, w.Q, w.R, self.K_apply, shift=self.shift)
         else:
             P, cond, se = policy_evaluation(
-                data,
-                w.Q,
-                w.R,
-                self.K_apply,
-                self.B,
-                shift=self.shift,
-                entrywise=True,
-                instrumental=self.instrumental,
+                data, w.Q, w.R, self.K_apply, self.B, shift=self.shift, entrywise=True
             )
         norm = float(np.linalg.norm(P))
         if not (cond <= MAX_SE_CONDITION and norm > 0):

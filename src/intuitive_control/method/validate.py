@@ -31,7 +31,6 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from .estimate import integral_least_squares
-from .optimize import NOISE_FLOOR
 from .windows import WindowData, WindowRecorder, reduced_coeffs
 
 __all__ = ["Validation", "ValidateStage", "validate_model"]
@@ -93,6 +92,8 @@ def validate_model(
     known_A : bool
         ``A`` was known (only ``B`` identified, e.g. a rigid body with ``A = 0``).
     """
+    noisy = data.noisy
+    data = data.learning()
     n, m = B.shape
     W = None
     if known_A:  # only B was estimated: weigh the windows by the learned P_i (see above)
@@ -119,7 +120,7 @@ def validate_model(
     if known_A:
         target = target - predict(A, np.zeros((n, m)))
     theta, _, rank, _ = np.linalg.lstsq(H, target, rcond=None)
-    if not known_A and data.relative_noise >= NOISE_FLOOR:
+    if not known_A and noisy:
         # noisy samples bias the quadratic regression (errors in variables); the linear one
         # of the same windows, x(t_j) - x(t_j-1) = A int x + B int u, is not
         est = integral_least_squares(data)
@@ -150,6 +151,13 @@ def validate_model(
         f"largest phase misfit {worst:.2g} (tolerance {tol:.2g})"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
+
+
+#: Rows per regressor that the fresh estimate of noisy windows needs before its standard
+#: errors may end collection: with a few rows, stopping at the first small residual variance
+#: picked estimates 2-6 % off behind a claimed 0.3 % (noisy Harrier, 13-17 rows for 6
+#: regressors).
+ROWS_PER_REGRESSOR = 10
 
 
 class ValidateStage:
@@ -217,13 +225,15 @@ class ValidateStage:
         if not (closed and n >= self._next_check):
             return None
         data = self.recorder.data()
-        if n < self.max_windows and data.relative_noise >= NOISE_FLOOR:
+        if n < self.max_windows and data.noisy:
             # noisy samples: collect until the fresh estimate is precise to a third of the
-            # tolerance (its standard errors relative to it, in the Frobenius norm)
+            # tolerance (its standard errors relative to it, in the Frobenius norm) from
+            # enough rows that the residual variance behind those errors is itself reliable
             est = integral_least_squares(data)
             se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
             size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
-            if not se <= self.tol / 3.0 * size:
+            rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
+            if not (se <= self.tol / 3.0 * size and est.n_windows >= rows):
                 self._next_check = int(np.ceil(1.25 * n))
                 return None
         return data

@@ -15,7 +15,9 @@ import numpy as np
 from ..checks import ConfigError
 
 __all__ = [
+    "MODULATION_SPAN",
     "NEWTON_COTES",
+    "NOISE_FLOOR",
     "batch_variance",
     "WindowData",
     "WindowRecorder",
@@ -80,14 +82,19 @@ class WindowData:
         ``integral x dt`` per window.
     Iu : ndarray, shape (l, m)
         ``integral u dt`` per window.
-    Zxx, Zux : ndarray, shapes (l, n, n) and (l, m, n)
-        ``I_xx`` and ``I_ux`` over the window's blocks but the first and the last: instruments
-        free of the noise of the window's end points.
     noise : ndarray, shape (n, n)
         Measurement-noise covariance estimated from the samples
         (:meth:`WindowRecorder.noise_covariance`).
     window : float
         Nominal window length in seconds.
+    moments : tuple of ndarray, optional
+        First moments ``integral (t - t_j-1) f dt`` of ``x x'``, ``u x'``, ``x`` and ``u`` per
+        window (shapes as ``Ixx``, ``Iux``, ``Ix``, ``Iu``), for :meth:`modulated`.
+    t0, duration : ndarray, shape (l,), optional
+        Start time and length of each window.
+    span : int
+        ``0`` for the windows' own equations; else the number of windows per test function
+        of :meth:`modulated` equations (one row each).
     """
 
     dxx: np.ndarray
@@ -96,10 +103,12 @@ class WindowData:
     dx: np.ndarray
     Ix: np.ndarray
     Iu: np.ndarray
-    Zxx: np.ndarray
-    Zux: np.ndarray
     noise: np.ndarray
     window: float = 1.0
+    moments: tuple | None = None
+    t0: np.ndarray | None = None
+    duration: np.ndarray | None = None
+    span: int = 0
 
     @property
     def n_windows(self) -> int:
@@ -116,9 +125,83 @@ class WindowData:
             Batches of the same plant.
         """
         parts = list(parts)
-        fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu", "Zxx", "Zux")
+        fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")
         joined = {f: np.concatenate([getattr(p, f) for p in parts]) for f in fields}
+        if all(p.moments is not None for p in parts):
+            joined["moments"] = tuple(
+                np.concatenate([p.moments[i] for p in parts]) for i in range(4)
+            )
+            joined["t0"] = np.concatenate([p.t0 for p in parts])
+            joined["duration"] = np.concatenate([p.duration for p in parts])
         return cls(**joined, noise=parts[0].noise, window=parts[0].window)
+
+    @property
+    def noisy(self) -> bool:
+        """The estimated measurement noise is at least :data:`NOISE_FLOOR`."""
+        return self.relative_noise >= NOISE_FLOOR
+
+    def learning(self) -> WindowData:
+        """The equations to learn from: these windows when clean, else :meth:`modulated`.
+
+        Clean samples keep the windows' own rows, which are exact; noisy ones use test
+        functions over :data:`MODULATION_SPAN` windows. Data already modulated (no moments)
+        are returned as they are.
+        """
+        if self.span or self.moments is None or not self.noisy:
+            return self
+        return self.modulated(MODULATION_SPAN)
+
+    def modulated(self, span: int) -> WindowData:
+        """The equations of hat-shaped test functions over ``span`` windows, half overlapping.
+
+        Multiplying ``d/dt f(x) = g(x, u)`` by a continuous test function ``phi`` that vanishes
+        at both ends of its support and integrating by parts gives
+        ``-integral phi' f(x) dt = integral phi g(x, u) dt``: the change of ``x'Px`` (or of
+        ``x``) over a window, which rests on two end-point samples, becomes an average over
+        every sample of the support. With ``phi`` linear in time inside each window (a hat
+        rising over the first ``span/2`` windows and falling over the rest), ``phi'`` is
+        constant per window, so each new row is a combination of the windows' integrals and
+        their first moments; the equations stay exact and linear in the same unknowns, and
+        white noise adds no bias to the left side (``integral phi' dt = 0``). Hats are laid
+        only over runs of windows that follow each other without a gap. The result has no
+        moments (it cannot be modulated again).
+
+        Parameters
+        ----------
+        span : int
+            Windows per test function (even, >= 2).
+        """
+        if self.span or self.moments is None or span < 2 or span % 2:
+            raise ValueError("modulated() needs the windows' moments and an even span >= 2")
+        half = span // 2
+        t_end = self.t0 + self.duration
+        cuts = np.flatnonzero(np.abs(self.t0[1:] - t_end[:-1]) > 1e-6 * self.duration[1:]) + 1
+        runs = zip(np.r_[0, cuts], np.r_[cuts, self.n_windows])  # gap-free runs of windows
+        first = np.concatenate(
+            [np.zeros(0, int)] + [lo + np.arange(0, hi - lo - span + 1, half) for lo, hi in runs]
+        ).astype(int)
+        idx = first[:, None] + np.arange(span)  # rows x span window indices
+        t_lo = self.t0[idx]  # start time of every window of every hat
+        ta, tc, tb = self.t0[first], self.t0[first + half], t_end[first + span - 1]
+        rising = np.arange(span) < half
+        slope = np.where(rising, 1.0 / (tc - ta)[:, None], -1.0 / (tb - tc)[:, None])
+        phi = np.where(rising, (t_lo - ta[:, None]), (t_lo - tb[:, None])) * slope
+        Mxx, Mux, Mx, Mu = self.moments
+
+        def apply(W, a):
+            return np.einsum("rs,rs...->r...", W, a[idx])
+
+        return WindowData(
+            -apply(slope, reduced_coeffs(self.Ixx)),
+            apply(phi, self.Ixx) + apply(slope, Mxx),
+            apply(phi, self.Iux) + apply(slope, Mux),
+            -apply(slope, self.Ix),
+            apply(phi, self.Ix) + apply(slope, Mx),
+            apply(phi, self.Iu) + apply(slope, Mu),
+            self.noise,
+            0.5 * span * self.window,
+            span=span,
+        )
 
     @property
     def relative_noise(self) -> float:
@@ -126,10 +209,14 @@ class WindowData:
         trace_sum = float(np.einsum("lii->", self.Ixx))
         return _relative_noise(self.noise, trace_sum, self.n_windows, self.window)
 
-    def instruments(self, *, with_input: bool = True) -> np.ndarray:
-        """Instrument matrix ``[Z_xx (reduced), Z_ux]``, one row per window."""
-        return _regressors(self.Zxx, self.Zux, with_input)
 
+#: Estimated measurement noise, relative to the measured state, from which data count as
+#: noisy (:attr:`WindowData.noisy`). Second differences of noise-free samples at 1 kHz put the
+#: estimate near 1e-7; below the floor the windows' exact rows are the more precise.
+NOISE_FLOOR = 1e-6
+
+#: Windows per test function of noisy data (:meth:`WindowData.learning`).
+MODULATION_SPAN = 16
 
 #: Newton-Cotes weights (times the sample interval) for an input held over ``q`` samples.
 NEWTON_COTES = {
@@ -170,10 +257,12 @@ class WindowRecorder:
         self._rows_xx: list[np.ndarray] = []
         self._rows_ux: list[np.ndarray] = []
         self._rows_lin: list[np.ndarray] = []
-        self._rows_zxx: list[np.ndarray] = []
-        self._rows_zux: list[np.ndarray] = []
-        self._dd_sum = np.zeros((n, n))
+        self._rows_mom: list[tuple] = []
+        self._rows_time: list[tuple] = []
+        # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
+        self._dd_sum = np.zeros((2 * n + 2 * m, 2 * n + 2 * m))
         self._dd_count = 0
+        self._previous = None  # (t, y, u) of the sample before the block (hold 1)
         self._trace_sum = 0.0
         nr = n * (n + 1) // 2
         self._gram = np.zeros((nr + n * m, nr + n * m))
@@ -184,11 +273,12 @@ class WindowRecorder:
         self._rows_xx.clear()
         self._rows_ux.clear()
         self._rows_lin.clear()
-        self._rows_zxx.clear()
-        self._rows_zux.clear()
+        self._rows_mom.clear()
+        self._rows_time.clear()
         self._gram[:] = 0.0
         self._dd_sum[:] = 0.0
         self._dd_count = 0
+        self._previous = None
         self._trace_sum = 0.0
         self._open(t, np.array(x, dtype=float))
 
@@ -202,6 +292,7 @@ class WindowRecorder:
         x : ndarray
             Measured state.
         """
+        self._previous = None
         self._open(t, np.array(x, dtype=float))
 
     def _open(self, t, x):
@@ -212,7 +303,8 @@ class WindowRecorder:
         self._Sux = np.zeros((self.m, self.n))
         self._Sx = np.zeros(self.n)
         self._Su = np.zeros(self.m)
-        self._first_block = self._last_block = None
+        self._moments = [np.zeros((self.n, self.n)), np.zeros((self.m, self.n))]
+        self._moments += [np.zeros(self.n), np.zeros(self.m)]
         self._block_x = [x]
         self._block_t0 = t
         self._block_t = [t]
@@ -236,32 +328,35 @@ class WindowRecorder:
             return False
         X = np.array(self._block_x)
         h = (t - self._block_t0) / self.hold
+        tau = np.array(self._block_t) - self._t_window_start
         if self.hold == 1:
             a, b = X
             d = b - a
             bxx = 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
             bux = 0.5 * h * np.outer(u_held, a + b)
             self._Sx += 0.5 * h * (a + b)
+            wt = 0.5 * h * tau  # first moments by the trapezoid rule
+            if self._previous is not None:  # the second difference around a, where u changed
+                tp, yp, up = self._previous
+                T = np.array([tp, self._block_t0, t])
+                self._add_second_differences(T, np.array([yp, a, b]), u_held, up)
+            self._previous = (self._block_t0, a, u_held)
         else:
             w = _simpson(*np.diff(self._block_t)) if self.hold == 2 else NEWTON_COTES[4] * h
+            wt = w * tau
             wX = w @ X
             bxx = (X.T * w) @ X
             bux = np.outer(u_held, wX)
             self._Sx += wX
-            # second differences inside the block, where the input is constant, scaled to the
-            # mean step: y_k-1 - 2 y_k + y_k+1 on an even grid, O(h^2) for a smooth state on
-            # an uneven one (sample-time jitter is not noise)
-            dt = np.diff(self._block_t)[:, None] / h
-            slopes = np.diff(X, axis=0) / dt
-            D = (slopes[1:] - slopes[:-1]) * (0.5 * (dt[1:] + dt[:-1]))
-            self._dd_sum += D.T @ D
-            self._dd_count += D.shape[0]
+            self._add_second_differences(np.array(self._block_t), X, u_held, u_held)
         self._Sxx += bxx
         self._Sux += bux
         self._Su += (self.hold * h) * u_held
-        if self._first_block is None:
-            self._first_block = (bxx, bux)
-        self._last_block = (bxx, bux)
+        wtX = wt @ X
+        self._moments[0] += (X.T * wt) @ X
+        self._moments[1] += np.outer(u_held, wtX)
+        self._moments[2] += wtX
+        self._moments[3] += wt.sum() * u_held
         self._block_x = [x]
         self._block_t0 = t
         self._block_t = [t]
@@ -272,16 +367,34 @@ class WindowRecorder:
         self._trace_sum += float(np.trace(self._Sxx))
         self._rows_ux.append(self._Sux)
         self._rows_lin.append(np.concatenate([x - self._x0, self._Sx, self._Su]))
-        # instruments: the window's blocks but its first and last, whose samples (and the
-        # input computed from the first sample) share the noise of the window's end points
-        fx, fu = self._first_block
-        lx, lu = self._last_block
-        self._rows_zxx.append(self._Sxx - fx - lx)
-        self._rows_zux.append(self._Sux - fu - lu)
+        self._rows_mom.append(tuple(self._moments))
+        self._rows_time.append((self._t_window_start, t - self._t_window_start))
         row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
         self._gram += np.outer(row, row)
         self._open(t, x)
         return True
+
+    def _add_second_differences(self, T, X, u_after, u_before) -> None:
+        """Moments of the second differences of samples ``X`` at times ``T`` (see
+        :meth:`noise_covariance`); the input is ``u_before`` up to the second sample and
+        ``u_after`` from it on (equal inside a block)."""
+        h = (T[-1] - T[0]) / (len(T) - 1)
+        dt = np.diff(T)[:, None] / h
+        slopes = np.diff(X, axis=0) / dt
+        # y_k-1 - 2 y_k + y_k+1 on an even grid, scaled to the mean step on an uneven one
+        # (sample-time jitter is not noise)
+        D = (slopes[1:] - slopes[:-1]) * (0.5 * (dt[1:] + dt[:-1]))
+        k = D.shape[0]
+        Y = np.hstack(
+            [
+                D,
+                X[1:-1],
+                np.broadcast_to(u_after, (k, self.m)),
+                np.broadcast_to(u_before, (k, self.m)),
+            ]
+        )
+        self._dd_sum += Y.T @ Y
+        self._dd_count += k
 
     def relative_noise(self) -> float:
         """:attr:`WindowData.relative_noise` of the windows so far, in O(1)."""
@@ -293,13 +406,24 @@ class WindowRecorder:
         """Covariance of white measurement noise estimated from the samples so far.
 
         Second differences ``d_k = y_k-1 - 2 y_k + y_k+1`` inside the blocks of ``hold >= 2``
-        samples, where the input is constant, are of order ``h^2`` for a smooth state (its
-        curvature); white noise of covariance ``S`` gives ``E[d d'] = 6 S``. Zeros for
-        ``hold = 1`` and before the first block.
+        samples, where the input is constant, are ``h^2 xddot = h^2 (A^2 x + A B u)`` for a
+        linear plant, plus ``O(h^3)``, plus the noise's ``v_k-1 - 2 v_k + v_k+1``; with
+        ``hold = 1`` the input changes at ``y_k`` and adds ``h B (u_k - u_k-1)``. Either way
+        the rest is linear in ``(y_k, u_k, u_k-1)``, so the residuals of the least-squares fit
+        of ``d_k`` on those keep only the noise, whose covariance ``S`` gives
+        ``E[r r'] = 6 S``. Without the fit, the curvature of a fast-excited but exact state
+        reads as noise of 1e-5 of the state at 1 kHz. Zeros until there are more second
+        differences than regressors.
         """
-        if self._dd_count == 0:
-            return np.zeros((self.n, self.n))
-        return self._dd_sum / (6.0 * self._dd_count)
+        n, k = self.n, self._dd_sum.shape[0] - self.n
+        if self._dd_count <= k:
+            return np.zeros((n, n))
+        S = self._dd_sum
+        Sdz, Szz = S[:n, n:], S[n:, n:]
+        fit = Sdz @ np.linalg.pinv(Szz, rcond=1e-12, hermitian=True) @ Sdz.T
+        w, V = np.linalg.eigh(0.5 * (S[:n, :n] - fit + (S[:n, :n] - fit).T))
+        # the nearest positive semidefinite matrix (rounding can leave exact data slightly below)
+        return (V * np.maximum(w, 0.0)) @ V.T / (6.0 * (self._dd_count - k))
 
     def condition(self, *, with_input: bool = True) -> tuple[int, float]:
         """:func:`regression_condition` of the windows so far, in O(1) per call."""
@@ -322,10 +446,13 @@ class WindowRecorder:
             lin[:, :n],
             lin[:, n : 2 * n],
             lin[:, 2 * n :],
-            np.array(self._rows_zxx).reshape(-1, n, n),
-            np.array(self._rows_zux).reshape(-1, m, n),
             self.noise_covariance(),
             self.window,
+            tuple(
+                np.array([r[i] for r in self._rows_mom]).reshape((-1,) + shape)
+                for i, shape in enumerate([(n, n), (m, n), (n,), (m,)])
+            ),
+            *np.array(self._rows_time).reshape(-1, 2).T,
         )
 
 
