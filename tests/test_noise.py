@@ -1,4 +1,6 @@
-"""Measurement noise: the measurement model, instrumental variables, error bars, baseline."""
+"""Measurement noise: the measurement model, test-function equations, error bars, baseline."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -36,44 +38,70 @@ def _rel(P, P0):
     return np.linalg.norm(P - P0) / np.linalg.norm(P0)
 
 
-def test_least_squares_is_biased_by_noise_and_instrumental_variables_are_not(noisy):
-    """The end points of each window carry noise into the regressor (errors in variables):
-    least squares is off by 44 %, instrumental variables by 0.23 %."""
+def _windows_only(data):
+    """The windows' own equations, never modulated (no moments)."""
+    return replace(data, moments=None)
+
+
+def test_window_equations_are_biased_by_noise_and_test_functions_are_not(noisy):
+    """Each window's change of ``x'Px`` rests on two noisy end points: least squares on the
+    windows is off by 48 %; the test-function equations (the default for noisy data) by 9e-5,
+    with a standard error of the size of the error."""
     P0 = _P0()
-    P_ls = off_policy_evaluation(noisy, Q, R, K0)[0]
-    P_iv, _, _, se = off_policy_evaluation(noisy, Q, R, K0, instrumental=True)
-    assert _rel(P_ls, P0) > 0.2  # 0.44
-    assert _rel(P_iv, P0) < 1e-2  # 2.3e-3
-    # the batch-sandwich standard error is of the size of the actual error
-    ratio = np.linalg.norm(se) / np.linalg.norm(P_iv - P0)
-    assert 0.5 < ratio < 10  # 2.2
+    P_windows = off_policy_evaluation(_windows_only(noisy), Q, R, K0)[0]
+    P, _, _, se = off_policy_evaluation(noisy, Q, R, K0)
+    assert _rel(P_windows, P0) > 0.2  # 0.48
+    assert _rel(P, P0) < 1e-3  # 9.0e-5
+    ratio = np.linalg.norm(se) / np.linalg.norm(P - P0)
+    assert 0.3 < ratio < 30  # 10.5 on this draw; coverage over draws: next test
 
 
-def test_instrumental_variables_change_nothing_on_exact_data(exact):
+def test_error_bars_of_test_function_equations_cover_the_truth():
+    """Over 12 seeded noisy batches the 95 % intervals of the 10 entries of P hold the true
+    value in 95 % of 120 cases (measured 0.953 over 30 batches); a standard error 3x too small
+    would cover about 50 %."""
     P0 = _P0()
-    P_ls = off_policy_evaluation(exact, Q, R, K0)[0]
-    P_iv = off_policy_evaluation(exact, Q, R, K0, instrumental=True)[0]
-    assert _rel(P_ls, P0) < 4e-9 and _rel(P_iv, P0) < 4e-9  # 3.7e-10 both
+    iu = np.triu_indices(4)
+    z = []
+    for seed in range(12):
+        d = collect(1000.0, windows=1000, window=0.01, sigma=SIGMA, seed=100 + seed).data()
+        P, _, _, se = off_policy_evaluation(d, Q, R, K0)
+        z.append(((P - P0) / se)[iu])
+    coverage = np.mean(np.abs(np.concatenate(z)) < 1.96)
+    assert 0.85 <= coverage <= 1.0
 
 
-def test_the_hausman_test_finds_the_noise(noisy, exact):
-    assert needs_instruments(noisy, Q, R, K0)
-    assert not needs_instruments(exact, Q, R, K0)
+def test_clean_samples_keep_the_window_equations(exact):
+    P0 = _P0()
+    assert not exact.noisy and exact.learning() is exact
+    assert _rel(off_policy_evaluation(exact, Q, R, K0)[0], P0) < 4e-9  # 3.7e-10
+    # the test-function equations are exact too, only less precise on clean data
+    assert _rel(off_policy_evaluation(exact.modulated(16), Q, R, K0)[0], P0) < 3e-9  # 6.6e-10
 
 
 def test_noise_covariance_from_second_differences(noisy, exact):
+    assert noisy.noisy
     assert np.sqrt(np.diag(noisy.noise)) == pytest.approx(np.full(4, SIGMA), rel=0.05)
-    assert np.sqrt(np.diag(exact.noise)).max() < 0.2 * SIGMA  # the curvature floor, 5e-6
+    # the curvature of the exact state is fitted away: 2e-13, where the raw second
+    # differences read 5e-6
+    assert np.sqrt(np.diag(exact.noise)).max() < 1e-11
+
+
+@pytest.mark.parametrize("hold", [1, 2])
+def test_noise_estimate_holds_for_every_input_hold(hold):
+    rec = collect(1000.0, windows=200, sigma=1e-5, hold=hold)
+    assert np.sqrt(np.diag(rec.noise_covariance())) == pytest.approx(np.full(4, 1e-5), rel=0.1)
+    # far below the noise floor of 1e-6 (1.4e-9 with hold 1, 1.5e-13 with hold 2)
+    assert collect(1000.0, windows=200, hold=hold).relative_noise() < 1e-8
 
 
 def test_the_integral_least_squares_baseline_is_consistent_under_noise(noisy):
-    """Noise enters ``x(t_j) - x(t_j-1)``, the regressand, so the linear regression stays
-    unbiased: A within 1e-3 of its norm at this noise."""
+    """On test-function equations A is within 1e-4 of its norm at this noise (7e-4 on the
+    windows' own equations)."""
     est = integral_least_squares(noisy)
     err = np.linalg.norm(est.A - HARRIER_A)
-    assert err <= 3e-3 * np.linalg.norm(HARRIER_A)  # 1.2e-3 / 1.64
-    # the textbook standard errors are conservative under this differenced noise
-    assert np.linalg.norm(est.se_A) > err
+    assert err <= 3e-4 * np.linalg.norm(HARRIER_A)  # 9.6e-5 relative
+    assert np.linalg.norm(est.se_A) > err  # the textbook errors are conservative here
 
 
 # ------------------------------------------------------------------ the measurement model

@@ -61,9 +61,9 @@ def result_to_dict(result: RunResult) -> dict:
     ``K``, their standard errors ``P_se`` and ``K_se``, the ``estimator``, ``iterations``,
     ``t_start``, ``t_end``, convergence and data figures, and the errors against the truth),
     ``baseline`` (the direct integral least-squares ``A``, ``B`` of the same windows, with
-    standard errors and errors against the truth), ``identified`` (``A``, ``B``, the final
-    ``K``, ``verified``, the rank test, the validation on fresh data, errors against the
-    truth).
+    standard errors and errors against the truth), ``identified`` (``A``, ``B`` and their
+    standard errors ``A_se``, ``B_se`` (``J_se`` for a rigid body), the final ``K``,
+    ``verified``, the rank test, the validation on fresh data, errors against the truth).
     """
     sc, ctl, sim = result.scenario, result.controller, result.simulation
     plant = sc.truth
@@ -163,6 +163,8 @@ def result_to_dict(result: RunResult) -> dict:
         entry = {
             "A": _m(ident.A),
             "B": _m(ident.B),
+            "A_se": None if ident.se_A is None else _m(ident.se_A),
+            "B_se": None if ident.se_B is None else _m(ident.se_B),
             "K": None if ctl.K_final is None else _m(ctl.K_final),
             "verified": ctl.outcome == "identified",
             "source": ctl.model_source,
@@ -184,6 +186,7 @@ def result_to_dict(result: RunResult) -> dict:
             entry["A_unshifted_error"], _ = relative_error(ident.A_unshifted, plant.A)
         if sc.case == "rigid-body":
             entry.update(inertia_estimate(ident.B, sc.plant.J))
+            entry["J_se"] = None if ident.se_inverse_B is None else _m(ident.se_inverse_B)
         if ctl.validation is not None:
             v = ctl.validation
             entry["validation"] = {

@@ -37,7 +37,7 @@ from .design import extra_weights, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
-from .identify import Identification, identify
+from .identify import Identification, identify, propagate_errors
 from .phase import PhaseLearner
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
@@ -399,15 +399,18 @@ class HybridController:
                 t, x, res.K, f"phase {index} done after {res.iterations} iterations; next weights"
             )
             return self._optimize_input(t, x)
-        ident = identify(
+        learned = (
             [p.result.P for p in self.phases],
             [p.result.K for p in self.phases],
             [p.weights.Q for p in self.phases],
             [p.weights.R for p in self.phases],
-            B=self.known_B,
-            A=self.known_A,
-            shift=self.alpha,
         )
+        model = dict(B=self.known_B, A=self.known_A, shift=self.alpha)
+        ident = identify(*learned, **model)
+        covariances = [p.result.covariance for p in self.phases]
+        if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
+            se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
+            ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
         self._K_last = res.K.copy()
         if not ident.complete or ident.condition > MAX_IDENTIFICATION_CONDITION:
             why = (
@@ -481,7 +484,9 @@ class HybridController:
             # better estimate. It is accepted only when it passes the same validation.
             val_base = check(base.A, base.B)
             if val_base.passed:
-                self.identification = ident = replace(ident, A=base.A, B=base.B)
+                self.identification = ident = replace(
+                    ident, A=base.A, B=base.B, se_A=base.se_A, se_B=base.se_B, se_inverse_B=None
+                )
                 self.model_source = "integral least squares"
                 val = self.validation = replace(
                     val_base,

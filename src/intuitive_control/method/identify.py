@@ -20,7 +20,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Identification", "commutation_matrix", "riccati_operator", "estimate_B", "identify"]
+from .windows import sym_from_reduced
+
+__all__ = [
+    "propagate_errors",
+    "Identification",
+    "commutation_matrix",
+    "riccati_operator",
+    "estimate_B",
+    "identify",
+]
 
 
 def commutation_matrix(n: int) -> np.ndarray:
@@ -85,6 +94,11 @@ class Identification:
     A_unshifted : ndarray or None
         With ``shift``: the least-squares solution itself, an estimate of ``A + shift I``
         (``A`` is then this minus ``shift I``, seed Sec. 5.6).
+    se_A, se_B, se_inverse_B : ndarray or None
+        Standard errors of the entries of ``A``, ``B`` and, for square ``B``, of the
+        symmetric part of ``B^-1`` (the inertia of a rigid body, seed Eq. 6.35), propagated
+        from those of the learned ``P_i, K_i`` (:func:`propagate_errors`); zeros for a matrix
+        that was known.
     """
 
     A: np.ndarray
@@ -93,6 +107,9 @@ class Identification:
     condition: float
     residual: float
     A_unshifted: np.ndarray | None = None
+    se_A: np.ndarray | None = None
+    se_B: np.ndarray | None = None
+    se_inverse_B: np.ndarray | None = None
 
     @property
     def complete(self) -> bool:
@@ -148,3 +165,80 @@ def identify(
     if shift:
         return Identification(M - shift * np.eye(n), B_hat, rank, condition, residual, M)
     return Identification(M, B_hat, rank, condition, residual)
+
+
+def propagate_errors(
+    P_list: Sequence[np.ndarray],
+    K_list: Sequence[np.ndarray],
+    covariances: Sequence[np.ndarray],
+    Q_list: Sequence[np.ndarray],
+    R_list: Sequence[np.ndarray],
+    *,
+    B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    shift: float = 0.0,
+    draws: int = 200,
+    seed: int = 0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Standard errors of :func:`identify`'s ``A``, ``B`` and ``sym(B^-1)`` by simulation.
+
+    Each draw takes every phase's unknowns ``[Pbar, K]`` (``Pbar`` alone when B is known, ``K``
+    then following from the known B) from a normal distribution with the covariance of its
+    regression, and identifies again; the standard deviations over the draws are the errors.
+    The entries of one phase are strongly correlated (``P`` and ``K`` come from one
+    regression), and their errors partly cancel in ``A``: drawing them independently
+    overstated the errors of ``A`` and ``B`` (100 % coverage of their 95 % intervals). The map
+    goes through ``cond(H)``; drawing keeps it exact to second order and costs ``draws`` small
+    least-squares solves.
+
+    Parameters
+    ----------
+    P_list, K_list : sequence of ndarray
+        Learned cost matrices and gains.
+    covariances : sequence of ndarray
+        Covariance of each phase's regression unknowns
+        (:attr:`~.optimize.IterationResult.covariance`).
+    Q_list, R_list : sequence of ndarray
+        The phases' weights.
+    B : ndarray, optional
+        The known input matrix, as for :func:`identify`.
+    A : ndarray, optional
+        The known state matrix, as for :func:`identify`.
+    shift : float
+        The phases' worst-case shift, as for :func:`identify`.
+    draws : int
+        Number of perturbed identifications.
+    seed : int
+        Seed of the draws (``numpy.random.SeedSequence``).
+
+    Returns
+    -------
+    tuple
+        ``(se_A, se_B, se_inverse_B)``; the last is ``None`` unless ``B`` is square.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    n = P_list[0].shape[0]
+    nr = n * (n + 1) // 2
+    factors = []
+    for P, K, C in zip(P_list, K_list, covariances, strict=True):
+        iu = np.triu_indices(n)
+        theta = np.where(iu[0] == iu[1], 1.0, 2.0) * P[iu]
+        if C.shape[0] > nr:
+            theta = np.concatenate([theta, K.ravel()])
+        w, V = np.linalg.eigh(0.5 * (C + C.T))
+        factors.append((theta, V * np.sqrt(np.maximum(w, 0.0)), K))
+    samples_A, samples_B, samples_J = [], [], []
+    for _ in range(draws):
+        Ps, Ks = [], []
+        for theta, L, K in factors:
+            draw = theta + L @ rng.standard_normal(len(theta))
+            Ps.append(sym_from_reduced(draw[:nr], n))
+            Ks.append(draw[nr:].reshape(K.shape) if len(theta) > nr else K)
+        ident = identify(Ps, Ks, Q_list, R_list, B=B, A=A, shift=shift)
+        samples_A.append(ident.A)
+        samples_B.append(ident.B)
+        if ident.B.shape[0] == ident.B.shape[1]:
+            J = np.linalg.inv(ident.B)
+            samples_J.append(0.5 * (J + J.T))
+    se_J = np.std(samples_J, axis=0, ddof=1) if samples_J else None
+    return np.std(samples_A, axis=0, ddof=1), np.std(samples_B, axis=0, ddof=1), se_J

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
-from .windows import WindowData, batch_variance, reduced_coeffs, sym_from_reduced
+from .windows import WindowData, batch_covariance, reduced_coeffs, sym_from_reduced
 
 __all__ = [
     "OptimizeSettings",
@@ -130,6 +130,9 @@ class IterationResult:
         Standard errors of the entries of the final ``P`` and ``K`` from the last regression
         (the batch sandwich of :func:`_lstsq`; ``K = R^-1 B'P`` propagates those of ``P``
         when B is known).
+    covariance : ndarray or None
+        Covariance of the last regression's unknowns: ``[Pbar, K_next]`` (``K_next`` row by
+        row) for off-policy iteration, ``Pbar`` with the known B (:func:`_lstsq`).
     modulated : bool
         Whether the iteration learned from test-function equations
         (:meth:`~.windows.WindowData.learning`: the samples were noisy).
@@ -143,6 +146,7 @@ class IterationResult:
     condition: float = np.nan
     P_se: np.ndarray | None = None
     K_se: np.ndarray | None = None
+    covariance: np.ndarray | None = None
     modulated: bool = False
 
     @property
@@ -156,11 +160,11 @@ def _lstsq(
 ) -> tuple[np.ndarray, float, np.ndarray]:
     """Column-scaled least squares ``min |Theta p - Xi|``.
 
-    Returns ``(solution, condition, standard errors)``.
+    Returns ``(solution, condition, covariance of the solution)``.
 
-    With ``windows`` (rows that are the windows' own equations) the standard errors are the
-    batch sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j``
-    over contiguous batches ``g`` of about ``sqrt(l)`` rows (``a_j`` the rows of the scaled
+    With ``windows`` (rows that are the windows' own equations) the covariance is the batch
+    sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
+    contiguous batches ``g`` of about ``sqrt(l)`` rows (``a_j`` the rows of the scaled
     regressor, ``r_j`` the residuals): consecutive windows share an end point, so the noise of
     their ``delta_xx`` is a differenced white noise that the usual ``sigma^2 (A'A)^-1``
     misstates. Test-function rows (``windows=False``) average the noise over their support
@@ -170,7 +174,7 @@ def _lstsq(
     """
     rows, cols = Theta.shape
     if rows == 0:
-        return np.full(cols, np.nan), np.inf, np.full(cols, np.inf)
+        return np.full(cols, np.nan), np.inf, np.full((cols, cols), np.inf)
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
     A = Theta / norms
@@ -181,11 +185,16 @@ def _lstsq(
     dof = rows - int(keep.sum())
     W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
     if windows:
-        var = batch_variance(U[:, keep], resid, W, dof)
+        cov = batch_covariance(U[:, keep], resid, W, dof)
     else:
-        var = (W**2).sum(axis=1) * (resid @ resid / dof if dof > 0 else np.inf)
+        cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
     cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
-    return z / norms, cond, np.sqrt(var) / norms
+    return z / norms, cond, cov / np.outer(norms, norms)
+
+
+def _se(cov: np.ndarray) -> np.ndarray:
+    """Standard errors from a covariance matrix (rounding can leave tiny negative variances)."""
+    return np.sqrt(np.maximum(np.diag(cov), 0.0))
 
 
 def se_matrix(se_pbar: np.ndarray, n: int) -> np.ndarray:
@@ -266,13 +275,14 @@ def off_policy_iteration(
 
 
 def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
-    """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K))`` until ``P_k`` settles."""
+    """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
+    ``P_k`` settles."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     P_prev = None
     for k in range(max_iterations):
-        P, K, cond, (result.P_se, result.K_se) = step(K)
+        P, K, cond, (result.P_se, result.K_se, result.covariance) = step(K)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)
@@ -325,9 +335,10 @@ def known_b_iteration(
     rows = data.learning()
 
     def step(K):
-        P, cond, se = policy_evaluation(rows, Q, R, K, B, shift=shift, entrywise=True)
+        sol, cond, cov = _known_b_regression(rows, Q, R, K, B, shift)
+        P, se = sym_from_reduced(sol, B.shape[0]), se_matrix(_se(cov), B.shape[0])
         # independent entries: var(K_ij) = sum_k G_ik^2 var(P_kj)
-        return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2))
+        return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2), cov)
 
     result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
@@ -335,17 +346,18 @@ def known_b_iteration(
 
 
 def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
-    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se of P, se of K_next))``."""
+    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     Qk = Q + K.T @ R @ K
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi, windows=not data.span)
-    nr = n * (n + 1) // 2
+    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span)
+    se, nr = _se(cov), n * (n + 1) // 2
     P = sym_from_reduced(sol[:nr], n)
-    return P, sol[nr:].reshape(m, n), cond, (se_matrix(se[:nr], n), se[nr:].reshape(m, n))
+    errors = (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
+    return P, sol[nr:].reshape(m, n), cond, errors
 
 
 def off_policy_evaluation(
@@ -380,7 +392,7 @@ def off_policy_evaluation(
     """
     data = data.learning()
     dxx = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) if shift else data.dxx
-    P, K_next, cond, (se, _) = _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float))
+    P, K_next, cond, (se, _, _) = _off_policy_step(data, dxx, Q, R, np.asarray(K, dtype=float))
     return P, K_next, cond, se
 
 
@@ -419,14 +431,18 @@ def policy_evaluation(
     ``se`` estimates the standard error of ``P`` in the Frobenius norm from the residual.
     ``shift`` evaluates ``K`` on ``(A + shift I, B)`` as in :func:`off_policy_iteration`.
     """
-    data = data.learning()
-    n = data.Ixx.shape[-1]
+    sol, cond, cov = _known_b_regression(data.learning(), Q, R, K, B, shift)
+    n, se = B.shape[0], _se(cov)
+    if entrywise:
+        return sym_from_reduced(sol, n), cond, se_matrix(se, n)
+    return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
+
+
+def _known_b_regression(data: WindowData, Q, R, K, B, shift: float):
+    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`."""
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, se = _lstsq(Theta, Xi, windows=not data.span)
-    if entrywise:
-        return sym_from_reduced(sol, n), cond, se_matrix(se, n)
-    return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
+    return _lstsq(Theta, Xi, windows=not data.span)

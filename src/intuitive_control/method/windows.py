@@ -18,7 +18,7 @@ __all__ = [
     "MODULATION_SPAN",
     "NEWTON_COTES",
     "NOISE_FLOOR",
-    "batch_variance",
+    "batch_covariance",
     "WindowData",
     "WindowRecorder",
     "gram_condition",
@@ -176,7 +176,7 @@ class WindowData:
         half = span // 2
         t_end = self.t0 + self.duration
         cuts = np.flatnonzero(np.abs(self.t0[1:] - t_end[:-1]) > 1e-6 * self.duration[1:]) + 1
-        runs = zip(np.r_[0, cuts], np.r_[cuts, self.n_windows])  # gap-free runs of windows
+        runs = zip(np.r_[0, cuts], np.r_[cuts, self.n_windows], strict=True)  # gap-free runs
         first = np.concatenate(
             [np.zeros(0, int)] + [lo + np.arange(0, hi - lo - span + 1, half) for lo, hi in runs]
         ).astype(int)
@@ -480,37 +480,34 @@ def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarra
     return np.hstack(cols)
 
 
-def batch_variance(U: np.ndarray, resid: np.ndarray, W: np.ndarray, dof: int) -> np.ndarray:
-    """Variances of a least-squares solution ``W U' y`` from its residuals, batch by batch.
+def batch_covariance(U: np.ndarray, resid: np.ndarray, W: np.ndarray, dof: int) -> np.ndarray:
+    """Covariance of a least-squares solution ``W U' y`` from its residuals, batch by batch.
 
     Consecutive windows share an end point, so their noise is correlated and the textbook
     ``sigma^2 (Z'Z)^-1`` misstates the error. The scores ``U_j r_j`` are summed over contiguous
     batches of about ``sqrt(l)`` windows, which captures any correlation shorter than a batch,
-    and the variance is the sum of the squared projected batch sums (a batch sandwich).
+    and the covariance is the sum of the outer products of the projected batch sums (a batch
+    sandwich).
 
     Parameters
     ----------
     U : ndarray, shape (l, k)
-        Left singular vectors of the (scaled, possibly projected) regressor.
-    resid : ndarray, shape (l,) or (l, q)
-        Residuals of one regression, or of ``q`` regressions on the same regressor.
+        Left singular vectors of the (scaled) regressor.
+    resid : ndarray, shape (l,)
+        Residuals of the regression.
     W : ndarray, shape (p, k)
         Map from the SVD basis to the solution (``V S^-1``, with any column scaling).
     dof : int
         Rows minus fitted unknowns.
     """
     rows = U.shape[0]
-    R = resid.reshape(rows, -1)
     size = int(np.ceil(np.sqrt(rows)))
-    scores = U[:, :, None] * R[:, None, :]  # l x k x q
-    batches = np.add.reduceat(scores, np.arange(0, rows, size), axis=0)  # g x k x q
-    var = (np.einsum("pk,gkq->gpq", W, batches) ** 2).sum(axis=0)  # p x q
+    batches = np.add.reduceat(U * resid[:, None], np.arange(0, rows, size), axis=0)  # g x k
     g = batches.shape[0]
-    if dof > 0 and g > 1:
-        var = var * (g / (g - 1)) * (rows / dof)
-    else:
-        var = np.full_like(var, np.inf)
-    return np.maximum(var, 0.0).reshape((W.shape[0],) + resid.shape[1:])
+    if not (dof > 0 and g > 1):
+        return np.full((W.shape[0], W.shape[0]), np.inf)
+    S = batches @ W.T  # g x p
+    return (S.T @ S) * (g / (g - 1)) * (rows / dof)
 
 
 def gram_condition(G: np.ndarray) -> tuple[int, float]:

@@ -102,6 +102,14 @@ def summary(result: RunResult) -> str:
                 f"  ||B_hat - B||_F = {ident['B_error']:.3e} "
                 f"(relative {_g(ident['B_error_relative'])})"
             )
+        if ident.get("A_se") is not None:
+            se = [("A", ident["A_se"])] if not ident["A_known"] else []
+            se += [] if ident["B_known"] else [("B", ident["B_se"])]
+            if se:
+                lines.append(
+                    "  standard errors in the Frobenius norm: "
+                    + ", ".join(f"{k} {_g(float(np.linalg.norm(v)), '.2e')}" for k, v in se)
+                )
         if "validation" in ident:
             v = ident["validation"]
             lines.append(
@@ -125,6 +133,11 @@ def summary(result: RunResult) -> str:
                 f"  ||J_hat - J||_F = {ident['J_error']:.3e}, asymmetry "
                 f"{ident['J_asymmetry']:.1e}, positive definite: {ident['J_positive_definite']}",
             ]
+            if ident.get("J_se") is not None:
+                lines.append(
+                    f"  standard error of J_hat in the Frobenius norm "
+                    f"{_g(float(np.linalg.norm(ident['J_se'])), '.2e')}"
+                )
     for w in d["warnings"]:
         lines += ["", f"warning: {w}"]
     lines += ["", f"outcome: {d['outcome']} (final stage: {d['final_stage']})"]
