@@ -59,6 +59,7 @@ def result_to_dict(result: RunResult) -> dict:
     gain), ``supervisor`` (peak ``|x|`` while stabilizing, the envelope, bad samples),
     ``stabilize`` (``t_end``, ``K``), ``optimize`` (one entry per phase: ``Q``, ``R``, ``P``,
     ``K``, their standard errors ``P_se`` and ``K_se``, the ``estimator``, ``iterations``,
+    ``n_windows`` (its own) and ``learned_windows`` (all it was learned from),
     ``t_start``, ``t_end``, convergence and data figures, and the errors against the truth),
     ``baseline`` (the direct integral least-squares ``A``, ``B`` of the same windows, with
     standard errors and errors against the truth), ``identified`` (``A``, ``B`` and their
@@ -125,6 +126,7 @@ def result_to_dict(result: RunResult) -> dict:
             "t_start": p.t_start,
             "t_end": p.t_end,
             "n_windows": p.n_windows,
+            "learned_windows": p.learned_windows,
             "condition": p.condition,
             "added_by_controller": p.added,
             "estimator": "test functions" if p.result.modulated else "least squares",

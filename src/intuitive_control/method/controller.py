@@ -33,12 +33,12 @@ from dataclasses import replace
 import numpy as np
 
 from ..checks import ConfigError, as_matrix
-from .design import extra_weights, lqr_gain
+from .design import extra_weights, is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification, identify, propagate_errors
-from .phase import PhaseLearner
+from .phase import PhaseLearner, learn
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
@@ -388,12 +388,13 @@ class HybridController:
                 status.n_windows,
                 status.condition,
                 self._phase_added,
+                sum(d.n_windows for d in self._phase_data) + status.data.n_windows,
             )
         )
         self._phase_data.append(status.data)
-        self.baseline = integral_least_squares(
-            WindowData.concatenate(self._phase_data), self.known_B
-        )
+        all_data = WindowData.concatenate(self._phase_data)
+        self.baseline = integral_least_squares(all_data, self.known_B)
+        self._relearn(all_data)
         if index < len(self.weights):
             self._begin_phase(
                 t, x, res.K, f"phase {index} done after {res.iterations} iterations; next weights"
@@ -441,6 +442,20 @@ class HybridController:
         )
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
+
+    def _relearn(self, data: WindowData) -> None:
+        """Learn the earlier phases of noisy data again from every phase's windows (off-policy
+        data serve any weights); a phase keeps its result if the new one is not positive
+        definite. Clean phases are already exact to rounding, and there more windows of other
+        gains did not help (``harrier-known-b``: P1 1.6e-8 instead of 6.0e-9)."""
+        if not data.noisy:
+            return
+        for i, p in enumerate(self.phases[:-1]):
+            res = learn(
+                data, p.weights, p.K_start, self.settings.optimize, B=self.known_B, shift=self.alpha
+            )
+            if is_positive_definite(res.P):
+                self.phases[i] = replace(p, result=res, learned_windows=data.n_windows)
 
     def _add_weight_pair(self, t, x, why) -> bool:
         extra = sum(p.added for p in self.phases)

@@ -26,7 +26,39 @@ from .optimize import (
 from .settings import WeightPair
 from .windows import NOISE_FLOOR, WindowData, WindowRecorder
 
-__all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus"]
+__all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn"]
+
+
+def learn(
+    data: WindowData,
+    weights: WeightPair,
+    K_start: np.ndarray,
+    settings: OptimizeSettings,
+    *,
+    B: np.ndarray | None = None,
+    shift: float = 0.0,
+) -> IterationResult:
+    """The iteration of one phase on ``data``: off-policy, or policy iteration with the known B.
+
+    Parameters
+    ----------
+    data : WindowData
+        Windows under any input.
+    weights : WeightPair
+        ``(Q, R)`` of the phase.
+    K_start : ndarray, shape (m, n)
+        Stabilizing gain that starts the iteration.
+    settings : OptimizeSettings
+        Its ``tol`` and ``max_iterations``.
+    B : ndarray, optional
+        The known input matrix.
+    shift : float
+        Learn the LQR of ``(A + shift I, B)``.
+    """
+    common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
+    if B is None:
+        return off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
+    return known_b_iteration(data, weights.Q, weights.R, K_start, B, **common)
 
 
 @dataclass(frozen=True)
@@ -152,13 +184,7 @@ class PhaseLearner:
             self._next_se_check = int(np.ceil(1.25 * n_windows))
             if self.relative_standard_error() > (opt.se_tol if clean else opt.se_limit):
                 return _GO_ON
-        data = self.data()
-        w = self.weights
-        common = dict(tol=opt.tol, max_iterations=opt.max_iterations, shift=self.shift)
-        if self.B is None:
-            res = off_policy_iteration(data, w.Q, w.R, self.K_start, **common)
-        else:
-            res = known_b_iteration(data, w.Q, w.R, self.K_start, self.B, **common)
+        res = learn(self.data(), self.weights, self.K_start, opt, B=self.B, shift=self.shift)
         if not is_positive_definite(res.P_history[0]):
             return self._refuse("the starting gain", cond)
         if not is_positive_definite(res.P):

@@ -73,6 +73,9 @@ class PhaseRecord:
         Condition number of the column-scaled data matrix ``[I_xx, I_xu]``.
     added : bool
         ``True`` when the controller added this weight pair itself for identification.
+    learned_windows : int
+        Windows ``result`` was learned from: the phase's own and earlier phases' while it ran,
+        every phase's once a later one ended (the controller learns it again then).
     """
 
     index: int
@@ -84,3 +87,4 @@ class PhaseRecord:
     n_windows: int
     condition: float
     added: bool = False
+    learned_windows: int = 0
