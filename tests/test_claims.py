@@ -31,7 +31,7 @@ def _errors(d):
 
 def test_readme_harrier_unknown_ab(harrier_unknown_ab):
     """`icf run harrier-unknown-ab`: stages at 2.0, 2.36, 2.72 s, verified at 2.9 s; 1.7e-8,
-    1.5e-7, 2.0e-6, 1.2e-9."""
+    1.0e-8, 1.7e-6, 5.6e-10."""
     _, d = harrier_unknown_ab
     stages = [e["stage"] for e in d["stages"]]
     assert stages == ["stabilize", "optimize", "optimize", "validate", "identified"]
@@ -40,27 +40,27 @@ def test_readme_harrier_unknown_ab(harrier_unknown_ab):
     assert d["t_end"] == pytest.approx(4.9)  # "4.9 s simulated" (docs/method.md, Speed)
     P_err, ident = _errors(d)
     assert P_err[0] <= 1.7e-7
-    assert P_err[1] <= 1.5e-6
-    assert ident["A_error"] <= 2.0e-5
-    assert ident["B_error"] <= 1.2e-8
+    assert P_err[1] <= 1.0e-7
+    assert ident["A_error"] <= 1.7e-5
+    assert ident["B_error"] <= 5.6e-9
 
 
 def test_readme_harrier_known_b(harrier_known_b):
-    """`icf run harrier-known-b`: 6.0e-9, 2.2e-7, 1.4e-6."""
+    """`icf run harrier-known-b`: 6.0e-9, 3.5e-8, 9.3e-7."""
     _, d = harrier_known_b
     assert d["final_stage"] == "identified"
     P_err, ident = _errors(d)
     assert P_err[0] <= 6.0e-8
-    assert P_err[1] <= 2.2e-6
-    assert ident["A_error"] <= 1.4e-5
+    assert P_err[1] <= 3.5e-7
+    assert ident["A_error"] <= 9.3e-6
 
 
 def test_readme_harrier_lipschitz(harrier_lipschitz):
-    """`icf run harrier-lipschitz`: A error 1.12e-2, nearly all of it forced by alpha; B 2.6e-6."""
+    """`icf run harrier-lipschitz`: A error 1.08e-2, nearly all of it forced by alpha; B 2.6e-6."""
     _, d = harrier_lipschitz
     ident = d["identified"]
     assert d["outcome"] == "identified"
-    assert ident["A_error"] == pytest.approx(1.12e-2, rel=0.01)
+    assert ident["A_error"] == pytest.approx(1.075e-2, rel=0.01)
     assert ident["B_error"] <= 2.6e-5
 
 
@@ -75,7 +75,7 @@ def test_readme_spacecraft(spacecraft):
 
 
 def test_readme_helicopter_ideal(helicopter_ideal):
-    """`icf run helicopter-ideal`: K within 1e-6 of K_lqr1, A within 0.22 %, B within 0.002 %."""
+    """`icf run helicopter-ideal`: K within 1e-6 of K_lqr1, A within 0.016 %, B within 0.002 %."""
     _, d = helicopter_ideal
     assert d["final_stage"] == "identified"
     phase, ident = d["optimize"][0], d["identified"]
@@ -84,7 +84,7 @@ def test_readme_helicopter_ideal(helicopter_ideal):
     np.testing.assert_allclose(K_lqr1.ravel(), [70.7107, 28.8699], atol=1e-4)  # Eq. 8.6
     K = np.array(phase["K"])
     assert np.linalg.norm(K - K_lqr1) <= 1e-6 * np.linalg.norm(K_lqr1)  # 8.3e-7
-    assert ident["A_error_relative"] <= 2.2e-3  # 2.17e-3
+    assert ident["A_error_relative"] <= 1.6e-3  # 1.60e-4
     assert ident["B_error_relative"] <= 2e-5  # 1.93e-5
 
 

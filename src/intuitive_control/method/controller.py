@@ -489,6 +489,7 @@ class HybridController:
                 tol=self.settings.supervisor.validation_tol,
                 shift=self.alpha,
                 known_A=self.known_A is not None,
+                P_se=[p.result.P_se for p in self.phases],
             )
 
         val = self.validation = check(ident.A, ident.B)

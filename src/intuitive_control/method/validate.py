@@ -19,7 +19,10 @@ Two tests, both needing only measurements:
   it, so a tolerance of 1 % reads
   as "the model agrees with an independent estimate from fresh data to 1 %".
 * **consistency.** Each phase's learned ``P_i`` against the Riccati solution of the identified
-  model for the phase's weights (with the Lipschitz shift ``alpha``).
+  model for the phase's weights (with the Lipschitz shift ``alpha``), within the tolerance or
+  within three of ``P_i``'s own relative standard errors, whichever is larger: a ``P_i``
+  learned from noisy samples to 2 % cannot refute a model to 1 %, and the fresh windows keep
+  the tolerance.
 """
 
 from __future__ import annotations
@@ -34,6 +37,16 @@ from .estimate import integral_least_squares
 from .windows import WindowData, WindowRecorder, reduced_coeffs
 
 __all__ = ["Validation", "ValidateStage", "validate_model"]
+
+#: Standard errors of a learned ``P_i`` by which the identified model's Riccati solution may
+#: differ from it when that exceeds the tolerance (:func:`validate_model`).
+CONSISTENCY_SE = 3.0
+
+#: Rows per regressor that the fresh estimate of noisy windows needs before its standard
+#: errors may end collection: with a few rows, stopping at the first small residual variance
+#: picked estimates 2-6 % off behind a claimed 0.3 % (noisy Harrier, 13-17 rows for 6
+#: regressors).
+ROWS_PER_REGRESSOR = 10
 
 
 @dataclass(frozen=True)
@@ -74,6 +87,7 @@ def validate_model(
     tol: float,
     shift: float = 0.0,
     known_A: bool = False,
+    P_se: Sequence[np.ndarray | None] | None = None,
 ) -> Validation:
     """Test the identified ``(A, B)`` on fresh windows and against the learned ``P_i``.
 
@@ -91,6 +105,9 @@ def validate_model(
         The phases learned the LQR of ``(A + shift I, B)``.
     known_A : bool
         ``A`` was known (only ``B`` identified, e.g. a rigid body with ``A = 0``).
+    P_se : sequence of ndarray, optional
+        Standard errors of the entries of each ``P_i``; the consistency test of phase ``i``
+        allows ``max(tol, 3 ||se_i||_F / ||P_i||_F)``.
     """
     noisy = data.noisy
     data = data.learning()
@@ -134,30 +151,30 @@ def validate_model(
         if rank == H.shape[1]
         else np.inf
     )
-    misfits = []
+    misfits, allowed = [], []
     A_design = A + shift * np.eye(A.shape[0])
-    for P, Q, R in zip(P_list, Q_list, R_list, strict=True):
+    P_se = [None] * len(P_list) if P_se is None else P_se
+    for P, Q, R, se in zip(P_list, Q_list, R_list, P_se, strict=True):
         try:
             P_model = solve_continuous_are(A_design, B, Q, R)
             misfits.append(float(np.linalg.norm(P - P_model) / np.linalg.norm(P)))
         except (ValueError, np.linalg.LinAlgError):
             misfits.append(np.inf)
+        rel_se = 0.0 if se is None else float(np.linalg.norm(se) / np.linalg.norm(P))
+        allowed.append(max(tol, CONSISTENCY_SE * rel_se) if np.isfinite(rel_se) else tol)
     worst = max(misfits)
-    passed = bool(window_misfit <= tol and worst <= tol)
+    consistent = all(m <= a for m, a in zip(misfits, allowed, strict=True))
+    passed = bool(window_misfit <= tol and consistent)
     verdict = "verified" if passed else "not verified"
+    widest = max(allowed)
     reason = (
         f"model {verdict}: {window_misfit:.2g} from the estimate of {data.n_windows} fresh "
         "windows, "
-        f"largest phase misfit {worst:.2g} (tolerance {tol:.2g})"
+        f"largest phase misfit {worst:.2g} (tolerance {tol:.2g}"
+        + (f"; {widest:.2g} where the learned P is less precise" if widest > tol else "")
+        + ")"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
-
-
-#: Rows per regressor that the fresh estimate of noisy windows needs before its standard
-#: errors may end collection: with a few rows, stopping at the first small residual variance
-#: picked estimates 2-6 % off behind a claimed 0.3 % (noisy Harrier, 13-17 rows for 6
-#: regressors).
-ROWS_PER_REGRESSOR = 10
 
 
 class ValidateStage:
