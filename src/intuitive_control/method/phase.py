@@ -176,13 +176,14 @@ class PhaseLearner:
         opt = self.settings
         rank, cond = self.recorder.condition(with_input=self.B is None)
         n_windows = self.recorder.n_windows
-        clean = self.recorder.relative_noise() < NOISE_FLOOR
-        ready = clean and rank == self.n_unknowns and cond <= opt.max_condition
+        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
+        ready = conditioned and self._clean()  # the noise estimate only once it can matter
         if not ready and n_windows < opt.max_windows:
             if n_windows < self._next_se_check:
                 return _GO_ON
             self._next_se_check = int(np.ceil(1.25 * n_windows))
-            if self.relative_standard_error() > (opt.se_tol if clean else opt.se_limit):
+            tolerance = opt.se_tol if self._clean() else opt.se_limit
+            if self.relative_standard_error() > tolerance:
                 return _GO_ON
         res = learn(self.data(), self.weights, self.K_start, opt, B=self.B, shift=self.shift)
         if not is_positive_definite(res.P_history[0]):
@@ -197,6 +198,10 @@ class PhaseLearner:
         return PhaseStatus(
             result=res, n_windows=n_windows, condition=cond, data=self.recorder.data()
         )
+
+    def _clean(self) -> bool:
+        """The samples' estimated noise is below :data:`~.windows.NOISE_FLOOR`."""
+        return self.recorder.relative_noise() < NOISE_FLOOR
 
     def data(self) -> WindowData:
         """This phase's windows so far, after those of earlier phases."""
