@@ -14,8 +14,8 @@ A and B error of the plain baseline: direct integral least squares of ``[A B]`` 
 windows (``x(t_j) - x(t_j-1) = A int x + B int u``, the JSON's ``baseline``).
 
 Usage: ``python benchmarks/bench_noise.py [--seeds 10] [--levels 0 1e-3 1e-2] [--workers 2]
-[--cases harrier diesel] [--seed 0]``. Ten seeds of the default rows take about half an hour
-on two cores (a noisy run simulates up to 300 s).
+[--cases harrier diesel] [--seed 0]``. Ten seeds of the default rows took 18 minutes on two
+cores (a noisy run simulates up to 300 s; the Harrier alone, 8 minutes).
 """
 
 from __future__ import annotations
