@@ -394,12 +394,12 @@ class HybridController:
         self._phase_data.append(status.data)
         all_data = WindowData.concatenate(self._phase_data)
         self.baseline = integral_least_squares(all_data, self.known_B)
-        self._relearn(all_data)
         if index < len(self.weights):
             self._begin_phase(
                 t, x, res.K, f"phase {index} done after {res.iterations} iterations; next weights"
             )
             return self._optimize_input(t, x)
+        self._relearn(all_data)  # once per identification, not after every phase
         learned = (
             [p.result.P for p in self.phases],
             [p.result.K for p in self.phases],

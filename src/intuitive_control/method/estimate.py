@@ -79,8 +79,18 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     Y = data.dx if B is None else data.dx - data.Iu @ B.T
     Z = np.hstack([data.Ix, data.Iu]) if B is None else data.Ix
     rows, p = Z.shape
-    if rows == 0:
-        Z, Y = np.zeros((1, p)), np.zeros((1, n))
+    if rows == 0:  # too few windows for one test function
+        given = B is not None
+        return LinearEstimate(
+            np.full((n, n), np.nan),
+            np.array(B, dtype=float) if given else np.full((n, m), np.nan),
+            np.full((n, n), np.inf),
+            np.zeros((n, m)) if given else np.full((n, m), np.inf),
+            np.inf,
+            0,
+            np.full((p, p), np.inf),
+            np.full(n, np.inf),
+        )
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
     U, sv, Vt = np.linalg.svd(Z / norms, full_matrices=False)
