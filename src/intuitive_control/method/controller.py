@@ -75,6 +75,14 @@ class HybridController:
         identification estimates only ``B`` and one phase suffices.
     reference_input : callable, optional
         ``r(t)`` for the MRAC stage; zero (regulation) by default.
+    input_limits : array_like, shape (m, 2), optional
+        ``[low, high]`` of each input. Every input the controller returns (MRAC, exploration,
+        learned and final gains, the supervisor's safe input) is clipped to them, and the
+        windows record the clipped input, which is the one the plant received: the identities
+        the learning rests on hold for any input, so saturation biases nothing.
+    on_event : callable or sequence of callable, optional
+        Called with each :class:`StageEvent` as it is logged (stage changes and notes such as
+        an unusable sample); more can be added with :meth:`subscribe`.
 
     Notes
     -----
@@ -94,7 +102,23 @@ class HybridController:
         sign_L: float = 1.0,
         known_A=None,
         reference_input: Callable | None = None,
+        input_limits=None,
+        on_event=None,
     ):
+        self._arguments = dict(
+            reference=reference,
+            weights=weights,
+            settings=settings,
+            B=B,
+            sign_L=sign_L,
+            known_A=known_A,
+            reference_input=reference_input,
+            input_limits=input_limits,
+        )
+        if on_event is None:
+            self._listeners: list[Callable] = []
+        else:
+            self._listeners = [on_event] if callable(on_event) else list(on_event)
         self.settings = settings or ControllerSettings()
         n = reference.n_states
         self.known_B = None if B is None else as_matrix(B, "B", (n, None))
@@ -109,6 +133,7 @@ class HybridController:
         else:
             adapt = self.known_B
         self.n, self.m = adapt.shape
+        self.input_limits = None if input_limits is None else _limits(input_limits, self.m)
         pairs = [w if isinstance(w, WeightPair) else WeightPair(*w) for w in weights]
         if not pairs:
             raise ConfigError("at least one weight pair (Q, R) is needed")
@@ -174,6 +199,28 @@ class HybridController:
         self._explore_cut = -np.inf
 
     # ------------------------------------------------------------------ interface
+    def reset(self) -> None:
+        """Forget every sample: back to the state right after construction.
+
+        The settings, the weights as given (not those added since) and the listeners are kept;
+        the excitation starts its seeded sequence again, so a reset controller repeats a run.
+        """
+        listeners = self._listeners
+        self.__init__(**self._arguments)
+        self._listeners = listeners
+
+    def subscribe(self, callback: Callable) -> None:
+        """Call ``callback(event)`` with every :class:`StageEvent` logged from now on.
+
+        Parameters
+        ----------
+        callback : callable
+            Takes one :class:`StageEvent`; ``event.changed`` tells a stage change from a note.
+        """
+        if not callable(callback):
+            raise TypeError("callback must be callable")
+        self._listeners.append(callback)
+
     @property
     def n_unknowns(self) -> int:
         """Unknowns of one regression: ``n(n+1)/2`` (+ ``mn`` when B is unknown)."""
@@ -235,13 +282,19 @@ class HybridController:
             u = self._dispatch(t, x, xn)
         if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
+        if self.input_limits is not None:
+            u = np.clip(u, self.input_limits[:, 0], self.input_limits[:, 1])
         self._u = u
         return u.copy()
 
     # ------------------------------------------------------------------ supervision
     def _log(self, t, stage, phase, reason):
+        changed = not self.events or stage != self.stage or phase != self.events[-1].phase
         self.stage = stage
-        self.events.append(StageEvent(float(t), stage, phase, reason))
+        event = StageEvent(float(t), stage, phase, reason, changed)
+        self.events.append(event)
+        for callback in self._listeners:
+            callback(event)
 
     def _bad_sample(self, t, reason):
         first = self.supervisor.bad_in_a_row == 0
@@ -529,3 +582,13 @@ class HybridController:
         self.K_final = self._K_last
         self._log(t, Stage.UNVERIFIED, None, f"{reason}; keeping the last learned gain")
         return -self.K_final @ x
+
+
+def _limits(value, m: int) -> np.ndarray:
+    """``input_limits`` as an ``(m, 2)`` array with ``low < high`` in every row."""
+    lim = as_matrix(value, "input_limits", (m, 2))
+    if np.any(lim[:, 0] >= lim[:, 1]):
+        raise ConfigError("input_limits: each row is [low, high] with low < high")
+    if np.any((lim[:, 0] > 0) | (lim[:, 1] < 0)):
+        raise ConfigError("input_limits must contain u = 0 (the regulator's rest input)")
+    return lim

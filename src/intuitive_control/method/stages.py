@@ -43,12 +43,16 @@ class StageEvent:
         1-based optimize phase, ``None`` outside the optimize stage.
     reason : str
         Why the controller changed stage.
+    changed : bool
+        ``True`` when the stage (or the optimize phase) changed, ``False`` for a note that
+        leaves it (an unusable sample, an exit test refused).
     """
 
     t: float
     stage: Stage
     phase: int | None
     reason: str
+    changed: bool = True
 
 
 @dataclass
