@@ -38,9 +38,10 @@ from .estimate import LinearEstimate, integral_least_squares
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification, identify, propagate_errors
-from .phase import PhaseLearner, learn
+from .phase import CHECK, PhaseLearner, learn
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
+from .solver import Solver
 from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
@@ -197,6 +198,9 @@ class HybridController:
         self._u = np.zeros(self.m)
         self._explore = np.ones(self.m)  # per-channel exploration scale after the hand-off
         self._explore_cut = -np.inf
+        delay = max(1, int(round(s.solve_delay * s.sample_rate)))
+        self._solver = Solver(s.solves, delay)
+        self._job = None  # the solve whose answer the controller waits for
 
     # ------------------------------------------------------------------ interface
     def reset(self) -> None:
@@ -206,6 +210,7 @@ class HybridController:
         the excitation starts its seeded sequence again, so a reset controller repeats a run.
         """
         listeners = self._listeners
+        self._solver.close()
         self.__init__(**self._arguments)
         self._listeners = listeners
 
@@ -356,12 +361,14 @@ class HybridController:
                 )
                 return self._optimize_input(t, x)
             return self._restabilize(t, x, what)
+        self._job = None
         self.K_final = self.supervisor.K_safe.copy()
         stage = "validating" if self.stage == Stage.VALIDATE else "the identified model's gain"
         self._log(t, Stage.UNVERIFIED, None, f"{what} while {stage}; back to the certified gain")
         return -self.K_final @ x
 
     def _restabilize(self, t, x, reason):
+        self._job = None  # a pending solve is for the stage being left
         self._restarts += 1
         if self._restarts > self.settings.max_restarts:
             self._log(
@@ -376,14 +383,43 @@ class HybridController:
         return self._stab.input(t, x)
 
     # ------------------------------------------------------------------ stabilize
+    # ------------------------------------------------------------------ solves
+    def _request(self, solve, apply, t, x, hold):
+        """Ask the solver for ``solve()``; hold the current law until ``apply`` is due."""
+        self._job = self._solver.submit(solve, apply)
+        return self._poll(t, x, hold)
+
+    def _poll(self, t, x, hold):
+        """``apply(t, x, answer)`` when the pending solve is due, else ``hold(t, x)``."""
+        job = self._job
+        if not job.due():
+            return hold(t, x)
+        self._job = None
+        return job.apply(t, x, job.answer())
+
+    # ------------------------------------------------------------------ stabilize
     def _stabilize_step(self, t, x, xn):
         self.supervisor.watch_stabilizing(xn)
         stab = self._stab
         status = stab.step(t, x, self._u)
         if status.kind == "failed":
+            self._job = None
             self._log(t, Stage.FAILED, None, status.reason)
             return np.zeros(self.m)
-        if status.kind == "note":
+        if self._job is not None:
+            return self._poll(t, x, stab.input)
+        if status.kind == "check":
+            return self._request(stab.check(t), self._checked, t, x, stab.input)
+        return stab.input(t, x)
+
+    def _checked(self, t, x, status):
+        """Act on the certificate check's answer."""
+        stab = self._stab
+        if status.kind == "failed":
+            self._log(t, Stage.FAILED, None, status.reason)
+            return np.zeros(self.m)
+        if status.kind == "explore":
+            stab.explore_on()
             self._log(t, Stage.STABILIZE, None, status.reason)
         if status.kind != "certified":
             return stab.input(t, x)
@@ -396,9 +432,12 @@ class HybridController:
         return self._optimize_input(t, x)
 
     # ------------------------------------------------------------------ optimize
-    def _begin_phase(self, t, x, K_start, reason, *, added=False):
+    def _begin_phase(self, t, x, K_start, reason, *, added=False, prior=None):
+        self._job = None  # a pending solve is for the phase being left
         index = len(self.phases) + 1
         opt = self.settings.optimize
+        if prior is None and self._phase_data:
+            prior = WindowData.concatenate(self._phase_data)
         self._learner = PhaseLearner(
             index,
             self.weights[index - 1],
@@ -408,7 +447,7 @@ class HybridController:
             self._min_windows,
             B=self.known_B,
             shift=self.alpha,
-            prior=WindowData.concatenate(self._phase_data) if self._phase_data else None,
+            prior=prior,
         )
         self._learner.start(t, x)
         self._t_phase, self._phase_added = float(t), added
@@ -421,50 +460,99 @@ class HybridController:
 
     def _optimize_step(self, t, x):
         status = self._learner.add(t, x, self._u)
-        if status.refused:
-            return self._restabilize(t, x, status.refused)
-        if status.result is not None:
-            return self._finish_phase(t, x, status)
+        if self._job is not None:
+            return self._poll(t, x, self._optimize_input)
+        if status is CHECK:
+            solve = self._phase_solve(t, self._learner)
+            return self._request(solve, self._phase_answer, t, x, self._optimize_input)
         return self._optimize_input(t, x)
 
-    def _finish_phase(self, t, x, status):
-        learner, res = self._learner, status.result
-        index = learner.index
-        self.phases.append(
+    def _phase_solve(self, t, learner):
+        """The phase's decision and, when it ends, everything that follows from it, as a
+        solve that touches no state of the controller (:meth:`_phase_answer` applies it)."""
+        decide = learner.decide()
+        ended = (float(t), self._t_phase, self._phase_added)
+        phases, phase_data = list(self.phases), list(self._phase_data)
+        last = learner.index >= len(self.weights)
+
+        def solve():
+            status = decide()
+            if status.result is None:
+                return status, None
+            return status, self._conclude(learner, status, ended, phases, phase_data, last)
+
+        return solve
+
+    def _phase_answer(self, t, x, answer):
+        status, concluded = answer
+        if status.refused:
+            return self._restabilize(t, x, status.refused)
+        if concluded is None:
+            return self._optimize_input(t, x)
+        return self._finish_phase(t, x, status, concluded)
+
+    def _conclude(self, learner, status, ended, phases, phase_data, last):
+        """What an ended phase gives: the records, the baseline model, and after the last
+        phase the identification with its error bars (``ended``: the time of the decision,
+        the phase's start time and whether the controller added it)."""
+        res = status.result
+        t_end, t_start, added = ended
+        phases = phases + [
             PhaseRecord(
-                index,
+                learner.index,
                 learner.weights,
                 learner.K_start,
                 res,
-                self._t_phase,
-                float(t),
+                t_start,
+                t_end,
                 status.n_windows,
                 status.condition,
-                self._phase_added,
-                sum(d.n_windows for d in self._phase_data) + status.data.n_windows,
+                added,
+                sum(d.n_windows for d in phase_data) + status.data.n_windows,
             )
+        ]
+        phase_data = phase_data + [status.data]
+        all_data = WindowData.concatenate(phase_data)
+        out = dict(
+            phases=phases,
+            phase_data=phase_data,
+            all_data=all_data,
+            baseline=integral_least_squares(all_data, self.known_B),
+            ident=None,
         )
-        self._phase_data.append(status.data)
-        all_data = WindowData.concatenate(self._phase_data)
-        self.baseline = integral_least_squares(all_data, self.known_B)
-        if index < len(self.weights):
-            self._begin_phase(
-                t, x, res.K, f"phase {index} done after {res.iterations} iterations; next weights"
-            )
-            return self._optimize_input(t, x)
-        self._relearn(all_data)  # once per identification, not after every phase
+        if not last:
+            return out
+        phases = out["phases"] = self._relearn(phases, all_data)  # once per identification
         learned = (
-            [p.result.P for p in self.phases],
-            [p.result.K for p in self.phases],
-            [p.weights.Q for p in self.phases],
-            [p.weights.R for p in self.phases],
+            [p.result.P for p in phases],
+            [p.result.K for p in phases],
+            [p.weights.Q for p in phases],
+            [p.weights.R for p in phases],
         )
         model = dict(B=self.known_B, A=self.known_A, shift=self.alpha)
         ident = identify(*learned, **model)
-        covariances = [p.result.covariance for p in self.phases]
+        covariances = [p.result.covariance for p in phases]
         if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
             se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
             ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
+        out["ident"] = ident
+        return out
+
+    def _finish_phase(self, t, x, status, concluded):
+        res, index = status.result, self._learner.index
+        self.phases = concluded["phases"]
+        self._phase_data = concluded["phase_data"]
+        self.baseline = concluded["baseline"]
+        ident = concluded["ident"]
+        if ident is None:
+            self._begin_phase(
+                t,
+                x,
+                res.K,
+                f"phase {index} done after {res.iterations} iterations; next weights",
+                prior=concluded["all_data"],
+            )
+            return self._optimize_input(t, x)
         self._K_last = res.K.copy()
         if not ident.complete or ident.condition > MAX_IDENTIFICATION_CONDITION:
             why = (
@@ -472,7 +560,7 @@ class HybridController:
                 if not ident.complete
                 else f"cond(H) = {ident.condition:.3g} > {MAX_IDENTIFICATION_CONDITION:.0e}"
             )
-            if self._add_weight_pair(t, x, why):
+            if self._add_weight_pair(t, x, why, prior=concluded["all_data"]):
                 return self._optimize_input(t, x)
             if not ident.complete:
                 self.identification = ident
@@ -496,26 +584,30 @@ class HybridController:
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
 
-    def _relearn(self, data: WindowData) -> None:
+    def _relearn(self, phases: list[PhaseRecord], data: WindowData) -> list[PhaseRecord]:
         """Learn the earlier phases of noisy data again from every phase's windows (off-policy
         data serve any weights); a phase keeps its result if the new one is not positive
         definite. Clean phases are already exact to rounding, and there more windows of other
         gains did not help (``harrier-known-b``: P1 1.6e-8 instead of 6.0e-9)."""
         if not data.noisy:
-            return
-        for i, p in enumerate(self.phases[:-1]):
+            return phases
+        phases = list(phases)
+        for i, p in enumerate(phases[:-1]):
             res = learn(
                 data, p.weights, p.K_start, self.settings.optimize, B=self.known_B, shift=self.alpha
             )
             if is_positive_definite(res.P):
-                self.phases[i] = replace(p, result=res, learned_windows=data.n_windows)
+                phases[i] = replace(p, result=res, learned_windows=data.n_windows)
+        return phases
 
-    def _add_weight_pair(self, t, x, why) -> bool:
+    def _add_weight_pair(self, t, x, why, *, prior=None) -> bool:
         extra = sum(p.added for p in self.phases)
         if extra >= self.settings.max_extra_phases:
             return False
         self.weights.append(extra_weights(self.weights[0], extra))
-        self._begin_phase(t, x, self._K_last, f"{why}: adding a weight pair", added=True)
+        self._begin_phase(
+            t, x, self._K_last, f"{why}: adding a weight pair", added=True, prior=prior
+        )
         return True
 
     # ------------------------------------------------------------------ validate
@@ -526,52 +618,78 @@ class HybridController:
         return self._u_block
 
     def _validate_step(self, t, x):
-        data = self._validating.add(t, x, self._u)
-        if data is None:
-            return self._validate_input(t, x)
-        ident = self.identification
+        check = self._validating.add(t, x, self._u)
+        if self._job is not None:
+            return self._poll(t, x, self._validate_input)
+        if check:
+            solve = self._validation_solve()
+            return self._request(solve, self._validated, t, x, self._validate_input)
+        return self._validate_input(t, x)
 
-        def check(A, B):
+    def _validation_solve(self):
+        """Validation of the identified model on the fresh windows, and the final LQR, as a
+        solve that touches no state of the controller (:meth:`_validated` applies it)."""
+        decide = self._validating.decide()
+        ident, base, phases = self.identification, self.baseline, list(self.phases)
+        tol = self.settings.supervisor.validation_tol
+
+        def check(data, A, B):
             return validate_model(
                 data,
                 A,
                 B,
-                [p.result.P for p in self.phases],
-                [p.weights.Q for p in self.phases],
-                [p.weights.R for p in self.phases],
-                tol=self.settings.supervisor.validation_tol,
+                [p.result.P for p in phases],
+                [p.weights.Q for p in phases],
+                [p.weights.R for p in phases],
+                tol=tol,
                 shift=self.alpha,
                 known_A=self.known_A is not None,
-                P_se=[p.result.P_se for p in self.phases],
+                P_se=[p.result.P_se for p in phases],
             )
 
-        val = self.validation = check(ident.A, ident.B)
-        base = self.baseline
-        if not val.passed and base is not None and self.known_A is None and not self.alpha:
-            # The model from the learned P_i amplifies their errors by cond(H); under
-            # measurement noise the direct least-squares model of the same windows is the
-            # better estimate. It is accepted only when it passes the same validation.
-            val_base = check(base.A, base.B)
-            if val_base.passed:
-                self.identification = ident = replace(
-                    ident, A=base.A, B=base.B, se_A=base.se_A, se_B=base.se_B, se_inverse_B=None
-                )
-                self.model_source = "integral least squares"
-                val = self.validation = replace(
-                    val_base,
-                    reason=f"{val_base.reason} (the integral least-squares model; the one from "
-                    f"the learned P_i was off by {val.window_misfit:.2g})",
-                )
+        def solve():
+            data = decide()
+            if data is None:
+                return None
+            val, model, source = check(data, ident.A, ident.B), ident, "riccati"
+            if not val.passed and base is not None and self.known_A is None and not self.alpha:
+                # The model from the learned P_i amplifies their errors by cond(H); under
+                # measurement noise the direct least-squares model of the same windows is the
+                # better estimate. It is accepted only when it passes the same validation.
+                val_base = check(data, base.A, base.B)
+                if val_base.passed:
+                    model = replace(
+                        ident, A=base.A, B=base.B, se_A=base.se_A, se_B=base.se_B, se_inverse_B=None
+                    )
+                    source = "integral least squares"
+                    val = replace(
+                        val_base,
+                        reason=f"{val_base.reason} (the integral least-squares model; the one "
+                        f"from the learned P_i was off by {val.window_misfit:.2g})",
+                    )
+            K, error = None, ""
+            if val.passed:
+                try:
+                    K = lqr_gain(model.A, model.B, self.weights[0], self.alpha)
+                except (ValueError, np.linalg.LinAlgError) as exc:
+                    error = f"{val.reason}, but it gives no LQR ({exc})"
+            return val, model, source, K, error
+
+        return solve
+
+    def _validated(self, t, x, answer):
+        if answer is None:
+            return self._validate_input(t, x)
+        val, model, source, K, error = answer
+        self.validation, self.identification, self.model_source = val, model, source
         if not val.passed:
             # more weights give A more equations; with A known they cannot help
             if self.known_A is None and self._add_weight_pair(t, x, val.reason):
                 return self._optimize_input(t, x)
             return self._unverified(t, x, val.reason)
-        try:
-            self.K_identified = lqr_gain(ident.A, ident.B, self.weights[0], self.alpha)
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            return self._unverified(t, x, f"{val.reason}, but it gives no LQR ({exc})")
-        self.K_final = self.K_identified
+        if error:
+            return self._unverified(t, x, error)
+        self.K_identified = self.K_final = K
         reason = f"{val.reason}; LQR of the identified model for the first weights"
         if self.alpha:
             reason += f" (worst case A + {self.alpha:g} I)"

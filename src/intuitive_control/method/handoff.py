@@ -15,6 +15,7 @@ certificate ends the stage in failure.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,8 +38,9 @@ class HandOff:
     Attributes
     ----------
     kind : str
-        ``"go on"``, ``"note"`` (a refused certificate, logged once), ``"certified"`` or
-        ``"failed"``.
+        ``"go on"``, ``"check"`` (a certificate is due: :meth:`StabilizeStage.check`),
+        ``"explore"`` (a refused certificate, logged once; exploration starts),
+        ``"certified"`` or ``"failed"``.
     reason : str
         One sentence for the stage log.
     """
@@ -48,6 +50,7 @@ class HandOff:
 
 
 _GO_ON = HandOff("go on")
+_CHECK = HandOff("check")
 
 
 class StabilizeStage:
@@ -133,7 +136,7 @@ class StabilizeStage:
         return u + self.explore * self.excitation(t) if self.exploring else u
 
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> HandOff:
-        """Take the sample; say whether to go on, hand off, or give up.
+        """Take the sample; say whether to go on, give up, or check the gain now.
 
         Parameters
         ----------
@@ -143,6 +146,12 @@ class StabilizeStage:
             Measured state.
         u_held : ndarray
             Input applied since the previous sample.
+
+        Returns
+        -------
+        HandOff
+            ``"failed"`` when MRAC's error diverges, ``"check"`` when a certificate is due
+            (:meth:`check` makes it), else ``"go on"``.
         """
         self.recorder.add(t, x, u_held)
         reason = self.mrac.advance(t, x)
@@ -153,35 +162,59 @@ class StabilizeStage:
         if self._reason is None or t + 1e-9 < self._next:
             return _GO_ON
         self._next = t + self.settings.stabilize.check_interval
-        cert = self._certify()
-        if cert.certified:
-            return HandOff("certified", f"{self._reason}; {cert.reason}")
-        late = t - self.mrac.t_start >= self.settings.stabilize.replacement_after - 1e-9
-        alternative = self._certify_alternatives() if late else cert
-        if alternative.certified:
-            return HandOff(
-                "certified",
-                f"{self._reason}; MRAC's gain refused ({cert.reason}), its replacement: "
-                f"{alternative.reason}",
-            )
-        if t - self.mrac.t_start >= self.settings.stabilize.max_time - 1e-9:
-            return HandOff("failed", f"no gain could be certified: {cert.reason}")
-        if self.exploring:
-            return _GO_ON
+        return _CHECK
+
+    def check(self, t: float) -> Callable[[], HandOff]:
+        """The certificate check at ``t``, on the windows and the gain of now, as a solve.
+
+        The returned function may run in another thread while samples keep arriving: it reads
+        a frozen view of the recorder and a copy of MRAC's gain. Its answer is ``"certified"``
+        (:attr:`certified_gain` is set), ``"failed"`` (no gain within ``max_time``),
+        ``"explore"`` (refused; :meth:`explore_on` starts the exploration) or ``"go on"``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time of the check.
+        """
+        recorder, K = self.recorder.frozen(), self.mrac.K.copy()
+        elapsed, why, exploring = t - self.mrac.t_start, self._reason, self.exploring
+        stab = self.settings.stabilize
+
+        def solve() -> HandOff:
+            cert = self._certify(recorder, K)
+            if cert.certified:
+                return HandOff("certified", f"{why}; {cert.reason}")
+            late = elapsed >= stab.replacement_after - 1e-9
+            alternative = self._certify_alternatives(recorder, K) if late else cert
+            if alternative.certified:
+                return HandOff(
+                    "certified",
+                    f"{why}; MRAC's gain refused ({cert.reason}), its replacement: "
+                    f"{alternative.reason}",
+                )
+            if elapsed >= stab.max_time - 1e-9:
+                return HandOff("failed", f"no gain could be certified: {cert.reason}")
+            if exploring:
+                return _GO_ON
+            return HandOff("explore", f"{why}, but {cert.reason}; adapting on with exploration")
+
+        return solve
+
+    def explore_on(self) -> None:
+        """Add exploration to MRAC's input from now on (a certificate was refused)."""
         self.exploring = True
         self.scale_exploration()
-        return HandOff("note", f"{self._reason}, but {cert.reason}; adapting on with exploration")
 
     def _certify(
-        self, K: np.ndarray | None = None, *, model: bool = False, estimate=None
+        self, recorder: WindowRecorder, K: np.ndarray, *, model: bool = False, estimate=None
     ) -> Certificate:
-        """Offer ``K`` (MRAC's gain by default) to one certificate; remember a certified gain.
+        """Offer ``K`` to one certificate on ``recorder``'s windows; remember a certified gain.
 
         ``model`` selects the least-squares model's certificate (``estimate``: that model of
         the recorder's windows, when already fitted).
         """
         sup = self.settings.supervisor
-        K = self.mrac.K.copy() if K is None else K
         common = dict(
             max_condition=sup.certificate_condition,
             B=self.B,
@@ -189,32 +222,32 @@ class StabilizeStage:
             margin=sup.certificate_margin,
         )
         if model:
-            cert = certify_from_model(self.recorder, K, estimate=estimate, **common)
+            cert = certify_from_model(recorder, K, estimate=estimate, **common)
         else:
-            cert = certify_gain(
-                self.recorder, K, self._Q, self._R, n_unknowns=self.n_unknowns, **common
-            )
+            cert = certify_gain(recorder, K, self._Q, self._R, n_unknowns=self.n_unknowns, **common)
         self.certificates.append(cert)
         if cert.certified:
             self.certified_gain = K
         return cert
 
-    def _certify_alternatives(self) -> Certificate:
+    def _certify_alternatives(self, recorder: WindowRecorder, K: np.ndarray) -> Certificate:
         """MRAC's gain by the model's certificate, then the model's LQR gain by both."""
-        if self.recorder.n_windows <= self.n + self.m:
-            return self._certify(model=True)  # refused: too few windows for the model
-        est = integral_least_squares(self.recorder.data(), self.B)  # fitted once per check
-        cert = self._certify(model=True, estimate=est)
+        if recorder.n_windows <= self.n + self.m:
+            return self._certify(recorder, K, model=True)  # refused: too few windows
+        est = integral_least_squares(recorder.data(), self.B)  # fitted once per check
+        cert = self._certify(recorder, K, model=True, estimate=est)
         if cert.certified:
             return cert
         try:
-            K = lqr_gain(est.A, est.B, WeightPair(self._Q, self._R), self.shift)
+            K_model = lqr_gain(est.A, est.B, WeightPair(self._Q, self._R), self.shift)
         except (ValueError, np.linalg.LinAlgError):
             return cert
-        if not np.all(np.isfinite(K)):
+        if not np.all(np.isfinite(K_model)):
             return cert
-        first = self._certify(K)
-        return first if first.certified else self._certify(K, model=True, estimate=est)
+        first = self._certify(recorder, K_model)
+        if first.certified:
+            return first
+        return self._certify(recorder, K_model, model=True, estimate=est)
 
     def scale_exploration(self) -> np.ndarray:
         """Scale the exploration to the input the plant took while stabilizing (units-free).

@@ -10,6 +10,7 @@ data collected under an earlier gain serve every later weight pair.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,7 @@ from .optimize import (
 from .settings import WeightPair
 from .windows import NOISE_FLOOR, WindowData, WindowRecorder
 
-__all__ = ["MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn"]
+__all__ = ["CHECK", "MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn"]
 
 
 def learn(
@@ -87,9 +88,11 @@ class PhaseStatus:
 
 
 _GO_ON = PhaseStatus()
+#: What :meth:`PhaseLearner.add` says when a window closed and :meth:`PhaseLearner.decide` is due.
+CHECK = PhaseStatus(n_windows=-1)
 
 #: Largest condition number of the column-scaled regression at which its standard errors are
-#: trusted to end a phase's collection (:meth:`PhaseLearner.relative_standard_error`).
+#: trusted to end a phase's collection (``PhaseLearner.decide``).
 MAX_SE_CONDITION = 1e10
 
 
@@ -159,7 +162,7 @@ class PhaseLearner:
         self.recorder.start(t, x)
 
     def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> PhaseStatus:
-        """Record the sample and learn when a window closes with enough informative data.
+        """Record the sample; say when a window closed with enough windows to try to learn.
 
         Parameters
         ----------
@@ -169,52 +172,74 @@ class PhaseLearner:
             Measured state.
         u_held : ndarray
             Input applied since the previous sample.
+
+        Returns
+        -------
+        PhaseStatus
+            :data:`CHECK` when :meth:`decide` is due, else one that says go on.
         """
         closed = self.recorder.add(t, x, u_held)
         if not (closed and self.recorder.n_windows >= self.min_windows):
             return _GO_ON
-        opt = self.settings
-        rank, cond = self.recorder.condition(with_input=self.B is None)
-        n_windows = self.recorder.n_windows
-        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
-        ready = conditioned and self._clean()  # the noise estimate only once it can matter
-        if not ready and n_windows < opt.max_windows:
-            if n_windows < self._next_se_check:
-                return _GO_ON
-            self._next_se_check = int(np.ceil(1.25 * n_windows))
-            tolerance = opt.se_tol if self._clean() else opt.se_limit
-            if self.relative_standard_error() > tolerance:
-                return _GO_ON
-        res = learn(self.data(), self.weights, self.K_start, opt, B=self.B, shift=self.shift)
-        if not is_positive_definite(res.P_history[0]):
-            return self._refuse("the starting gain", cond)
-        if not is_positive_definite(res.P):
-            # noisy data can lead the iteration to a non-stabilizing Riccati solution
+        return CHECK
+
+    def decide(self) -> Callable[[], PhaseStatus]:
+        """Whether the windows closed so far end the phase, and what it learned, as a solve.
+
+        The returned function may run in another thread while samples keep arriving: it reads
+        a frozen view of the recorder. Its answer is ``go on``, a refusal or the result.
+        """
+        recorder, opt = self.recorder.frozen(), self.settings
+
+        def solve() -> PhaseStatus:
+            rank, cond = recorder.condition(with_input=self.B is None)
+            n_windows = recorder.n_windows
+            conditioned = rank == self.n_unknowns and cond <= opt.max_condition
+            clean = None  # the noise estimate only once it can matter
+
+            def is_clean():
+                nonlocal clean
+                if clean is None:
+                    clean = recorder.relative_noise() < NOISE_FLOOR
+                return clean
+
+            ready = conditioned and is_clean()
+            if not ready and n_windows < opt.max_windows:
+                if n_windows < self._next_se_check:
+                    return _GO_ON
+                self._next_se_check = int(np.ceil(1.25 * n_windows))
+                tolerance = opt.se_tol if is_clean() else opt.se_limit
+                if self._relative_standard_error(recorder) > tolerance:
+                    return _GO_ON
+            data = self._data(recorder)
+            res = learn(data, self.weights, self.K_start, opt, B=self.B, shift=self.shift)
+            if not is_positive_definite(res.P_history[0]):
+                return self._refuse("the starting gain", cond)
+            if not is_positive_definite(res.P):
+                # noisy data can lead the iteration to a non-stabilizing Riccati solution
+                return PhaseStatus(
+                    refused=f"the iteration of phase {self.index} ended at a P that is not "
+                    "positive definite (not the stabilizing solution)",
+                    condition=cond,
+                )
             return PhaseStatus(
-                refused=f"the iteration of phase {self.index} ended at a P that is not "
-                "positive definite (not the stabilizing solution)",
-                condition=cond,
+                result=res, n_windows=n_windows, condition=cond, data=recorder.data()
             )
-        return PhaseStatus(
-            result=res, n_windows=n_windows, condition=cond, data=self.recorder.data()
-        )
 
-    def _clean(self) -> bool:
-        """The samples' estimated noise is below :data:`~.windows.NOISE_FLOOR`."""
-        return self.recorder.relative_noise() < NOISE_FLOOR
+        return solve
 
-    def data(self) -> WindowData:
-        """This phase's windows so far, after those of earlier phases."""
-        own = self.recorder.data()
+    def _data(self, recorder: WindowRecorder) -> WindowData:
+        """``recorder``'s windows, after those of earlier phases."""
+        own = recorder.data()
         return own if self.prior is None else WindowData.concatenate([self.prior, own])
 
-    def relative_standard_error(self) -> float:
-        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on the windows so far.
+    def _relative_standard_error(self, recorder: WindowRecorder) -> float:
+        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``recorder``'s windows.
 
         ``inf`` while the regression's condition number exceeds :data:`MAX_SE_CONDITION`,
         beyond which rounding, not the residual, limits the precision of ``P``.
         """
-        data, w = self.data(), self.weights
+        data, w = self._data(recorder), self.weights
         if self.B is None:
             P, _, cond, se = off_policy_evaluation(data, w.Q, w.R, self.K_apply, shift=self.shift)
         else:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..checks import ConfigError, as_matrix, check_positive_definite, check_positive_semidefinite
 from .optimize import OptimizeSettings
+from .solver import SOLVE_MODES
 from .stabilize import StabilizeSettings
 
 __all__ = [
@@ -157,6 +158,13 @@ class ControllerSettings:
         Weight pairs the controller may add itself when identification lacks rank.
     max_restarts : int
         Returns to stabilization allowed before the controller gives up (FAILED).
+    solves : str
+        Where the heavy solves run (:mod:`~intuitive_control.method.solver`): ``"inline"``
+        on the sampling path (simulations), ``"deferred"`` in a worker thread with the switch
+        exactly ``solve_delay`` seconds of samples later (repeatable), ``"background"`` in a
+        worker thread with the switch at the first sample after it finished (real time).
+    solve_delay : float
+        Seconds between a request and its answer in ``"deferred"`` mode (at least one sample).
     """
 
     sample_rate: float = 1000.0
@@ -166,9 +174,15 @@ class ControllerSettings:
     supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
     max_extra_phases: int = 2
     max_restarts: int = 3
+    solves: str = "inline"
+    solve_delay: float = 0.1
 
     def __post_init__(self):
         if not self.sample_rate > 0:
             raise ConfigError("sample_rate must be > 0")
         if self.max_extra_phases < 0 or self.max_restarts < 0:
             raise ConfigError("max_extra_phases and max_restarts must be >= 0")
+        if self.solves not in SOLVE_MODES:
+            raise ConfigError(f"solves must be one of {', '.join(SOLVE_MODES)}")
+        if not self.solve_delay > 0:
+            raise ConfigError("solve_delay must be > 0")

@@ -27,7 +27,7 @@ Two tests, both needing only measurements:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -225,8 +225,8 @@ class ValidateStage:
         """
         return -self.K @ x + exploration if self.recorder.block_start else None
 
-    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> WindowData | None:
-        """Record the sample; the windows once there are enough of them, else ``None``.
+    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
+        """Record the sample; ``True`` when a window closed and :meth:`decide` is due.
 
         Parameters
         ----------
@@ -238,19 +238,29 @@ class ValidateStage:
             Input applied since the previous sample.
         """
         closed = self.recorder.add(t, x, u_held)
-        n = self.recorder.n_windows
-        if not (closed and n >= self._next_check):
-            return None
-        data = self.recorder.data()
-        if n < self.max_windows and data.noisy:
-            # noisy samples: collect until the fresh estimate is precise to a third of the
-            # tolerance (its standard errors relative to it, in the Frobenius norm) from
-            # enough rows that the residual variance behind those errors is itself reliable
-            est = integral_least_squares(data)
-            se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
-            size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
-            rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
-            if not (se <= self.tol / 3.0 * size and est.n_windows >= rows):
-                self._next_check = int(np.ceil(1.25 * n))
-                return None
-        return data
+        return closed and self.recorder.n_windows >= self._next_check
+
+    def decide(self) -> Callable[[], WindowData | None]:
+        """The windows closed so far once they are enough (else ``None``), as a solve.
+
+        The returned function may run in another thread while samples keep arriving: it reads
+        a frozen view of the recorder.
+        """
+        recorder = self.recorder.frozen()
+
+        def solve() -> WindowData | None:
+            n, data = recorder.n_windows, recorder.data()
+            if n < self.max_windows and data.noisy:
+                # noisy samples: collect until the fresh estimate is precise to a third of the
+                # tolerance (its standard errors relative to it, in the Frobenius norm) from
+                # enough rows that the residual variance behind those errors is itself reliable
+                est = integral_least_squares(data)
+                se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
+                size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
+                rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
+                if not (se <= self.tol / 3.0 * size and est.n_windows >= rows):
+                    self._next_check = int(np.ceil(1.25 * n))
+                    return None
+            return data
+
+        return solve

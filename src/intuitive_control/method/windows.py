@@ -8,6 +8,7 @@ input hold (trapezoid for hold 1, Simpson for hold 2, Boole for hold 4).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -226,7 +227,7 @@ NEWTON_COTES = {
 
 
 class WindowRecorder:
-    """Accumulates the integrals of Eqs. 4.24-4.26 from samples, window by window.
+    """Collects samples window by window and integrates them into the rows of Eqs. 4.24-4.26.
 
     The input is held constant over blocks of ``hold`` samples; inside a block the state is
     smooth, so the block's integrals use a closed Newton-Cotes rule (Simpson for ``hold=2``,
@@ -237,6 +238,13 @@ class WindowRecorder:
     ``harrier-unknown-ab`` at 1 kHz (``python benchmarks/bench_convergence.py``, quoted in
     docs/method.md): ``||P1 - P1*||_F`` is 1.8e-3 with hold 1, 1.7e-8 with hold 2 and 3.9e-13
     with hold 4.
+
+    :meth:`add`, called once per sample, only stores the sample and counts blocks and windows,
+    so that it costs a few microseconds on the sampling path. The integrals of every window
+    closed since the last request are computed together, vectorized over the windows, when
+    the windows are asked for (:meth:`data`, :meth:`condition`, :meth:`noise_covariance`);
+    a request for the first ``upto`` windows touches nothing :meth:`add` writes later, so it
+    may run in another thread while samples keep arriving.
 
     Parameters
     ----------
@@ -253,34 +261,27 @@ class WindowRecorder:
             raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
         self.n, self.m, self.window, self.hold = n, m, window, hold
         self._iu = _triu(n)
-        self._rows_dxx: list[np.ndarray] = []
-        self._rows_xx: list[np.ndarray] = []
-        self._rows_ux: list[np.ndarray] = []
-        self._rows_lin: list[np.ndarray] = []
-        self._rows_mom: list[tuple] = []
-        self._rows_time: list[tuple] = []
-        # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
-        self._dd_sum = np.zeros((2 * n + 2 * m, 2 * n + 2 * m))
-        self._dd_count = 0
-        self._previous = None  # (t, y, u) of the sample before the block (hold 1)
-        self._trace_sum = 0.0
-        nr = n * (n + 1) // 2
-        self._gram = np.zeros((nr + n * m, nr + n * m))
+        self._clear()
+
+    def _clear(self):
+        # a fresh store, never cleared in place: a frozen view in another thread may hold it
+        self._s = _Store(self.n, self.m)
+        self._upto: int | None = None  # fixed window count of a frozen view
+
+    def frozen(self) -> WindowRecorder:
+        """A read-only view of the windows closed so far, for a solve in another thread.
+
+        It reads the same store, but only the windows closed now: samples added later, and a
+        later :meth:`start`, do not change what it returns.
+        """
+        view = copy.copy(self)
+        view._upto = self.n_windows
+        return view
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin the first window at sample ``(t, x)``; discards earlier data."""
-        self._rows_dxx.clear()
-        self._rows_xx.clear()
-        self._rows_ux.clear()
-        self._rows_lin.clear()
-        self._rows_mom.clear()
-        self._rows_time.clear()
-        self._gram[:] = 0.0
-        self._dd_sum[:] = 0.0
-        self._dd_count = 0
-        self._previous = None
-        self._trace_sum = 0.0
-        self._open(t, np.array(x, dtype=float))
+        self._clear()
+        self._open(t, x, continues=False)
 
     def reopen(self, t: float, x: np.ndarray) -> None:
         """Drop the window in progress and begin a new one at ``(t, x)``; keeps completed ones.
@@ -292,117 +293,175 @@ class WindowRecorder:
         x : ndarray
             Measured state.
         """
-        self._previous = None
-        self._open(t, np.array(x, dtype=float))
+        self._open(t, x, continues=False)
 
-    def _open(self, t, x):
-        self._t_window_start = t
-        self._x0 = x
-        self._xbar0 = np.outer(x, x)[self._iu]
-        self._Sxx = np.zeros((self.n, self.n))
-        self._Sux = np.zeros((self.m, self.n))
-        self._Sx = np.zeros(self.n)
-        self._Su = np.zeros(self.m)
-        self._moments = [np.zeros((self.n, self.n)), np.zeros((self.m, self.n))]
-        self._moments += [np.zeros(self.n), np.zeros(self.m)]
-        self._block_x = [x]
-        self._block_t0 = t
-        self._block_t = [t]
+    def _open(self, t, x, *, continues):
+        self._first = len(self._s.t)
+        self._continues = continues
+        self._s.t.append(float(t))
+        self._s.x.append(np.array(x, dtype=float))
+        self._s.u.append(np.full(self.m, np.nan))  # no interval ends at an opening sample
+        self._t_open = float(t)
+        self._in_block = 0
 
     @property
     def block_start(self) -> bool:
         """``True`` when the next input may change (the last sample closed a block)."""
-        return len(self._block_x) == 1
+        return self._in_block == 0
 
     def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
         """Add the sample ``(t, x)``; ``u_held`` was applied since the previous sample.
 
         Returns ``True`` when this sample closed a window.
         """
-        x = np.array(x, dtype=float)
-        if len(self._block_x) == 1 and t <= self._block_t0:
+        if self._in_block == 0 and t <= self._s.t[-1]:
             return False  # the sample that (re)opened the window
-        self._block_x.append(x)
-        self._block_t.append(t)
-        if len(self._block_x) <= self.hold:
+        self._s.t.append(float(t))
+        self._s.x.append(np.array(x, dtype=float))
+        self._s.u.append(np.array(u_held, dtype=float))
+        self._in_block += 1
+        if self._in_block < self.hold:
             return False
-        X = np.array(self._block_x)
-        h = (t - self._block_t0) / self.hold
-        tau = np.array(self._block_t) - self._t_window_start
-        if self.hold == 1:
-            a, b = X
-            d = b - a
-            bxx = 0.5 * h * (np.outer(a, a) + np.outer(b, b)) - h / 6.0 * np.outer(d, d)
-            bux = 0.5 * h * np.outer(u_held, a + b)
-            self._Sx += 0.5 * h * (a + b)
-            wt = 0.5 * h * tau  # first moments by the trapezoid rule
-            if self._previous is not None:  # the second difference around a, where u changed
-                tp, yp, up = self._previous
-                T = np.array([tp, self._block_t0, t])
-                self._add_second_differences(T, np.array([yp, a, b]), u_held, up)
-            self._previous = (self._block_t0, a, u_held)
-        else:
-            w = _simpson(*np.diff(self._block_t)) if self.hold == 2 else NEWTON_COTES[4] * h
-            wt = w * tau
-            wX = w @ X
-            bxx = (X.T * w) @ X
-            bux = np.outer(u_held, wX)
-            self._Sx += wX
-            self._add_second_differences(np.array(self._block_t), X, u_held, u_held)
-        self._Sxx += bxx
-        self._Sux += bux
-        self._Su += (self.hold * h) * u_held
-        wtX = wt @ X
-        self._moments[0] += (X.T * wt) @ X
-        self._moments[1] += np.outer(u_held, wtX)
-        self._moments[2] += wtX
-        self._moments[3] += wt.sum() * u_held
-        self._block_x = [x]
-        self._block_t0 = t
-        self._block_t = [t]
-        if t - self._t_window_start + 1e-6 * self.window < self.window:
+        self._in_block = 0
+        if t - self._t_open + 1e-6 * self.window < self.window:
             return False
-        self._rows_dxx.append(np.outer(x, x)[self._iu] - self._xbar0)
-        self._rows_xx.append(self._Sxx)
-        self._trace_sum += float(np.trace(self._Sxx))
-        self._rows_ux.append(self._Sux)
-        self._rows_lin.append(np.concatenate([x - self._x0, self._Sx, self._Su]))
-        self._rows_mom.append(tuple(self._moments))
-        self._rows_time.append((self._t_window_start, t - self._t_window_start))
-        row = _regressors(self._Sxx[None], self._Sux[None], True)[0]
-        self._gram += np.outer(row, row)
-        self._open(t, x)
+        last = len(self._s.t) - 1
+        self._s.windows.append((self._first, last, self._continues))
+        # the closing sample opens the next window, continuing the run
+        self._first, self._continues, self._t_open = last, True, float(t)
         return True
 
-    def _add_second_differences(self, T, X, u_after, u_before) -> None:
-        """Moments of the second differences of samples ``X`` at times ``T`` (see
-        :meth:`noise_covariance`); the input is ``u_before`` up to the second sample and
-        ``u_after`` from it on (equal inside a block)."""
-        h = (T[-1] - T[0]) / (len(T) - 1)
-        dt = np.diff(T)[:, None] / h
-        slopes = np.diff(X, axis=0) / dt
+    @property
+    def n_windows(self) -> int:
+        """Number of completed windows (of a frozen view: when it was made)."""
+        return len(self._s.windows) if self._upto is None else self._upto
+
+    def _integrate(self, upto: int | None) -> int:
+        """Integrate the windows closed before the first ``upto`` (by default all that this
+        recorder or view can see) that are not integrated yet; return ``upto``."""
+        s = self._s
+        upto = self.n_windows if upto is None else min(upto, self.n_windows)
+        if upto <= s.done:
+            return upto
+        todo = s.windows[s.done : upto]
+        lo, hi = todo[0][0], todo[-1][1]
+        lo_prev = max(lo - 1, 0)  # hold 1 differences reach one sample back
+        T = np.array(s.t[lo_prev : hi + 1])
+        X = np.array(s.x[lo_prev : hi + 1])
+        U = np.array(s.u[lo_prev : hi + 1])
+        offset = lo_prev
+        starts = np.array([w[0] for w in todo]) - offset
+        ends = np.array([w[1] for w in todo]) - offset
+        continues = np.array([w[2] for w in todo])
+        lengths = ends - starts
+        new: list[tuple] = []
+        for L in np.unique(lengths):  # windows of equal sample counts, vectorized
+            sel = np.flatnonzero(lengths == L)
+            idx = starts[sel, None] + np.arange(L + 1)
+            new += self._add_rows(sel, self._window_rows(T[idx], X[idx], U[idx]))
+            self._second_differences(T, X, U, starts[sel], int(L), continues[sel])
+        s.rows += sorted(new, key=lambda r: r[0])
+        s.done = upto
+        return upto
+
+    def _window_rows(self, T, X, U):
+        """Integrals of windows of equal length: ``T`` (W, L+1), ``X`` (W, L+1, n), ``U``."""
+        q, L = self.hold, T.shape[1] - 1
+        nb = L // q
+        b0 = np.arange(nb) * q
+        Tb = T[:, b0[:, None] + np.arange(q + 1)]  # W x blocks x (q + 1)
+        Xb = X[:, b0[:, None] + np.arange(q + 1)]
+        ub = U[:, b0 + q]  # the input held over each block (W x blocks x m)
+        tau = Tb - T[:, :1, None]
+        span = Tb[..., -1] - Tb[..., 0]
+        if q == 1:
+            h = span
+            w = 0.5 * np.stack([h, h], axis=-1)
+            a, b = Xb[..., 0, :], Xb[..., 1, :]
+            d = b - a
+            hh = h[..., None, None]
+            bxx = 0.5 * hh * (_outer(a, a) + _outer(b, b)) - hh / 6.0 * _outer(d, d)
+        else:
+            if q == 2:
+                dt = np.diff(Tb, axis=-1)
+                w = _simpson(dt[..., 0], dt[..., 1])
+            else:
+                w = NEWTON_COTES[4] * (span / q)[..., None]
+            bxx = np.einsum("wbs,wbsi,wbsj->wbij", w, Xb, Xb)
+        wX = np.einsum("wbs,wbsi->wbi", w, Xb)
+        wt = w * tau
+        wtX = np.einsum("wbs,wbsi->wbi", wt, Xb)
+        Sxx = bxx.sum(axis=1)
+        Sux = np.einsum("wbj,wbi->wji", ub, wX)
+        Sx = wX.sum(axis=1)
+        Su = np.einsum("wb,wbj->wj", span, ub)
+        Mxx = np.einsum("wbs,wbsi,wbsj->wij", wt, Xb, Xb)
+        Mux = np.einsum("wbj,wbi->wji", ub, wtX)
+        Mx = wtX.sum(axis=1)
+        Mu = np.einsum("wb,wbj->wj", wt.sum(axis=-1), ub)
+        x0, x1 = X[:, 0], X[:, -1]
+        iu = self._iu
+        dxx = _outer(x1, x1)[:, iu[0], iu[1]] - _outer(x0, x0)[:, iu[0], iu[1]]
+        return dict(
+            dxx=dxx, Ixx=Sxx, Iux=Sux, dx=x1 - x0, Ix=Sx, Iu=Su,
+            moments=(Mxx, Mux, Mx, Mu), t0=T[:, 0], duration=T[:, -1] - T[:, 0],
+        )  # fmt: skip
+
+    def _add_rows(self, sel, r) -> list[tuple]:
+        """Add windows ``sel`` (indices into the batch) to the sums; return their rows."""
+        s = self._s
+        s.trace_sum += float(np.einsum("wii->", r["Ixx"]))
+        R = _regressors(r["Ixx"], r["Iux"], True)
+        s.gram += R.T @ R
+        fields = [r[f] for f in ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")]
+        fields += list(r["moments"]) + [r["t0"], r["duration"]]
+        return [(s.done + int(j),) + tuple(f[k] for f in fields) for k, j in enumerate(sel)]
+
+    def _second_differences(self, T, X, U, starts, L, continues):
+        """Moments of the second differences inside the windows (see :meth:`noise_covariance`).
+
+        With ``hold >= 2`` they are taken inside each block, where the input is constant; with
+        ``hold = 1`` at every sample whose neighbours are both in the run, the input being
+        ``u_before`` up to the sample and ``u_after`` from it on.
+        """
+        q = self.hold
+        if q == 1:
+            centre = starts[:, None] + np.arange(L)  # sample k, between k - 1 and k + 1
+            keep = np.ones(centre.shape, bool)
+            keep[:, 0] = continues
+            c = centre[keep]
+            u_after, u_before = U[c + 1], U[c]
+            h = 0.5 * (T[c + 1] - T[c - 1])
+        else:
+            first = np.repeat((starts[:, None] + np.arange(0, L, q)).reshape(-1), q - 1)
+            c = first + np.tile(np.arange(1, q), len(first) // (q - 1))
+            u_after = u_before = U[first + q]  # constant inside the block
+            h = (T[first + q] - T[first]) / q
+        tp, tk, tn = T[c - 1], T[c], T[c + 1]
+        d1 = (tk - tp) / h
+        d2 = (tn - tk) / h
+        slopes1 = (X[c] - X[c - 1]) / d1[:, None]
+        slopes2 = (X[c + 1] - X[c]) / d2[:, None]
         # y_k-1 - 2 y_k + y_k+1 on an even grid, scaled to the mean step on an uneven one
         # (sample-time jitter is not noise)
-        D = (slopes[1:] - slopes[:-1]) * (0.5 * (dt[1:] + dt[:-1]))
-        k = D.shape[0]
-        Y = np.hstack(
-            [
-                D,
-                X[1:-1],
-                np.broadcast_to(u_after, (k, self.m)),
-                np.broadcast_to(u_before, (k, self.m)),
-            ]
-        )
-        self._dd_sum += Y.T @ Y
-        self._dd_count += k
+        D = (slopes2 - slopes1) * (0.5 * (d1 + d2))[:, None]
+        Y = np.hstack([D, X[c], u_after, u_before])
+        self._s.dd_sum += Y.T @ Y
+        self._s.dd_count += len(c)
 
-    def relative_noise(self) -> float:
-        """:attr:`WindowData.relative_noise` of the windows so far, in O(1)."""
-        return _relative_noise(
-            self.noise_covariance(), self._trace_sum, self.n_windows, self.window
-        )
+    def relative_noise(self, upto: int | None = None) -> float:
+        """:attr:`WindowData.relative_noise` of the first ``upto`` windows (all by default).
 
-    def noise_covariance(self) -> np.ndarray:
+        Parameters
+        ----------
+        upto : int, optional
+            Number of windows; by default every closed one.
+        """
+        self._integrate(upto)
+        S = self.noise_covariance(upto)
+        return _relative_noise(S, self._s.trace_sum, self._s.done, self.window)
+
+    def noise_covariance(self, upto: int | None = None) -> np.ndarray:
         """Covariance of white measurement noise estimated from the samples so far.
 
         Second differences ``d_k = y_k-1 - 2 y_k + y_k+1`` inside the blocks of ``hold >= 2``
@@ -414,46 +473,85 @@ class WindowRecorder:
         ``E[r r'] = 6 S``. Without the fit, the curvature of a fast-excited but exact state
         reads as noise of 1e-5 of the state at 1 kHz. Zeros until there are more second
         differences than regressors.
+
+        Parameters
+        ----------
+        upto : int, optional
+            Use the samples of the first ``upto`` windows; by default every closed one.
         """
-        n, k = self.n, self._dd_sum.shape[0] - self.n
-        if self._dd_count <= k:
+        self._integrate(upto)
+        st = self._s
+        n, k = self.n, st.dd_sum.shape[0] - self.n
+        if st.dd_count <= k:
             return np.zeros((n, n))
-        S = self._dd_sum
+        S = st.dd_sum
         Sdz, Szz = S[:n, n:], S[n:, n:]
         fit = Sdz @ np.linalg.pinv(Szz, rcond=1e-12, hermitian=True) @ Sdz.T
         w, V = np.linalg.eigh(0.5 * (S[:n, :n] - fit + (S[:n, :n] - fit).T))
         # the nearest positive semidefinite matrix (rounding can leave exact data slightly below)
-        return (V * np.maximum(w, 0.0)) @ V.T / (6.0 * (self._dd_count - k))
+        return (V * np.maximum(w, 0.0)) @ V.T / (6.0 * (st.dd_count - k))
 
-    def condition(self, *, with_input: bool = True) -> tuple[int, float]:
-        """:func:`regression_condition` of the windows so far, in O(1) per call."""
-        k = self._gram.shape[0] if with_input else self.n * (self.n + 1) // 2
-        return gram_condition(self._gram[:k, :k])
+    def condition(self, *, with_input: bool = True, upto: int | None = None) -> tuple[int, float]:
+        """:func:`regression_condition` of the first ``upto`` windows (all by default).
 
-    @property
-    def n_windows(self) -> int:
-        """Number of completed windows."""
-        return len(self._rows_dxx)
+        Parameters
+        ----------
+        with_input : bool
+            Include the ``I_xu`` columns.
+        upto : int, optional
+            Number of windows; by default every closed one.
+        """
+        self._integrate(upto)
+        k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
+        return gram_condition(self._s.gram[:k, :k])
 
-    def data(self) -> WindowData:
-        """The completed windows as arrays."""
-        n, m = self.n, self.m
-        lin = np.array(self._rows_lin).reshape(-1, 2 * n + m)
+    def data(self, upto: int | None = None) -> WindowData:
+        """The first ``upto`` completed windows (all by default) as arrays.
+
+        Parameters
+        ----------
+        upto : int, optional
+            Number of windows; by default every closed one.
+        """
+        upto = self._integrate(upto)
+        n, m, rows = self.n, self.m, self._s.rows[:upto]
+        shapes = [(len(self._iu[0]),), (n, n), (m, n), (n,), (n,), (m,)]
+        shapes += [(n, n), (m, n), (n,), (m,), (), ()]
+        cols = [
+            np.array([r[i + 1] for r in rows], dtype=float).reshape((-1,) + shape)
+            for i, shape in enumerate(shapes)
+        ]
         return WindowData(
-            np.array(self._rows_dxx).reshape(-1, len(self._iu[0])),
-            np.array(self._rows_xx).reshape(-1, n, n),
-            np.array(self._rows_ux).reshape(-1, m, n),
-            lin[:, :n],
-            lin[:, n : 2 * n],
-            lin[:, 2 * n :],
-            self.noise_covariance(),
+            *cols[:6],
+            self.noise_covariance(upto),
             self.window,
-            tuple(
-                np.array([r[i] for r in self._rows_mom]).reshape((-1,) + shape)
-                for i, shape in enumerate([(n, n), (m, n), (n,), (m,)])
-            ),
-            *np.array(self._rows_time).reshape(-1, 2).T,
+            tuple(cols[6:10]),
+            cols[10],
+            cols[11],
         )
+
+
+class _Store:
+    """What a recorder collects: samples, window bounds, integrated rows and their sums."""
+
+    def __init__(self, n: int, m: int):
+        self.t: list[float] = []
+        self.x: list[np.ndarray] = []
+        self.u: list[np.ndarray] = []  # input held over the interval ending at each sample
+        self.windows: list[tuple[int, int, bool]] = []  # (first, last sample, continues a run)
+        self.rows: list[tuple] = []  # integrated windows, in order
+        self.done = 0  # windows integrated into rows
+        # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
+        self.dd_sum = np.zeros((2 * n + 2 * m, 2 * n + 2 * m))
+        self.dd_count = 0
+        self.trace_sum = 0.0
+        nr = n * (n + 1) // 2
+        self.gram = np.zeros((nr + n * m, nr + n * m))
+
+
+def _outer(a, b):
+    """Batched outer products ``a_i b_j`` over the last axis."""
+    return a[..., :, None] * b[..., None, :]
 
 
 def _relative_noise(S: np.ndarray, trace_sum: float, n_windows: int, window: float) -> float:
@@ -469,7 +567,9 @@ def _simpson(h1: float, h2: float) -> np.ndarray:
     jittered sample times keeps the fourth-order accuracy of the even grid.
     """
     H = h1 + h2
-    return np.array([2.0 - h2 / h1, H * H / (h1 * h2), 2.0 - h1 / h2]) * (H / 6.0)
+    return (
+        np.stack([2.0 - h2 / h1, H * H / (h1 * h2), 2.0 - h1 / h2], axis=-1) * (H / 6.0)[..., None]
+    )
 
 
 def _regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:

@@ -1,0 +1,114 @@
+"""Where the heavy solves run: on the sampling path, or off it in a worker thread.
+
+A phase's policy iteration, the identification with its error bars, the validation and the
+final LQR take milliseconds to a tenth of a second; a sample period at 1 kHz is one
+millisecond. The controller asks its :class:`Solver` for each of them and, until the answer is
+*due*, holds its current law (the stage's input, exploration included) and keeps recording.
+
+Modes (``ControllerSettings.solves``):
+
+``"inline"``
+    Solve at once, on the sampling path; the answer is due at the same sample. Simulations
+    repeat exactly, and the samples are those of a controller that never waits.
+``"deferred"``
+    Solve in a worker thread; the answer is due exactly ``delay`` samples after the request
+    (waiting for the worker if it is late). Repeatable like ``inline``, and the sampling path
+    stays free as long as the worker keeps up.
+``"background"``
+    Solve in a worker thread; the answer is due at the first sample after the worker finished.
+    For a real-time loop: nothing ever waits, but when the switch happens depends on the
+    machine.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+
+from ..checks import ConfigError
+
+__all__ = ["SOLVE_MODES", "Job", "Solver"]
+
+#: The modes of :class:`Solver`.
+SOLVE_MODES = ("inline", "deferred", "background")
+
+
+class Job:
+    """A requested solve and what to do with its answer.
+
+    Parameters
+    ----------
+    future : Future
+        The solve (already done in ``inline`` mode).
+    apply : callable
+        ``apply(t, x, answer) -> u``, called at the sample the answer is due.
+    due_after : int or None
+        Samples after the request at which the answer is due (``None``: when it is ready).
+    """
+
+    def __init__(self, future: Future, apply: Callable, due_after: int | None):
+        self.future = future
+        self.apply = apply
+        self._left = due_after
+
+    def due(self) -> bool:
+        """Count one sample; ``True`` when the answer is to be used at this sample."""
+        if self._left is None:
+            return self.future.done()
+        self._left -= 1
+        return self._left <= 0
+
+    def answer(self):
+        """The solve's result (waits for the worker if needed; re-raises its exception)."""
+        return self.future.result()
+
+
+class Solver:
+    """Runs the controller's heavy solves in one of :data:`SOLVE_MODES`.
+
+    Parameters
+    ----------
+    mode : str
+        ``"inline"``, ``"deferred"`` or ``"background"``.
+    delay : int
+        Samples between a request and its answer in ``deferred`` mode (>= 1).
+    """
+
+    def __init__(self, mode: str = "inline", delay: int = 1):
+        if mode not in SOLVE_MODES:
+            raise ConfigError(f"solves must be one of {', '.join(SOLVE_MODES)}, got {mode!r}")
+        if int(delay) < 1:
+            raise ConfigError("the solve delay must be at least one sample")
+        self.mode, self.delay = mode, int(delay)
+        self._pool = None
+        if mode != "inline":
+            # one worker, started now so that no request pays for starting a thread
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="icf-solver")
+            self._pool.submit(lambda: None).result()
+            weakref.finalize(self, self._pool.shutdown, wait=False)
+
+    def submit(self, solve: Callable, apply: Callable) -> Job:
+        """Request ``solve()``; ``apply(t, x, answer)`` is to be called when it is due.
+
+        Parameters
+        ----------
+        solve : callable
+            Takes nothing; must read only data frozen at the request.
+        apply : callable
+            ``apply(t, x, answer) -> u`` at the sample the answer is used.
+        """
+        if self._pool is None:
+            future: Future = Future()
+            try:
+                future.set_result(solve())
+            except Exception as exc:  # re-raised by Job.answer, as from the worker
+                future.set_exception(exc)
+            return Job(future, apply, 0)
+        due = self.delay + 1 if self.mode == "deferred" else None  # the request sample counts
+        return Job(self._pool.submit(solve), apply, due)
+
+    def close(self) -> None:
+        """Stop the worker (after the solve it is running)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)

@@ -1,0 +1,156 @@
+"""A fixed-rate loop that runs a controller against real hardware (or a plant in real time).
+
+:func:`run_realtime` reads the state, calls ``controller.step(t, x)``, writes the input, and
+waits for the next sample time, at a fixed rate. A sample whose work ends after the next
+sample time is an *overrun*: the loop counts it and skips to the next sample time still ahead
+(it never runs late samples back to back). Use a controller whose heavy solves run off the
+sampling path (``ControllerSettings(solves="background")``) so that no ``step`` takes longer
+than a sample period.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .checks import ConfigError
+
+__all__ = ["LoopStats", "run_realtime"]
+
+
+@dataclass(frozen=True)
+class LoopStats:
+    """Timing of a :func:`run_realtime` loop.
+
+    Attributes
+    ----------
+    rate : float
+        Samples per second asked for.
+    samples : int
+        Samples taken.
+    overruns : int
+        Samples whose work ended after the next sample time.
+    skipped : int
+        Sample times left out after overruns.
+    step_us : ndarray
+        Wall time of each ``controller.step`` call in microseconds.
+    late_us : ndarray
+        How late each sample was read after its sample time, in microseconds.
+    """
+
+    rate: float
+    samples: int
+    overruns: int
+    skipped: int
+    step_us: np.ndarray
+    late_us: np.ndarray
+
+    def summary(self) -> str:
+        """Two lines: step latency and lateness percentiles, and the overrun count."""
+        if not self.samples:
+            return "no samples"
+        s, lat = self.step_us, self.late_us
+        return (
+            f"{self.samples} samples at {self.rate:g} Hz: step() p50 {np.median(s):.1f} us, "
+            f"p99 {np.percentile(s, 99):.1f} us, max {s.max():.0f} us\n"
+            f"read late by p50 {np.median(lat):.1f} us, p99 {np.percentile(lat, 99):.1f} us, "
+            f"max {lat.max():.0f} us; {self.overruns} overruns, {self.skipped} samples skipped"
+        )
+
+
+def run_realtime(
+    controller,
+    read_state: Callable[[], np.ndarray],
+    write_input: Callable[[np.ndarray], None],
+    rate: float,
+    *,
+    duration: float | None = None,
+    stop: Callable[[object], bool] | None = None,
+    spin: float = 2e-4,
+    switch_interval: float | None = 5e-5,
+    clock: Callable[[], float] = time.perf_counter,
+    sleep: Callable[[float], None] = time.sleep,
+) -> LoopStats:
+    """Run ``controller`` at ``rate`` samples per second until ``duration`` or ``stop``.
+
+    Parameters
+    ----------
+    controller : object
+        Has ``step(t, x) -> u`` (a :class:`~intuitive_control.method.controller.HybridController`
+        or anything with the same method).
+    read_state : callable
+        ``read_state() -> x``, the measured state now.
+    write_input : callable
+        ``write_input(u)``, applies the input until the next call.
+    rate : float
+        Samples per second.
+    duration : float, optional
+        Seconds to run; without it the loop runs until ``stop`` says so.
+    stop : callable, optional
+        ``stop(controller) -> bool``, asked after every sample.
+    spin : float
+        Seconds before a sample time at which the loop stops sleeping and spins, since
+        ``sleep`` wakes up late by tens to hundreds of microseconds.
+    switch_interval : float or None
+        Python's thread switch interval during the loop (seconds): how long the sampling
+        thread may wait for a solver thread to give way. ``None`` keeps the interpreter's.
+    clock, sleep : callable
+        Time source and sleep; replaceable for tests.
+
+    Returns
+    -------
+    LoopStats
+        Step latencies, lateness and overruns.
+    """
+    if not rate > 0:
+        raise ConfigError("rate must be > 0")
+    if duration is None and stop is None:
+        raise ConfigError("give a duration or a stop condition")
+    period = 1.0 / rate
+    n_max = None if duration is None else int(round(duration * rate))
+    steps, late = [], []
+    overruns = skipped = 0
+    old_interval = sys.getswitchinterval()
+    if switch_interval is not None:
+        sys.setswitchinterval(switch_interval)
+    try:
+        t0 = clock()
+        k = 0
+        while n_max is None or k < n_max:
+            target = t0 + k * period
+            while True:
+                now = clock()
+                if now >= target:
+                    break
+                if target - now > spin:
+                    sleep(target - now - spin)
+            x = read_state()
+            t_read = clock()
+            u = controller.step(t_read - t0, x)
+            t_done = clock()
+            write_input(u)
+            steps.append(t_done - t_read)
+            late.append(t_read - target)
+            if stop is not None and stop(controller):
+                break
+            k += 1
+            end = clock()
+            if end > t0 + k * period:  # the work ran past the next sample time
+                overruns += 1
+                ahead = int(np.ceil((end - t0) / period))
+                skipped += ahead - k
+                k = ahead
+    finally:
+        sys.setswitchinterval(old_interval)
+    return LoopStats(
+        float(rate),
+        len(steps),
+        overruns,
+        skipped,
+        np.array(steps) * 1e6,
+        np.array(late) * 1e6,
+    )
