@@ -165,17 +165,18 @@ class MRAC:
         self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
         self.L = np.zeros((m, m))
         self._r = reference_input
+        self._zero = np.zeros(m)
         self._disc_dt = None
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
-        """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``."""
-        Ge = self.gamma * (self._GP @ e)
-        return np.outer(Ge, x), -np.outer(Ge, r)
+        """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)`` (``dL_hat/dt`` is ``None``
+        without a reference input: ``L_hat`` stays zero)."""
+        Ge = (self.gamma * (self._GP @ e))[:, None]
+        return Ge * x, (None if self._r is None else -(Ge * r))
 
     def _ref_input(self, t: float) -> np.ndarray:
-        m = self.K.shape[0]
-        return np.zeros(m) if self._r is None else np.asarray(self._r(t), dtype=float)
+        return self._zero if self._r is None else np.asarray(self._r(t), dtype=float)
 
     def reset(self, t: float, x: np.ndarray) -> None:
         """Start (or restart) adapting at time ``t`` from the current gains."""
@@ -189,7 +190,7 @@ class MRAC:
         self._x = np.array(x, dtype=float)
         self._rv = self._ref_input(t)
         self._e = self._x - self.xm
-        e0 = float(self._e @ self._e)
+        e0 = self._ee = float(self._e @ self._e)
         self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
         if self.settings.gamma is None:
             self.gamma = self.automatic_gamma(self._e)
@@ -215,7 +216,7 @@ class MRAC:
             self._Phi, self._Gam = zoh_discretize(ref.A_run, Bm, dt)
             self._disc_dt = dt
         self.xm = self._Phi @ self.xm
-        if ref.Bm is not None:
+        if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
             self.xm = self.xm + self._Gam @ r
 
     def advance(self, t: float, x: np.ndarray) -> str | None:
@@ -230,10 +231,11 @@ class MRAC:
         dK0, dL0 = self._rates  # the previous sample's rates
         dK1, dL1 = self._rates = self.gain_rates(e, x, r)
         self.K += 0.5 * dt * (dK0 + dK1)
-        self.L += 0.5 * dt * (dL0 + dL1)
+        if self._r is not None:  # without a reference input L stays zero
+            self.L += 0.5 * dt * (dL0 + dL1)
         ee = float(e @ e)
-        self._J += 0.5 * dt * (float(self._e @ self._e) + ee)
-        self._t, self._x, self._e, self._rv = t, x, e, r
+        self._J += 0.5 * dt * (self._ee + ee)
+        self._t, self._x, self._e, self._rv, self._ee = t, x, e, r, ee
         if ee > self._e_limit:
             return (
                 f"failed: the tracking error grew to {np.sqrt(ee):.3g}, more than "
@@ -277,4 +279,5 @@ class MRAC:
 
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
-        return -self.K @ x + self.L @ self._rv
+        u = -self.K @ x
+        return u if self._r is None else u + self.L @ self._rv
