@@ -20,8 +20,9 @@ from intuitive_control.report import result_to_dict
 
 def errors(rate: float, hold: int) -> tuple[float, float, float, float]:
     sc = load_scenario("harrier-unknown-ab")
-    opt = replace(sc.settings.optimize, hold=hold)
-    sc = sc.with_settings(settings=replace(sc.settings, sample_rate=rate, optimize=opt))
+    settings = sc.spec.settings
+    opt = replace(settings.optimize, hold=hold)
+    sc = sc.with_settings(replace(settings, sample_rate=rate, optimize=opt))
     d = result_to_dict(run_scenario(sc))
     p = [ph["P_error"] for ph in d["optimize"]]
     return p[0], p[1], d["identified"]["A_error"], d["identified"]["B_error"]

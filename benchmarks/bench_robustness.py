@@ -100,7 +100,7 @@ def run_case(index: int, seed: int, t_max: float | None, budget: float) -> dict:
     try:
         scenario = parse_scenario(case)
         if t_max is not None:
-            scenario = scenario.with_settings(t_max=t_max)
+            scenario = scenario.with_run(t_max=t_max)
         result = run_scenario(scenario)
         signal.setitimer(signal.ITIMER_REAL, 0)
         d = result_to_dict(result)

@@ -1,10 +1,15 @@
 """Time a full ``harrier-unknown-ab`` run and the latency of ``HybridController.step()``.
 
-Baselines measured in the same run: the same simulation with a fixed-gain controller
-(``u = -K x``, so the ratio is what learning costs on top of simulating), and the step of that
-fixed-gain controller.
+Three measurements, each beside a baseline from the same run:
 
-Usage: ``python benchmarks/bench_run.py [--repeat N]``
+1. wall time of the whole simulated run (solves inline) against the same simulation under a
+   fixed-gain controller ``u = -K x``;
+2. ``step()`` latency per stage with the solves inline (on the sampling path);
+3. ``step()`` latency per stage with the solves in the background, in a real-time loop at the
+   scenario's sample rate (``run_realtime``, the plant advanced exactly by one sample period
+   between samples), with the loop's overrun count; and the fixed-gain step in the same loop.
+
+Usage: ``python benchmarks/bench_run.py [--repeat N] [--seconds S]``
 """
 
 from __future__ import annotations
@@ -12,11 +17,14 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from intuitive_control.config import load_scenario
 from intuitive_control.experiments import build_controller, run_scenario
+from intuitive_control.method.reference import zoh_discretize
+from intuitive_control.realtime import run_realtime
 from intuitive_control.sim import simulate
 
 
@@ -26,7 +34,7 @@ class FixedGain:
     def __init__(self, K, settings):
         self.K = K
         self.settings = settings
-        self.stage = "fixed"
+        self.stage = "fixed gain"
 
     def step(self, t, x):
         return -self.K @ x
@@ -52,11 +60,44 @@ class Timed:
         return u
 
 
+def realtime(controller, plant, x0, rate, seconds):
+    """Run ``controller`` in the real-time loop against ``plant`` advanced exactly per sample."""
+    Phi, Gam = zoh_discretize(plant.A, plant.B, 1.0 / rate)
+    state = {"x": np.array(x0, dtype=float)}
+
+    def write_input(u):
+        state["x"] = Phi @ state["x"] + Gam @ u
+
+    stats = run_realtime(controller, lambda: state["x"], write_input, rate, duration=seconds)
+    return stats
+
+
+def table(rows, base):
+    print("| stage | calls | median | p99 | max | median / fixed-gain median |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name, v in rows:
+        a = np.array(v) / 1e3
+        print(
+            f"| {name} | {len(a)} | {np.median(a):.1f} | {np.percentile(a, 99):.1f} | "
+            f"{a.max():.0f} | {np.median(a) / base:.1f} |"
+        )
+
+
+def per_stage(timed, fixed):
+    rows = [("fixed gain u = -K x (baseline)", fixed.samples["fixed gain"])]
+    rows += list(timed.samples.items())
+    rows.append(("all stages", [s for v in timed.samples.values() for s in v]))
+    return rows
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--seconds", type=float, default=10.0, help="real-time loop length")
     args = parser.parse_args()
     sc = load_scenario("harrier-unknown-ab")
+    spec, sim = sc.spec, sc.simulation
+    rate = spec.settings.sample_rate
     run_scenario(sc)  # warm-up (imports, caches)
     walls, t_end = [], None
     for _ in range(args.repeat):
@@ -67,37 +108,37 @@ def main():
     base = []
     for _ in range(args.repeat):
         t0 = time.perf_counter()
-        simulate(sc.plant, FixedGain(K, sc.settings), sc.x0, t_final=t_end)
+        simulate(sim.plant, FixedGain(K, spec.settings), sim.x0, t_final=t_end)
         base.append(time.perf_counter() - t0)
-    timed = Timed(build_controller(sc))
-    simulate(sc.plant, timed, sc.x0)
-    fixed = Timed(FixedGain(K, sc.settings))
-    simulate(sc.plant, fixed, sc.x0, t_final=t_end)
-    b_med = float(np.median(fixed.samples["fixed"])) / 1e3
-
-    print(
-        f"full run: harrier-unknown-ab, {t_end:.2f} s simulated at "
-        f"{sc.settings.sample_rate:g} Hz, median of {args.repeat}"
-    )
-    print("| what | wall [s] | ratio to baseline |\n| --- | --- | --- |")
+    print(f"1. full run: harrier-unknown-ab, {t_end:.2f} s simulated at {rate:g} Hz, solves inline")
+    print("| what | wall [s], median of", args.repeat, "| ratio to baseline |\n| --- | --- | --- |")
     print(f"| fixed-gain simulation (baseline) | {statistics.median(base):.3f} | 1.00 |")
+    wall = statistics.median(walls)
+    print(f"| full framework run | {wall:.3f} | {wall / statistics.median(base):.2f} |")
+
+    timed = Timed(build_controller(spec))
+    simulate(sim.plant, timed, sim.x0)
+    fixed = Timed(FixedGain(K, spec.settings))
+    simulate(sim.plant, fixed, sim.x0, t_final=t_end)
+    print("\n2. step() latency per stage [microseconds], simulated run, solves inline")
+    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+
+    background = replace(spec, settings=replace(spec.settings, solves="background"))
+    ctl = build_controller(background)
+    timed = Timed(ctl)
+    stats = realtime(timed, sim.truth, sim.x0, rate, args.seconds)
+    fixed = Timed(FixedGain(K, spec.settings))
+    fixed_stats = realtime(fixed, sim.truth, sim.x0, rate, args.seconds)
     print(
-        f"| full framework run | {statistics.median(walls):.3f} | "
-        f"{statistics.median(walls) / statistics.median(base):.2f} |"
+        f"\n3. step() latency per stage [microseconds], real-time loop at {rate:g} Hz for "
+        f"{args.seconds:g} s, solves in the background (outcome: {ctl.outcome})"
     )
-    print()
-    print("step() latency per stage [microseconds]")
-    print("| stage | calls | median | p99 | max | median / baseline median |")
-    print("| --- | --- | --- | --- | --- | --- |")
-    rows = [("baseline u = -K x", fixed.samples["fixed"])]
-    rows += [(k, v) for k, v in timed.samples.items()]
-    rows.append(("all stages", [s for v in timed.samples.values() for s in v]))
-    for name, v in rows:
-        a = np.array(v) / 1e3
-        print(
-            f"| {name} | {len(a)} | {np.median(a):.1f} | {np.percentile(a, 99):.1f} | "
-            f"{a.max():.0f} | {np.median(a) / b_med:.1f} |"
-        )
+    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+    print(
+        f"\noverruns: {stats.overruns} of {stats.samples} samples (fixed gain: "
+        f"{fixed_stats.overruns}); read late by p99 {np.percentile(stats.late_us, 99):.0f} us, "
+        f"max {stats.late_us.max():.0f} us"
+    )
 
 
 if __name__ == "__main__":

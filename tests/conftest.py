@@ -17,14 +17,15 @@ from intuitive_control.config import load_scenario, parse_scenario  # noqa: E402
 from intuitive_control.experiments import run_scenario  # noqa: E402
 from intuitive_control.report import result_to_dict  # noqa: E402
 
-_CH4 = load_scenario("harrier-unknown-ab")
+_CH4 = load_scenario("harrier-unknown-ab").spec
 #: Reference model of the seed's Harrier runs (Sec. 3.7 and Eq. 4.40), from the built-in file.
 HARRIER_AM = _CH4.reference.Am
 HARRIER_BM = _CH4.reference.Bm
 
 
 def scenario_dict(name, A, B, x0, Am, *, Bm=None, case="unknown-ab", weights=None, **extra):
-    """A scenario as parsed TOML data (matrices as nested lists)."""
+    """A scenario as parsed TOML data (matrices as nested lists); a ``known-b`` one is told
+    the plant's ``B`` in ``[known]``."""
     n = np.shape(A)[0]
     if weights is None:
         weights = [{"Q": 1.0, "R": 1.0}, {"Q": np.linspace(1.0, 5.0, n).tolist(), "R": 0.5}]
@@ -39,6 +40,8 @@ def scenario_dict(name, A, B, x0, Am, *, Bm=None, case="unknown-ab", weights=Non
         },
         "weights": weights,
     }
+    if case == "known-b":
+        d["known"] = {"B": np.asarray(B).tolist()}
     d.update(extra)
     return d
 
@@ -72,7 +75,7 @@ def spacecraft():
     second), so the longer tail shows it. The identification ends at 3.3 s, before the tail
     starts: every learned and identified number is that of ``icf run spacecraft``.
     """
-    result = run_scenario(load_scenario("spacecraft").with_settings(settle_time=8.0))
+    result = run_scenario(load_scenario("spacecraft").with_run(settle_time=8.0))
     return result, result_to_dict(result)
 
 

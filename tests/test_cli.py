@@ -1,6 +1,7 @@
 """The command line: a readable run, its JSON and figures, and one-line errors for bad input."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ from intuitive_control.cli import main
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 
 from .conftest import HARRIER_AM, HARRIER_BM, scenario_dict, to_toml
+from .test_figures import HARRIER_STAGES, svg_text
 
 
 def test_run_builtin_prints_summary_and_writes_json_and_plots(tmp_path, capsys):
@@ -36,14 +38,21 @@ def test_run_builtin_prints_summary_and_writes_json_and_plots(tmp_path, capsys):
         "B_hat",
         "||A_hat - A||_F",
         "final stage: identified",
+        "states: v [ft/s], p [deg/s], r [deg/s], phi [deg]; inputs: ",  # from the file
     ):
         assert needle in text
     d = json.loads(out_json.read_text())
     assert d["identified"]["A_error"] < 1e-3
-    for name in ("states.png", "inputs.png", "P_error_phase1.png", "P_error_phase2.png"):
-        assert (tmp_path / "fig" / name).stat().st_size > 10_000
+    for name in ("states", "inputs", "P_error_phase1", "P_error_phase2"):
+        for kind in ("png", "svg"):
+            assert (tmp_path / "fig" / f"{name}.{kind}").stat().st_size > 10_000
+            assert f"wrote {tmp_path / 'fig' / name}.{kind}" in text
+    states = svg_text(tmp_path / "fig" / "states.svg")
+    assert {"v [ft/s]", "phi [deg]", "time [s]", *HARRIER_STAGES} <= states
     series = np.load(tmp_path / "s.npz")
-    assert series["x"].shape[1] == 4 and len(series["t"]) == len(series["u"])
+    rows = len(series["t"])
+    assert series["x"].shape == series["y"].shape == (rows, 4)
+    assert series["u"].shape == (rows, 2) and series["K"].shape == (rows, 2, 4)
 
 
 def _good():
@@ -163,3 +172,112 @@ def test_reach_bad_input(tmp_path, capsys, args, needle):
     assert main(["reach", str(run_json), "-q", *args]) == 2
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1
+
+
+#: The plant-free example spec for a rig owner.
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "my-rig.toml"
+
+
+def _spec_only(**changes):
+    """The good scenario without its plant: a controller spec for a real plant."""
+    d = _good()
+    del d["plant"]
+    d["states"] = {"names": ["v", "p", "r", "phi"], "units": ["ft/s", "deg/s", "deg/s", "deg"]}
+    d["inputs"] = {"names": ["aileron", "rudder"], "limits": [[-1.0, 1.0], [-5.0, 5.0]]}
+    d.update(changes)
+    return d
+
+
+def test_check_prints_what_the_controller_is_told(tmp_path, capsys):
+    path = tmp_path / "rig.toml"
+    path.write_text(to_toml(_spec_only()))
+    assert main(["check", str(path)]) == 0
+    text = capsys.readouterr().out
+    for needle in (
+        "spec user (unknown-ab)",
+        "n = 4 states, m = 2 inputs, 1000 Hz",
+        "states: v [ft/s], p [deg/s], r [deg/s], phi [deg]",
+        "inputs: aileron, rudder",
+        "known: nothing about the plant (A and B unknown)",
+        "input limits: aileron in [-1, 1], rudder in [-5, 5]",
+        "1: Q = 1 I, R = 1 I",
+        "no simulated plant",
+    ):
+        assert needle in text, needle
+    assert main(["check", "harrier-known-b"]) == 0
+    text = capsys.readouterr().out
+    assert "known: B (A unknown)" in text and "B = [-0.0199 0.0934; 14.307" in text
+    assert "simulated plant: LinearPlant" in text and "never told to the controller" in text
+
+
+def test_check_and_run_the_example_rig_spec(capsys):
+    path = str(EXAMPLE)
+    assert main(["check", path]) == 0
+    assert "input limits: voltage [V] in [-10, 10]" in capsys.readouterr().out
+    assert main(["run", path]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "there is nothing to simulate" in err[0]
+    assert f"build_controller(load_spec({path!r})).step(t, x)" in err[0]
+
+
+@pytest.mark.parametrize("extra", [[], ["--t-final", "1"], ["--sample-rate", "500"]])
+def test_run_of_a_plant_free_spec_is_refused_in_one_line(tmp_path, capsys, extra):
+    path = tmp_path / "rig.toml"
+    path.write_text(to_toml(_spec_only()))
+    assert main(["run", str(path), *extra]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("icf: error: ") and "nothing to simulate" in err[0]
+
+
+BAD_SPECS = {
+    "state-names": (lambda d: d["states"].update(names=["v"]), "states.names needs 4 entries"),
+    "input-units": (lambda d: d["inputs"].update(units=[1, 2]), "inputs.units must be a list"),
+    "limits-shape": (lambda d: d["inputs"].update(limits=[[-1.0, 1.0]]), "inputs.limits"),
+    "limits-order": (
+        lambda d: d["inputs"].update(limits=[[1.0, -1.0], [-5.0, 5.0]]),
+        "inputs.limits: each row is [low, high] with low < high",
+    ),
+    "limits-zero": (
+        lambda d: d["inputs"].update(limits=[[0.5, 1.0], [-5.0, 5.0]]),
+        "inputs.limits must hold u = 0",
+    ),
+    "r-size": (lambda d: d["reference"].update(r=[1.0]), "reference.r needs 2 entries"),
+    "r-steps": (
+        lambda d: d["reference"].update(r_steps=[[2.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+        "reference.r_steps: the times",
+    ),
+    "r-steps-shape": (lambda d: d["reference"].update(r_steps=[[1.0, 0.0]]), "reference.r_steps"),
+    "known-B-unknown-ab": (lambda d: d.update(known={"B": HARRIER_B.tolist()}), "known.B belongs"),
+    "known-alpha": (lambda d: d.update(known={"alpha": 0.1}), "known.alpha belongs"),
+    "known-key": (lambda d: d.update(known={"A": 1.0}), r"unknown key(s) in [known]"),
+    "known-b-without-B": (lambda d: d.update(case="known-b"), "needs [known] B"),
+    "lipschitz-without-alpha": (lambda d: d.update(case="lipschitz"), "needs [known] alpha"),
+    "no-Bm": (lambda d: d["reference"].pop("Bm"), "needs [reference] Bm"),
+    "t-final": (lambda d: d.update(t_final=3.0), "t_final needs a [plant]"),
+    "t-max": (lambda d: d.update(simulation={"t_max": 3.0}), "simulation.t_max needs a [plant]"),
+    "measurement": (lambda d: d.update(measurement={"noise": 0.1}), "measurement needs a"),
+    "rigid-body-size": (lambda d: d.update(case="rigid-body"), "3 angular rates and 3 torques"),
+}
+
+
+@pytest.mark.parametrize("key", list(BAD_SPECS))
+def test_bad_plant_free_spec_gives_one_line_error_naming_the_key(tmp_path, capsys, key):
+    mutate, needle = BAD_SPECS[key]
+    d = _spec_only()
+    mutate(d)
+    path = tmp_path / f"{key}.toml"
+    path.write_text(to_toml(d))
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"icf: error: {path}: ") and needle in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_help_names_check(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "check" in out and "what the controller is told" in out
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "no [plant] to simulate" in capsys.readouterr().out

@@ -1,34 +1,29 @@
 """The hybrid controller as a state machine: what it may know, how it recovers, its log."""
 
 import inspect
-from dataclasses import replace
+import tomllib
+from importlib import resources
 
 import numpy as np
 import pytest
 
-from intuitive_control import HybridController, Stage, load_scenario, simulate
-from intuitive_control.config import parse_scenario
+from intuitive_control import ConfigError, HybridController, Stage, load_scenario, simulate
+from intuitive_control.config import Simulation, builtin_names, parse_scenario
 from intuitive_control.experiments import build_controller
-from intuitive_control.plants import HARRIER_A, HARRIER_B, LinearPlant
+from intuitive_control.plants import HARRIER_A, HARRIER_B, LinearPlant, RigidBodyPlant
+from intuitive_control.plants.helicopter.rig import FeedforwardPitchRig
 
 from .conftest import HARRIER_AM, HARRIER_BM, run_dict, scenario_dict
 
 
-class _Untouchable:
-    """Stands in for the plant: any attribute access fails the test."""
-
-    def __getattr__(self, name):
-        raise AssertionError(f"the controller builder read plant.{name}")
-
-
-def _arrays(obj, seen=None):
-    """Every ndarray reachable from ``obj`` through attributes and containers."""
+def _objects(obj, seen=None):
+    """Every object reachable from ``obj`` through attributes and containers."""
     seen = set() if seen is None else seen
     if id(obj) in seen:
         return
     seen.add(id(obj))
+    yield obj
     if isinstance(obj, np.ndarray):
-        yield obj
         return
     if isinstance(obj, dict):
         items = list(obj.values())
@@ -41,30 +36,71 @@ def _arrays(obj, seen=None):
     else:
         return
     for item in items:
-        yield from _arrays(item, seen)
+        yield from _objects(item, seen)
+
+
+def _arrays(obj):
+    """Every ndarray reachable from ``obj``."""
+    return [a for a in _objects(obj) if isinstance(a, np.ndarray)]
+
+
+def _holds(arrays, M) -> bool:
+    return any(a.shape == M.shape and np.allclose(a, M) for a in arrays)
+
+
+def test_the_controller_factory_takes_only_a_spec():
+    sc = load_scenario("harrier-unknown-ab")
+    params = list(inspect.signature(build_controller).parameters.values())
+    assert [p.name for p in params] == ["spec"] and params[0].annotation == "ControllerSpec"
+    for other in (sc, sc.simulation, sc.simulation.plant, sc.simulation.truth, None):
+        with pytest.raises(TypeError, match="ControllerSpec"):
+            build_controller(other)
+    assert isinstance(build_controller(sc.spec), HybridController)
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_no_spec_can_reach_its_plant(name):
+    """The information rule by construction: nothing reachable from a spec is a plant, a
+    truth or a simulation, and no array of it is a matrix its case does not know."""
+    sc = load_scenario(name)
+    reachable = list(_objects(sc.spec))
+    plants = (LinearPlant, RigidBodyPlant, FeedforwardPitchRig, Simulation)
+    assert not [o for o in reachable if isinstance(o, plants) or hasattr(o, "dynamics")]
+    assert not [o for o in reachable if o is sc.simulation.plant or o is sc.simulation.truth]
+    arrays = [o for o in reachable if isinstance(o, np.ndarray)]
+    truth = sc.simulation.truth
+    assert sc.spec.case == "rigid-body" or not _holds(arrays, truth.A)
+    assert _holds(arrays, truth.B) == (sc.spec.case == "known-b")
 
 
 def test_unknown_ab_controller_is_built_without_the_plant_matrices():
     sc = load_scenario("harrier-unknown-ab")
-    # dataclasses.replace, not with_settings: the run-size check of with_settings reads the
-    # truth's dimensions, and only the controller builder is under test here
-    ctl = build_controller(replace(sc, plant=_Untouchable(), truth=_Untouchable()))
+    ctl = build_controller(sc.spec)
     params = inspect.signature(HybridController).parameters
     assert "A" not in params and "plant" not in params
-    for arr in _arrays(ctl):
-        for M in (HARRIER_A, HARRIER_B):
-            assert not (arr.shape == M.shape and np.allclose(arr, M)), "found a plant matrix"
+    arrays = _arrays(ctl)
+    assert not _holds(arrays, HARRIER_A) and not _holds(arrays, HARRIER_B)
     # and the same controller object does its job on the real plant
-    simulate(sc.plant, ctl, sc.x0)
+    simulate(sc.simulation.plant, ctl, sc.simulation.x0)
     assert ctl.stage == Stage.IDENTIFIED
 
 
-def test_known_b_controller_holds_B_but_never_A():
-    sc = load_scenario("harrier-known-b")
-    ctl = build_controller(replace(sc, plant=_Untouchable()))
-    arrays = list(_arrays(ctl))
-    assert any(a.shape == HARRIER_B.shape and np.allclose(a, HARRIER_B) for a in arrays)
-    assert not any(a.shape == HARRIER_A.shape and np.allclose(a, HARRIER_A) for a in arrays)
+def test_known_b_controller_holds_the_told_B_never_the_plants():
+    data = tomllib.loads(
+        (
+            resources.files("intuitive_control.config") / "scenarios" / "harrier-known-b.toml"
+        ).read_text(encoding="utf-8")
+    )
+    ctl = build_controller(parse_scenario(data).spec)
+    arrays = _arrays(ctl)
+    assert _holds(arrays, HARRIER_B) and not _holds(arrays, HARRIER_A)
+    told = 1.01 * HARRIER_B  # a B that differs from the simulated plant's
+    data["known"]["B"] = told.tolist()
+    arrays = _arrays(build_controller(parse_scenario(data).spec))
+    assert _holds(arrays, told) and not _holds(arrays, HARRIER_B)
+    del data["known"]  # the plant's B is never a fallback
+    with pytest.raises(ConfigError, match=r"case 'known-b' needs \[known\] B"):
+        parse_scenario(data)
 
 
 def test_stage_log_has_times_and_reasons(harrier_unknown_ab):
@@ -119,7 +155,7 @@ def test_controller_adds_a_weight_pair_when_identification_lacks_rank():
 
 
 def test_step_checks_its_input():
-    ctl = build_controller(load_scenario("harrier-unknown-ab"))
+    ctl = build_controller(load_scenario("harrier-unknown-ab").spec)
     ctl.step(0.0, np.zeros(4))
     with pytest.raises(ValueError, match="shape"):
         ctl.step(0.001, np.zeros(3))
@@ -131,9 +167,9 @@ def test_real_time_loop_with_jittered_sample_times():
     """step() uses the times it is given, so an uneven real-time loop still works."""
     sc = load_scenario("harrier-unknown-ab")
     plant = LinearPlant(HARRIER_A, HARRIER_B)
-    ctl = build_controller(sc)
+    ctl = build_controller(sc.spec)
     rng = np.random.default_rng(np.random.SeedSequence(11))
-    x, t = sc.x0.copy(), 0.0
+    x, t = sc.simulation.x0.copy(), 0.0
     from intuitive_control.method.reference import zoh_discretize
 
     while t < 3.0:
@@ -150,7 +186,5 @@ def test_real_time_loop_with_jittered_sample_times():
 def test_parse_rejects_unknown_keys():
     d = scenario_dict("typo", HARRIER_A, HARRIER_B, [0, 0, 0, 1.0], HARRIER_AM, Bm=HARRIER_BM)
     d["optimize"] = {"windw": 0.02}
-    from intuitive_control import ConfigError
-
     with pytest.raises(ConfigError, match="windw"):
         parse_scenario(d)

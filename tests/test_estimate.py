@@ -80,7 +80,7 @@ def test_mrac_gain_refused_then_the_model_gain_is_handed_on():
 
     case = random_plant_case(case_seed(0, 19))
     sc = parse_scenario(case)
-    sc = sc.with_settings(t_max=20.0)
+    sc = sc.with_run(t_max=20.0)
     d = result_to_dict(run_scenario(sc))
     assert "adapting on with exploration" in d["stages"][1]["reason"]  # the first refusal
     handoff = d["stages"][2]

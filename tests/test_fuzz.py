@@ -3,8 +3,9 @@
 Seeded mutations of the built-in files (values replaced by extremes, wrong types, deleted or
 unknown keys, reshaped matrices, other encodings, truncated or deeply nested text) go through
 ``icf run FILE --t-final 0.05`` (the file is parsed and checked in full first, then 50 ms are
-simulated; such a short run ends with the outcome ``incomplete``, exit status 4) and through
-the sweep-spec parser, each under a 10 s alarm.
+simulated; such a short run ends with the outcome ``incomplete``, exit status 4), mutations
+of their controller specs without a plant (and of the example rig spec) through ``icf check``,
+and mutations of the sweep spec through its parser, each under a 10 s alarm.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import signal
 import tomllib
 from contextlib import contextmanager
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,7 +29,11 @@ from intuitive_control.config import builtin_names
 SCENARIOS = builtin_names()
 SEED = 20261216
 N_SCENARIO_MUTATIONS = 240
+N_CONTROLLER_SPEC_MUTATIONS = 160
 N_SPEC_MUTATIONS = 60
+#: Keys of a scenario file that only a simulated plant uses.
+_SIMULATED = ("plant", "measurement", "t_final")
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "my-rig.toml"
 
 EXTREMES = [
     1e300,
@@ -175,6 +181,37 @@ def test_fuzzed_scenarios_end_in_a_result_or_a_one_line_error(tmp_path, capsys):
     assert outcomes[4] >= 10
 
 
+def _controller_spec(data: dict) -> dict:
+    """A scenario's data without what only a simulated plant uses."""
+    d = {k: copy.deepcopy(v) for k, v in data.items() if k not in _SIMULATED}
+    sim = {k: v for k, v in d.pop("simulation", {}).items() if k == "sample_rate"}
+    return {**d, "simulation": sim} if sim else d
+
+
+def test_fuzzed_controller_specs_check_or_fail_with_one_line(tmp_path, capsys):
+    originals = [_controller_spec(_builtin("scenarios", name)) for name in SCENARIOS]
+    originals.append(tomllib.loads(EXAMPLE.read_text(encoding="utf-8")))
+    for k, data in enumerate(originals):  # every unmutated spec checks, and does not run
+        path = _write(tmp_path, 1000 + k, data)
+        assert main(["check", path]) == 0, capsys.readouterr().err
+        assert main(["run", path]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "nothing to simulate" in err[0], err
+    rng = np.random.default_rng(np.random.SeedSequence([SEED, 2]))
+    outcomes = {0: 0, 2: 0}
+    for k in range(N_CONTROLLER_SPEC_MUTATIONS):
+        path = _write(tmp_path, k, _mutate(originals[k % len(originals)], rng))
+        with alarm(10):
+            rc = main(["check", path])
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc in outcomes, (path, rc)
+        outcomes[rc] += 1
+        if rc == 2:
+            assert len(err) == 1 and err[0].startswith("icf: error: "), (path, err)
+    assert outcomes[2] >= N_CONTROLLER_SPEC_MUTATIONS // 2
+    assert outcomes[0] >= 10
+
+
 def test_fuzzed_sweep_specs_parse_or_fail_with_one_line(tmp_path):
     rng = np.random.default_rng(np.random.SeedSequence([SEED, 1]))
     original = _builtin("sweeps", "helicopter-sampling")
@@ -249,4 +286,4 @@ def test_byte_order_mark_is_accepted(tmp_path):
     res = resources.files("intuitive_control.config") / "scenarios" / "harrier-known-b.toml"
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + res.read_bytes())
-    assert load_scenario(str(path)).name == "harrier-known-b"
+    assert load_scenario(str(path)).spec.name == "harrier-known-b"

@@ -350,9 +350,9 @@ def test_plant_pickles_without_its_held_state():
 # ----------------------------------------------------------------------------- [plant] table
 def test_helicopter_is_a_registered_plant_model():
     assert plant_parser("helicopter") is parse_plant
-    spec = parse_scenario(scenario_data("helicopter-ideal"), source="i")
-    assert isinstance(spec.plant, FeedforwardPitchRig)
-    assert isinstance(spec.measure(), RealTimeLoop)
+    sim = parse_scenario(scenario_data("helicopter-ideal"), source="i").simulation
+    assert isinstance(sim.plant, FeedforwardPitchRig)
+    assert isinstance(sim.measure(), RealTimeLoop)
 
 
 def test_parse_plant_defaults_and_overrides():
@@ -415,8 +415,8 @@ def test_builtin_scenarios_differ_only_in_the_rig_effects():
     pitch, ideal = scenario_data("helicopter-pitch"), scenario_data("helicopter-ideal")
     for key in ("reference", "weights", "stabilize", "optimize", "excitation", "simulation"):
         assert pitch[key] == ideal[key], key
-    a = parse_scenario(pitch, source="p").plant.settings
-    b = parse_scenario(ideal, source="i").plant.settings
+    a = parse_scenario(pitch, source="p").simulation.plant.settings
+    b = parse_scenario(ideal, source="i").simulation.plant.settings
     assert (a.quantization, a.rate_filter, a.voltage_limits, a.hard_stops) == (True,) * 4
     assert a.feedforward == "measured" and a.voltage_noise > 0
     assert b == RigSettings.ideal()
@@ -428,7 +428,7 @@ def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4(helicopter_ideal):
     result, d = helicopter_ideal
     ctl = result.controller
     assert ctl.stage.value == "identified"
-    truth = result.scenario.truth
+    truth = result.scenario.simulation.truth
     # the feedforward lifted the rig off its stop and the MRAC ran for the first 10 s
     assert ctl.t_stabilized == pytest.approx(10.0)
     np.testing.assert_allclose(d["stabilize"]["K"], [[1.328, -0.197]], atol=1e-3)
@@ -467,7 +467,8 @@ def test_rig_scenario_measures_differently_from_the_truth():
     data["t_final"] = 3.0
     data["optimize"].update(min_windows=100, max_windows=100)  # 1 s of windows fits in 3 s
     sc = parse_scenario(data, source="helicopter-pitch")
-    measure = sc.measure()
+    run = sc.simulation
+    measure = run.measure()
     seen = []
 
     def observed(t, x):
@@ -476,11 +477,11 @@ def test_rig_scenario_measures_differently_from_the_truth():
         return y
 
     sim = simulate(
-        sc.plant,
-        build_controller(sc),
-        sc.x0,
+        run.plant,
+        build_controller(sc.spec),
+        run.x0,
         t_final=3.0,
-        substeps=sc.substeps,
+        substeps=run.substeps,
         measure=observed,
     )
     seen = np.array(seen)
@@ -524,7 +525,7 @@ def test_cli_run_writes_json_in_the_existing_schema(tmp_path, capsys):
 def test_scenario_copy_is_independent():
     data = scenario_data("helicopter-pitch")
     clone = copy.deepcopy(data)
-    a = parse_scenario(data, source="a")
+    a = parse_scenario(data, source="a").simulation.plant
     clone["plant"]["noise"]["seed"] = 3
-    b = parse_scenario(clone, source="b")
-    assert a.plant is not b.plant and a.plant.settings.noise_seed != b.plant.settings.noise_seed
+    b = parse_scenario(clone, source="b").simulation.plant
+    assert a is not b and a.settings.noise_seed != b.settings.noise_seed

@@ -87,7 +87,7 @@ def test_weights_that_bias_J_are_flagged_and_do_bias_it():
         "plant": {"J": [[5, 1, 1], [1, 4, 1], [1, 1, 5]], "x0": [1, 1, -1]},
     }
     sc = parse_scenario(dict(base, weights=[{"Q": [1.0, 2.0, 3.0], "R": 1.0}]))
-    assert sc.warnings and "biases J_hat" in sc.warnings[0]
+    assert sc.spec.warnings and "biases J_hat" in sc.spec.warnings[0]
     d = result_to_dict(run_scenario(sc))
     biased = d["identified"]["J_error"]
     assert 4.7e-4 <= biased <= 4.7e-2  # 4.7e-3 (docs/method.md)
@@ -97,7 +97,7 @@ def test_weights_that_bias_J_are_flagged_and_do_bias_it():
     sc = parse_scenario(
         dict(base, weights=[{"Q": 4.0, "R": [[0.25, 0, 0], [0, 0.25, 0], [0, 0, 0.25]]}])
     )
-    assert not sc.warnings  # Q R = I: P is a multiple of J
+    assert not sc.spec.warnings  # Q R = I: P is a multiple of J
     d = result_to_dict(run_scenario(sc))
     unbiased = d["identified"]["J_error"]
     assert d["outcome"] == "identified"
@@ -154,8 +154,11 @@ def test_bad_nonlinearities():
         (lambda d: d["plant"].update(alpha=0.0), "alpha"),
         (lambda d: d["plant"].update(alpha=-1.0), "alpha"),
         (lambda d: d["plant"].update(f=f"{__name__}:NOT_CALLABLE"), "callable"),
-        (lambda d: d["plant"].update(alpha=0.5, f="sin-all"), "no positive definite solution"),
+        (lambda d: d["known"].update(alpha=0.5), "no positive definite solution"),
+        (lambda d: d["known"].update(alpha=0.0), "known.alpha must be > 0"),
+        (lambda d: d.pop("known"), "needs [known] alpha"),
         (lambda d: d["plant"].pop("f"), "needs [plant] 'f'"),
+        (lambda d: d["plant"].pop("alpha"), "needs [plant] 'alpha'"),
     ],
 )
 def test_bad_lipschitz_scenarios_fail_cleanly(tmp_path, capsys, change, needle):

@@ -113,8 +113,9 @@ def test_input_held_over_four_samples_on_the_harrier():
     """``[optimize] hold = 4`` (Boole's rule) on harrier-unknown-ab at 1 kHz: the convergence
     study's row for 1000 Hz and hold 4 (docs/method.md), every error within 10x."""
     sc = load_scenario("harrier-unknown-ab")
-    settings = replace(sc.settings, optimize=replace(sc.settings.optimize, hold=4))
-    d = result_to_dict(run_scenario(sc.with_settings(settings=settings)))
+    settings = sc.spec.settings
+    settings = replace(settings, optimize=replace(settings.optimize, hold=4))
+    d = result_to_dict(run_scenario(sc.with_settings(settings)))
     assert d["final_stage"] == "identified"
     assert all("held over" not in e["reason"] for e in d["stages"])  # no fallback to hold 1
     P1, P2 = (p["P_error"] for p in d["optimize"])

@@ -41,6 +41,8 @@ from intuitive_control.reach import (
     volume_difference_percent,
 )
 
+from .test_figures import both, svg_text
+
 HAVE_HJ = all(importlib.util.find_spec(m) is not None for m in ("jax", "hj_reachability"))
 HJ_REASON = "HJ reach tubes need JAX and hj_reachability: pip install 'intuitive-control[reach]'"
 needs_hj = pytest.mark.skipif(not HAVE_HJ, reason=HJ_REASON)
@@ -282,10 +284,11 @@ def test_comparison_is_json_and_plots(harrier_comparison, tmp_path):
     ):
         assert key in back
     files = plot_reach(back, tmp_path)
-    assert len(files) == 2
-    for f in files:
+    assert [Path(f).name for f in files] == both("reach_projection", "reach_slice")
+    for f in files[::2]:
         with open(f, "rb") as fh:
             assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert {"HJ, true model", "exact, true model"} <= svg_text(tmp_path / "reach_slice.svg")
 
 
 @needs_hj

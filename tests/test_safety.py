@@ -101,8 +101,14 @@ def test_a_bad_sample_is_logged_and_the_input_stays_finite(value):
     sc = load_scenario("harrier-unknown-ab")
     from intuitive_control.experiments import build_controller
 
-    ctl = build_controller(sc)
-    sim = simulate(sc.plant, ctl, sc.x0, t_final=6.0, measure=_Faulty({500, 2500, 2501}, value))
+    ctl = build_controller(sc.spec)
+    sim = simulate(
+        sc.simulation.plant,
+        ctl,
+        sc.simulation.x0,
+        t_final=6.0,
+        measure=_Faulty({500, 2500, 2501}, value),
+    )
     assert np.all(np.isfinite(sim.u))
     notes = [e for e in ctl.events if "unusable sample" in e.reason]
     assert [round(e.t, 3) for e in notes] == [0.5, 2.5]
@@ -117,8 +123,10 @@ def test_too_many_bad_samples_stop_safely():
     sc = load_scenario("harrier-unknown-ab")
     from intuitive_control.experiments import build_controller
 
-    ctl = build_controller(sc)
-    sim = simulate(sc.plant, ctl, sc.x0, t_final=3.0, measure=_Faulty(range(1000, 1100)))
+    ctl = build_controller(sc.spec)
+    sim = simulate(
+        sc.simulation.plant, ctl, sc.simulation.x0, t_final=3.0, measure=_Faulty(range(1000, 1100))
+    )
     assert ctl.outcome == "failed" and "10 unusable samples in a row" in ctl.events[-1].reason
     assert np.all(np.isfinite(sim.u))
     assert np.all(sim.u[1010:] == 0.0)
@@ -130,7 +138,7 @@ def test_a_state_beyond_the_envelope_switches_to_the_certified_gain():
     sc = load_scenario("harrier-unknown-ab")
     from intuitive_control.experiments import build_controller
 
-    ctl = build_controller(sc)
+    ctl = build_controller(sc.spec)
     forced = {}
 
     def measure(t, x):
@@ -139,7 +147,7 @@ def test_a_state_beyond_the_envelope_switches_to_the_certified_gain():
             forced["done"] = t
         return x
 
-    sim = simulate(sc.plant, ctl, sc.x0, t_final=8.0, measure=measure)
+    sim = simulate(sc.simulation.plant, ctl, sc.simulation.x0, t_final=8.0, measure=measure)
     xn = np.linalg.norm(sim.x, axis=1)
     breach = next(e for e in ctl.events if "left the envelope" in e.reason)
     assert breach.t > forced["done"]

@@ -94,6 +94,8 @@ CASES = [
 @pytest.mark.parametrize("name,case,d", CASES, ids=[f"{n}-{c}" for n, c, _ in CASES])
 def test_user_scenario_files_for_other_plants(tmp_path, name, case, d):
     d = dict(d, case=case)
+    if case == "known-b":
+        d["known"] = {"B": d["plant"]["B"]}
     path = tmp_path / f"{name}.toml"
     path.write_text(to_toml(d))
     out = result_to_dict(run_scenario(load_scenario(str(path))))

@@ -116,11 +116,14 @@ def test_weights_known_b_share_and_defaults(suite):
         q2 = np.array(w2["Q"])
         assert q2.shape == (n,) and q2.min() > 0 and q2.max() / q2.min() >= 2
         # every setting but the plant, the reference model and the weights at its default
-        assert set(d) == {"name", "case", "description", "plant", "reference", "weights"}
+        known = {"known"} if d["case"] == "known-b" else set()
+        assert set(d) == {"name", "case", "description", "plant", "reference", "weights", *known}
+        assert not known or d["known"] == {"B": d["plant"]["B"]}
         assert set(d["plant"]) == {"A", "B", "x0"}
         assert set(d["reference"]) == {"Am", "Bm", "sign_L"}
         sc = parse_scenario(d)
-        assert sc.case == d["case"] and sc.t_max == 120.0 and len(sc.weights) == 2
+        assert sc.spec.case == d["case"] and sc.simulation.t_max == 120.0
+        assert len(sc.spec.weights) == 2
     assert 2 <= known_b <= 15
 
 

@@ -22,6 +22,8 @@ from intuitive_control.checks import ConfigError
 from intuitive_control.cli.sweep import add_sweep_parser
 from intuitive_control.evaluation.truth import stabilizes, true_gain, true_P
 
+from .test_figures import both, svg_text
+
 
 def small_spec(**changes) -> dict:
     """Two settings x two runs of the ideal helicopter, a few seconds each."""
@@ -406,7 +408,7 @@ def test_failed_runs_are_recorded_not_retried(monkeypatch, tmp_path):
     assert summary["settings"][0]["errors"] == 3 and summary["settings"][0]["completed"] == 0
     # without a finished run there is no history to draw, and nothing is rerun
     paths = sweep.write_sweep_plots(spec, summary, tmp_path, tmp_path / "figs")
-    assert [p.name for p in paths] == ["K_scatter.png"]
+    assert [p.name for p in paths] == both("K_scatter")
 
 
 class _InProcess:
@@ -541,8 +543,10 @@ def test_series_are_stored_and_figures_never_rerun(reference_run, tmp_path, monk
     monkeypatch.setattr("intuitive_control.experiments.run.run_scenario", no_rerun)
     summary = sweep.summarize(spec, result.records)
     paths = sweep.write_sweep_plots(spec, summary, out, tmp_path)
-    assert sorted(p.name for p in paths) == ["K_scatter.png", "inputs.png", "states.png"]
+    assert sorted(p.name for p in paths) == both("K_scatter", "inputs", "states")
     assert all(p.stat().st_size > 1000 for p in paths)
+    states = svg_text(tmp_path / "states.svg")
+    assert {"pitch [rad]", "pitch rate [rad/s]", "time [s]", "phase 1", "identified"} <= states
 
 
 def test_cli_subcommand(tmp_path, capsys):

@@ -105,7 +105,8 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         data.setdefault(table, {})[key] = v
         sc = parse_scenario(data)
         if table == "simulation":
-            got = sc.settings.sample_rate if key == "sample_rate" else getattr(sc, key)
+            settings = sc.spec.settings
+            got = settings.sample_rate if key == "sample_rate" else getattr(sc.simulation, key)
         else:
-            got = getattr(getattr(sc.settings, table), attr.get(key, key))
+            got = getattr(getattr(sc.spec.settings, table), attr.get(key, key))
         assert got == v, (table, key)

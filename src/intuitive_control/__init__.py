@@ -8,7 +8,7 @@ matrices (identify), and the LQR of the identified model (identified).
 __version__ = "0.1.0"
 
 from .checks import ConfigError  # noqa: E402
-from .config import Scenario, load_scenario  # noqa: E402
+from .config import ControllerSpec, Scenario, load_scenario, load_spec  # noqa: E402
 from .experiments import build_controller, run_scenario  # noqa: E402
 from .method import (  # noqa: E402
     ControllerSettings,
@@ -39,6 +39,7 @@ __all__ = [
     *_REACH,
     "ConfigError",
     "ControllerSettings",
+    "ControllerSpec",
     "ExcitationSettings",
     "HybridController",
     "LinearPlant",
@@ -49,6 +50,7 @@ __all__ = [
     "build_controller",
     "harrier",
     "load_scenario",
+    "load_spec",
     "run_scenario",
     "simulate",
 ]

@@ -209,7 +209,10 @@ def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> No
     name : str
         Name of the pair used in the error message.
     """
-    scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
+    with np.errstate(over="ignore"):
+        scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
+    if not np.isfinite(scale):
+        raise ConfigError(f"the entries of {name} are too large to work with (norm overflows)")
     lams = np.linalg.eigvals(A)
     unstable = lams.real >= -1e-9 * scale
     for lam, sv in zip(lams[unstable], pbh_singular_values(A, B, lams[unstable]), strict=True):

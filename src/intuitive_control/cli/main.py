@@ -1,9 +1,10 @@
 """Command-line interface ``icf``.
 
 ``icf run SCENARIO`` runs a built-in scenario (by name) or a TOML file and prints a summary;
-``icf list`` names the built-in scenarios; ``icf reach`` computes reach tubes of the identified
-and the true model; ``icf sweep`` runs repeated seeded experiments. Bad input ends with a
-one-line error and exit status 2; a run whose controller fails ends with status 1.
+``icf check FILE`` validates a controller spec or scenario file and prints what the controller
+is told; ``icf list`` names the built-in scenarios; ``icf reach`` computes reach tubes of the
+identified and the true model; ``icf sweep`` runs repeated seeded experiments. Bad input ends
+with a one-line error and exit status 2; a run whose controller fails ends with status 1.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import sys
 from .. import __version__
 from ..checks import ConfigError
 from .reach import cmd_reach
-from .run import cmd_list, cmd_run
+from .run import cmd_check, cmd_list, cmd_run
 from .sweep import add_sweep_parser
 
 __all__ = ["main"]
@@ -31,23 +32,45 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "run",
-        help="run a scenario (built-in name or TOML file)",
+        help="simulate a scenario (built-in name or TOML file with a [plant])",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="exit status, one per outcome:\n"
         "  0  identified: the model was verified on fresh data\n"
         "  1  failed: the controller stopped (no certified gain, too many bad samples, ...)\n"
-        "  2  bad input: the scenario or an option is invalid\n"
+        "  2  bad input: the scenario or an option is invalid, or it has no [plant] to "
+        "simulate\n"
         "  3  unverified: a model was identified but failed validation\n"
         "  4  incomplete: the run ended before the controller reached a final stage",
     )
     p.add_argument("scenario", help="built-in scenario name (see 'icf list') or a .toml path")
     p.add_argument("--json", metavar="PATH", help="write the result as JSON")
-    p.add_argument("--series", metavar="PATH", help="write the time series as .npz")
-    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    p.add_argument(
+        "--series",
+        metavar="PATH",
+        help="write the time series (state, measured signal, input, stage, gain) as .npz",
+    )
+    p.add_argument(
+        "--plot",
+        metavar="DIR",
+        help="write the figures as PNG and SVG into DIR (signals named with their units, "
+        "stage changes labelled)",
+    )
     p.add_argument("--t-final", type=float, help="simulate exactly this many seconds")
     p.add_argument("--sample-rate", type=float, help="controller sample rate in Hz")
     p.add_argument("-q", "--quiet", action="store_true", help="do not print the summary")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "check",
+        help="validate a controller spec or scenario file; print what the controller is told",
+        description="Validate a controller spec (a scenario file, [plant] optional) and print "
+        "what its controller is told: sizes, case, what is known, names and units, input "
+        "limits, reference model and input, weights. Exit status 0, or 2 with a one-line "
+        "error. A spec without [plant] is run in a real-time loop: "
+        "build_controller(load_spec(FILE)).step(t, x).",
+    )
+    p.add_argument("spec", help="built-in scenario name (see 'icf list') or a .toml path")
+    p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("list", help="list the built-in scenarios")
     p.set_defaults(func=cmd_list)
@@ -69,7 +92,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--box-hi", type=float, nargs="+", help="a box of initial states: upper")
     p.add_argument("--accuracy", help="HJ spatial accuracy (low, medium, high, very_high)")
     p.add_argument("--json", metavar="PATH", help="write the result as JSON")
-    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG and SVG into DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=cmd_reach)
 

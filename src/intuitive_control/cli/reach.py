@@ -32,15 +32,16 @@ def _identified_models(source: str, args):
         return (*mats, d.get("scenario", {}).get("name", source))
     scenario = load_scenario(source)
     if not args.quiet:
-        print(f"running {scenario.name} to identify the model ...", file=sys.stderr)
+        print(f"running {scenario.spec.name} to identify the model ...", file=sys.stderr)
     result = run_scenario(scenario)
     ident = result.controller.identification
     if ident is None:
         raise ConfigError(
-            f"{scenario.name} ended in stage '{result.controller.stage.value}' "
+            f"{scenario.spec.name} ended in stage '{result.controller.stage.value}' "
             "without an identified model"
         )
-    return scenario.truth.A, scenario.truth.B, ident.A, ident.B, scenario.name
+    truth = result.scenario.simulation.truth
+    return truth.A, truth.B, ident.A, ident.B, scenario.spec.name
 
 
 def _settings(args):

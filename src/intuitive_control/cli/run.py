@@ -1,4 +1,4 @@
-"""``icf run`` and ``icf list``."""
+"""``icf run``, ``icf check`` and ``icf list``."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ from dataclasses import replace
 
 from ..checks import ConfigError
 from ..config.files import builtin_names
-from ..config.scenario import load_scenario
+from ..config.scenario import Scenario, load_scenario
 from ..experiments.run import run_scenario
 from ..report.figures import write_plots
 from ..report.results import write_json, write_series
+from ..report.spec import spec_summary
 from ..report.text import summary
 
-__all__ = ["EXIT_STATUS", "cmd_list", "cmd_run"]
+__all__ = ["EXIT_STATUS", "cmd_check", "cmd_list", "cmd_run"]
 
 #: Exit status of ``icf run`` for each outcome (2 is a bad input: a one-line error).
 EXIT_STATUS = {"identified": 0, "failed": 1, "unverified": 3, "incomplete": 4}
@@ -29,8 +30,20 @@ def cmd_list(args) -> int:
     """
 
     for name in builtin_names():
-        sc = load_scenario(name)
-        print(f"{name:24s} {sc.description}")
+        print(f"{name:24s} {load_scenario(name).spec.description}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    """``icf check``: validate a controller spec or scenario file and print what the controller
+    is told.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed command-line arguments.
+    """
+    print(spec_summary(load_scenario(args.spec)))
     return 0
 
 
@@ -44,18 +57,16 @@ def cmd_run(args) -> int:
     """
 
     scenario = load_scenario(args.scenario)
-    changes = {}
+    spec, run = scenario.spec, scenario.require_simulation()
     if args.t_final is not None:
         if not args.t_final > 0:
             raise ConfigError("--t-final must be > 0")
-        changes["t_final"] = args.t_final
+        run = replace(run, t_final=args.t_final)
     if args.sample_rate is not None:
         if not args.sample_rate > 0:
             raise ConfigError("--sample-rate must be > 0")
-        changes["settings"] = replace(scenario.settings, sample_rate=args.sample_rate)
-    if changes:
-        scenario = scenario.with_settings(**changes)
-    result = run_scenario(scenario)
+        spec = replace(spec, settings=replace(spec.settings, sample_rate=args.sample_rate))
+    result = run_scenario(Scenario(spec, run))
     if not args.quiet:
         print(summary(result))
     if args.json:

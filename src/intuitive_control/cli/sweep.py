@@ -112,7 +112,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
         metavar="ADDRESS",
         help="run on the Dask cluster of this scheduler (needs dask.distributed)",
     )
-    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG into DIR")
+    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG and SVG into DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=_cmd_sweep)
     return p

@@ -1,5 +1,8 @@
 """``[plant]`` tables: the simulated plant of a scenario and its linear truth.
 
+Nothing here reaches the controller: its
+:class:`~intuitive_control.config.spec.ControllerSpec` is read from the other tables.
+
 Parsers register by ``model`` name in :data:`PLANT_MODELS`; each takes the table and the case
 and returns a :class:`PlantSpec`.
 """
@@ -36,19 +39,18 @@ class PlantSpec:
         Initial state of the simulated plant.
     measure : callable or None
         Factory of a fresh measurement function ``measure(t, x) -> y`` per run.
-    alpha : float
-        Lipschitz constant of the plant's perturbation, told to the controller (``lipschitz``).
     """
 
     plant: object
     truth: LinearPlant
     x0: np.ndarray
     measure: Callable | None = None
-    alpha: float = 0.0
 
 
 def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
-    """``A``, ``B``, ``x0``; for case ``lipschitz`` also ``alpha`` and the nonlinearity ``f``."""
+    """``A``, ``B``, ``x0``; for case ``lipschitz`` also the nonlinearity ``f`` and its Lipschitz
+    constant ``alpha`` (the simulated perturbation's own; the controller is told
+    ``[known] alpha``)."""
     table = read_table(table, "plant")
     for key in ("A", "B", "x0"):
         if key not in table:
@@ -64,7 +66,7 @@ def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
             raise ConfigError(f"case 'lipschitz' needs [plant] '{key}'")
     alpha = table["alpha"]
     f = resolve_nonlinearity(table["f"], alpha, truth.n_states)
-    return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0, alpha=alpha)
+    return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0)
 
 
 def _parse_rigid_body(table: dict, case: str) -> PlantSpec:

@@ -34,8 +34,9 @@ class Field:
     ----------
     kind : str
         ``"number"``, ``"integer"``, ``"bool"``, ``"string"``, ``"choice"`` (a string from
-        ``choices``), ``"matrix"``, ``"vector"``, ``"weight"`` (number, diagonal list or
-        matrix), ``"function"`` (a built-in name or ``"module:function"``) or ``"table"``.
+        ``choices``), ``"strings"`` (a list of strings), ``"matrix"``, ``"vector"``,
+        ``"weight"`` (number, diagonal list or matrix), ``"function"`` (a built-in name or
+        ``"module:function"``) or ``"table"``.
     doc : str
         Meaning, for the reference table.
     default : str
@@ -75,8 +76,9 @@ class Field:
         return ("whole number " if self.kind == "integer" else "") + ", ".join(parts)
 
 
-#: What the controller is told: ``known-b`` (B), ``unknown-ab`` (nothing), ``lipschitz``
-#: (the Lipschitz constant alpha of the plant's perturbation), ``rigid-body`` (A = 0).
+#: What the controller is told: ``known-b`` (B, ``[known] B``), ``unknown-ab`` (nothing),
+#: ``lipschitz`` (the Lipschitz constant alpha of the plant's perturbation, ``[known] alpha``),
+#: ``rigid-body`` (A = 0).
 CASES = ("known-b", "unknown-ab", "lipschitz", "rigid-body")
 _L = LIMITS
 
@@ -93,62 +95,74 @@ SCHEMA: dict[str, dict[str, Field]] = {
             choices=CASES,
         ),
         "description": Field("string", "one line for `icf list`", '""'),
-        "t_final": Field(
-            "number",
-            "simulate exactly this many seconds; by default the run stops `settle_time` after "
-            "the final stage (`identified` or `failed`), or at `t_max`",
-            "none",
-            low=0,
-            low_open=True,
-        ),
-        "plant": Field("table", "the simulated truth, see `[plant]`", "required"),
+        "known": Field("table", "what the controller is told about the plant", "nothing"),
+        "states": Field("table", "names and units of the states", "x_1 .. x_n"),
+        "inputs": Field("table", "names, units and limits of the inputs", "u_1 .. u_m"),
         "reference": Field("table", "the MRAC reference model", "required (rigid-body: -I, I)"),
         "weights": Field("table", "one `[[weights]]` table per optimize phase", "required"),
         "stabilize": Field("table", "exit test of the stabilize stage", "defaults"),
         "optimize": Field("table", "data collection and iteration", "defaults"),
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
         "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
-        "simulation": Field("table", "sample rate and run length", "defaults"),
+        "simulation": Field("table", "sample rate; with `[plant]` also the run length", "defaults"),
         "measurement": Field(
-            "table", "noise and quantization of what the controller sees", "exact state"
+            "table",
+            "noise and quantization the simulation adds to what the controller sees (needs "
+            "`[plant]`)",
+            "exact state",
+        ),
+        "t_final": Field(
+            "number",
+            "simulate exactly this many seconds; by default the run stops `settle_time` after "
+            "the final stage (`identified` or `failed`), or at `t_max` (needs `[plant]`)",
+            "none",
+            low=0,
+            low_open=True,
+        ),
+        "plant": Field(
+            "table",
+            "the simulated plant (the controller never sees it); without it the file is a "
+            "controller spec for a real plant, which `icf check` validates and the Python API "
+            "runs in a real-time loop",
+            "none",
         ),
     },
-    "plant": {
-        "model": Field(
-            "string",
-            "`linear`; `rigid-body` (default for that case); `helicopter`; others register "
-            "in `config.plants.PLANT_MODELS` and define their own keys",
-            '"linear"',
+    "known": {
+        "B": Field(
+            "matrix",
+            f"the input matrix, n x m (m <= {_L.max_inputs}), told to the controller; it sets m",
+            "required for known-b",
         ),
-        "A": Field("matrix", f"state matrix, n x n (n <= {_L.max_states})", "required"),
-        "B": Field("matrix", f"input matrix, n x m (m <= {_L.max_inputs})", "required"),
-        "x0": Field("vector", "initial state (n)", "required"),
         "alpha": Field(
             "number",
-            "Lipschitz constant of the perturbation, told to the controller (case `lipschitz`)",
+            "Lipschitz constant of the plant's perturbation, told to the controller",
             "required for lipschitz",
             low=0,
             low_open=True,
         ),
-        "f": Field(
-            "function",
-            '`"sin-x1"` (`alpha [sin x1, 0, ..., 0]`, seed Eq. 5.24), `"sin-all"` '
-            '(`alpha sin x`) or `"module:function"` (case `lipschitz`)',
-            "required for lipschitz",
-        ),
     },
-    "plant (rigid-body)": {
-        "model": Field("string", '`"rigid-body"`', '"rigid-body"'),
-        "J": Field(
+    "states": {
+        "names": Field("strings", "one name per state (n)", "x_1 .. x_n"),
+        "units": Field("strings", 'one unit per state (n), `""` for none', '""'),
+    },
+    "inputs": {
+        "names": Field("strings", "one name per input (m)", "u_1 .. u_m"),
+        "units": Field("strings", 'one unit per input (m), `""` for none', '""'),
+        "limits": Field(
             "matrix",
-            "inertia tensor, 3 x 3, symmetric positive definite, triangle inequality",
-            "required",
+            "`[[low, high], ...]`, one row per input, `low <= 0 <= high`, `low < high`: every "
+            "input the controller returns (MRAC, exploration, every gain, the supervisor's) "
+            "is clipped to them, and learning uses the clipped input",
+            "none",
         ),
-        "x0": Field("vector", "initial angular velocity (3)", "required"),
     },
     "reference": {
         "Am": Field("matrix", "Hurwitz n x n", "required"),
-        "Bm": Field("matrix", "n x m; the unknown-B adaptive law adapts along `Bm`", "B (known-b)"),
+        "Bm": Field(
+            "matrix",
+            "n x m; the unknown-B adaptive law adapts along `Bm`; it sets m",
+            "`[known] B` (known-b)",
+        ),
         "sign_L": Field("integer", "`sgn(L*)` with `B L* = Bm` (unknown-ab): 1 or -1", "1"),
         "gamma": Field(
             "number",
@@ -166,6 +180,13 @@ SCHEMA: dict[str, dict[str, Field]] = {
             "I (lipschitz: automatic)",
         ),
         "xm0": Field("vector", "initial reference state", "origin"),
+        "r": Field("vector", "reference input of the MRAC stage (m entries)", "0 (regulation)"),
+        "r_steps": Field(
+            "matrix",
+            "a piecewise-constant reference input: rows `[t, r_1, ..., r_m]`, from time `t` "
+            "on the input is `r_1 .. r_m` (times > 0, increasing)",
+            "none",
+        ),
     },
     "weights": {
         "Q": Field(
@@ -349,25 +370,35 @@ SCHEMA: dict[str, dict[str, Field]] = {
     },
     "simulation": {
         "sample_rate": Field(
-            "number", "controller samples per second (Hz)", "1000", low=0, low_open=True, high=1e7
+            "number",
+            "controller samples per second (Hz), also of a controller spec without `[plant]`",
+            "1000",
+            low=0,
+            low_open=True,
+            high=1e7,
         ),
         "t_max": Field(
             "number",
-            f"longest run in seconds (`t_max * sample_rate <= {_L.max_samples:g}` samples)",
+            f"longest run in seconds (`t_max * sample_rate <= {_L.max_samples:g}` samples; "
+            "needs `[plant]`)",
             "120",
             low=0,
             low_open=True,
         ),
         "settle_time": Field(
             "number",
-            "seconds simulated after the final stage",
+            "seconds simulated after the final stage (needs `[plant]`)",
             "2",
             low=0,
             low_open=True,
             high=1e7,
         ),
         "substeps": Field(
-            "integer", "Runge-Kutta steps per sample for nonlinear plants", "2", low=1, high=1000
+            "integer",
+            "Runge-Kutta steps per sample for nonlinear plants (needs `[plant]`)",
+            "2",
+            low=1,
+            high=1000,
         ),
     },
     "measurement": {
@@ -384,6 +415,41 @@ SCHEMA: dict[str, dict[str, Field]] = {
         ),
         "quantization": Field("vector", "quantization step of each measured state (0: none)", "0"),
         "seed": Field("integer", "seed of the `SeedSequence` of the noise", "0", low=0),
+    },
+    "plant": {
+        "model": Field(
+            "string",
+            "`linear`; `rigid-body` (default for that case); `helicopter`; others register "
+            "in `config.plants.PLANT_MODELS` and define their own keys",
+            '"linear"',
+        ),
+        "A": Field("matrix", f"state matrix, n x n (n <= {_L.max_states})", "required"),
+        "B": Field("matrix", f"input matrix, n x m (m <= {_L.max_inputs})", "required"),
+        "x0": Field("vector", "initial state (n)", "required"),
+        "alpha": Field(
+            "number",
+            "Lipschitz constant of the simulated perturbation `f` (case `lipschitz`): it scales "
+            "a built-in `f` and bounds a `module:function` one; the controller is told "
+            "`[known] alpha` instead",
+            "required for lipschitz",
+            low=0,
+            low_open=True,
+        ),
+        "f": Field(
+            "function",
+            '`"sin-x1"` (`alpha [sin x1, 0, ..., 0]`, seed Eq. 5.24), `"sin-all"` '
+            '(`alpha sin x`) or `"module:function"` (case `lipschitz`)',
+            "required for lipschitz",
+        ),
+    },
+    "plant (rigid-body)": {
+        "model": Field("string", '`"rigid-body"`', '"rigid-body"'),
+        "J": Field(
+            "matrix",
+            "inertia tensor, 3 x 3, symmetric positive definite, triangle inequality",
+            "required",
+        ),
+        "x0": Field("vector", "initial angular velocity (3)", "required"),
     },
 }
 
@@ -422,6 +488,10 @@ def read_table(table, name: str, where: str | None = None, *, schema=None) -> di
         elif f.kind == "choice":
             if not isinstance(raw, str) or raw not in f.choices:
                 raise ConfigError(f"{dotted} must be one of {', '.join(f.choices)}, got {raw!r}")
+            out[key] = raw
+        elif f.kind == "strings":
+            if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
+                raise ConfigError(f"{dotted} must be a list of strings")
             out[key] = raw
         elif f.kind in ("matrix", "vector", "weight"):
             check_array(raw, dotted)

@@ -45,11 +45,13 @@ def scenario_true_P(scenario, Q, R) -> np.ndarray | None:
     Parameters
     ----------
     scenario : Scenario
-        The scenario (its ``truth`` and ``reference.alpha`` are used).
+        A scenario with a simulated plant (its ``simulation.truth`` and the
+        ``spec.reference.alpha`` its controller is told are used).
     Q, R : array_like
         Weights of a phase.
     """
-    return true_P(scenario.truth.A, scenario.truth.B, Q, R, alpha=scenario.reference.alpha)
+    truth = scenario.simulation.truth
+    return true_P(truth.A, truth.B, Q, R, alpha=scenario.spec.reference.alpha)
 
 
 def true_gain(B, R, P) -> np.ndarray:

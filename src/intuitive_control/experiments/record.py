@@ -53,7 +53,8 @@ def result_to_dict(result: RunResult) -> dict:
 
     Notes
     -----
-    Keys: ``scenario``, ``outcome`` (``identified``, ``unverified``, ``incomplete`` or
+    Keys: ``scenario`` (name, case, source, description, names and units of the states and
+    inputs), ``outcome`` (``identified``, ``unverified``, ``incomplete`` or
     ``failed``), ``final_stage``, ``t_end``, ``wall_seconds``, ``stages`` (every stage change
     and event with time and reason), ``certificate`` (the last certificate of the stabilizing
     gain), ``supervisor`` (peak ``|x|`` while stabilizing, the envelope, bad samples),
@@ -66,19 +67,24 @@ def result_to_dict(result: RunResult) -> dict:
     standard errors ``A_se``, ``B_se`` (``J_se`` for a rigid body), the final ``K``,
     ``verified``, the rank test, the validation on fresh data, errors against the truth).
     """
-    sc, ctl, sim = result.scenario, result.controller, result.simulation
-    plant = sc.truth
+    spec, ctl, sim = result.scenario.spec, result.controller, result.simulation
+    plant = result.scenario.simulation.truth
+    names = spec.names
     out: dict = {
         "scenario": {
-            "name": sc.name,
-            "case": sc.case,
-            "source": sc.source,
-            "description": sc.description,
+            "name": spec.name,
+            "case": spec.case,
+            "source": spec.source,
+            "description": spec.description,
+            "states": list(names.states),
+            "state_units": list(names.state_units),
+            "inputs": list(names.inputs),
+            "input_units": list(names.input_units),
         },
         "outcome": ctl.outcome,
         "final_stage": ctl.stage.value,
         "t_end": float(sim.t[-1]),
-        "sample_rate": sc.settings.sample_rate,
+        "sample_rate": spec.settings.sample_rate,
         "wall_seconds": result.wall_seconds,
         "stages": [
             {"t": e.t, "stage": e.stage.value, "phase": e.phase, "reason": e.reason}
@@ -186,8 +192,8 @@ def result_to_dict(result: RunResult) -> dict:
             entry["alpha"] = ctl.alpha
             entry["A_unshifted"] = _m(ident.A_unshifted)
             entry["A_unshifted_error"], _ = relative_error(ident.A_unshifted, plant.A)
-        if sc.case == "rigid-body":
-            entry.update(inertia_estimate(ident.B, sc.plant.J))
+        if spec.case == "rigid-body":
+            entry.update(inertia_estimate(ident.B, result.scenario.simulation.plant.J))
             entry["J_se"] = None if ident.se_inverse_B is None else _m(ident.se_inverse_B)
         if ctl.validation is not None:
             v = ctl.validation
@@ -198,5 +204,5 @@ def result_to_dict(result: RunResult) -> dict:
                 "n_windows": v.n_windows,
             }
         out["identified"] = entry
-    out["warnings"] = list(sc.warnings)
+    out["warnings"] = list(spec.warnings)
     return plain(out)

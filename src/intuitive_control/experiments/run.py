@@ -1,41 +1,54 @@
-"""Runs of a scenario: the controller it allows, simulated against its plant."""
+"""The controller of a spec, and runs of a scenario: that controller against its simulated
+plant."""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..config.scenario import Scenario
+from ..config.spec import ControllerSpec
 from ..method.controller import HybridController
 from ..sim.simulate import SimulationResult, simulate
 
 __all__ = ["RunResult", "build_controller", "run_scenario"]
 
 
-def build_controller(scenario: Scenario) -> HybridController:
-    """The controller of a scenario, given only what its case allows it to know.
+def build_controller(spec: ControllerSpec) -> HybridController:
+    """The controller of a spec, given only what the spec's case allows it to know.
 
     Parameters
     ----------
-    scenario : Scenario
-        The scenario whose controller to build.
+    spec : ControllerSpec
+        What the controller is told: ``scenario.spec``, or
+        :func:`~intuitive_control.config.load_spec` of a file without a plant. It holds no
+        plant, so the controller cannot reach one.
+
+    Raises
+    ------
+    TypeError
+        For anything but a :class:`ControllerSpec` (a whole scenario, a plant, ...).
 
     Notes
     -----
     ``known-b`` passes ``B``; ``unknown-ab`` and ``lipschitz`` pass neither ``A`` nor ``B``
-    (``lipschitz`` has ``alpha`` in its reference model); ``rigid-body`` passes ``A = 0``.
+    (``lipschitz`` has ``alpha`` in its reference model); ``rigid-body`` passes ``A = 0``. The
+    input limits and the reference input of the spec are passed on.
     """
-    known_B = scenario.truth.B if scenario.case == "known-b" else None
-    known_A = np.zeros((3, 3)) if scenario.case == "rigid-body" else None
+    if not isinstance(spec, ControllerSpec):
+        raise TypeError(
+            f"build_controller takes a ControllerSpec (e.g. scenario.spec), got "
+            f"{type(spec).__name__}"
+        )
     return HybridController(
-        reference=scenario.reference,
-        weights=scenario.weights,
-        settings=scenario.settings,
-        B=known_B,
-        sign_L=scenario.sign_L,
-        known_A=known_A,
+        reference=spec.reference,
+        weights=spec.weights,
+        settings=spec.settings,
+        B=spec.known_B,
+        sign_L=spec.sign_L,
+        known_A=spec.known_A,
+        reference_input=spec.reference_input,
+        input_limits=spec.input_limits,
     )
 
 
@@ -62,23 +75,29 @@ class RunResult:
 
 
 def run_scenario(scenario: Scenario) -> RunResult:
-    """Simulate a scenario's plant under its controller.
+    """Simulate a scenario's plant under the controller of its spec.
 
     Parameters
     ----------
     scenario : Scenario
         The scenario to simulate.
+
+    Raises
+    ------
+    ConfigError
+        When the scenario has no simulated plant (a controller spec for a real plant).
     """
-    controller = build_controller(scenario)
+    sim = scenario.require_simulation()
+    controller = build_controller(scenario.spec)
     start = time.perf_counter()
-    sim = simulate(
-        scenario.plant,
+    result = simulate(
+        sim.plant,
         controller,
-        scenario.x0,
-        t_final=scenario.t_final,
-        t_max=scenario.t_max,
-        settle_time=scenario.settle_time,
-        substeps=scenario.substeps,
-        measure=None if scenario.measure is None else scenario.measure(),
+        sim.x0,
+        t_final=sim.t_final,
+        t_max=sim.t_max,
+        settle_time=sim.settle_time,
+        substeps=sim.substeps,
+        measure=None if sim.measure is None else sim.measure(),
     )
-    return RunResult(scenario, controller, sim, time.perf_counter() - start)
+    return RunResult(scenario, controller, result, time.perf_counter() - start)

@@ -220,9 +220,9 @@ def random_plant_case(
     -------
     dict
         Keys ``name``, ``case``, ``description``, ``plant`` (``A``, ``B``, ``x0``),
-        ``reference`` (``Am``, ``Bm``, ``sign_L``) and ``weights`` (two pairs), matrices as
-        nested lists. The description lists the seed and the plant's traits (``unstable``,
-        ``stiff``, ``lightly-damped``).
+        ``reference`` (``Am``, ``Bm``, ``sign_L``), ``weights`` (two pairs) and, for
+        ``known-b``, ``known`` (``B``), matrices as nested lists. The description lists the
+        seed and the plant's traits (``unstable``, ``stiff``, ``lightly-damped``).
 
     Notes
     -----
@@ -291,10 +291,12 @@ def random_plant_case(
     ]
     if name is None:
         name = f"random-{ss.entropy}" + "".join(f"-{k}" for k in ss.spawn_key)
+    known = {"known": {"B": B.tolist()}} if case == "known-b" else {}
     return {
         "name": name,
         "case": case,
         "description": f"random plant, seed {_seed_label(ss)}: {', '.join(traits)}",
+        **known,
         "plant": {"A": A.tolist(), "B": B.tolist(), "x0": x0.tolist()},
         "reference": {"Am": Am.tolist(), "Bm": B.tolist(), "sign_L": 1},
         "weights": [{"Q": 1.0, "R": 1.0}, {"Q": q2.tolist(), "R": 0.5}],

@@ -172,10 +172,10 @@ class MRAC:
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
-        """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)`` (``dL_hat/dt`` is ``None``
-        without a reference input: ``L_hat`` stays zero)."""
+        """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``; ``r = None`` stands for no
+        reference input, and ``dL_hat/dt`` is then ``None`` (``L_hat`` stays zero)."""
         Ge = (self.gamma * (self._GP @ e))[:, None]
-        return Ge * x, (None if self._r is None else -(Ge * r))
+        return Ge * x, (None if r is None else -(Ge * r))
 
     def _ref_input(self, t: float) -> np.ndarray:
         return self._zero if self._r is None else np.asarray(self._r(t), dtype=float)
@@ -196,7 +196,7 @@ class MRAC:
         self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
         if self.settings.gamma is None:
             self.gamma = self.automatic_gamma(self._e)
-        self._rates = self.gain_rates(self._e, self._x, self._rv)
+        self._rates = self.gain_rates(self._e, self._x, None if self._r is None else self._rv)
 
     def automatic_gamma(self, e: np.ndarray) -> float:
         """The adaptation gain chosen for the error ``e`` when ``settings.gamma`` is ``None``."""
@@ -259,7 +259,7 @@ class MRAC:
         r = self._ref_input(t)
         e = x - self.xm
         dK0, dL0 = self._rates  # the previous sample's rates
-        dK1, dL1 = self._rates = self.gain_rates(e, x, r)
+        dK1, dL1 = self._rates = self.gain_rates(e, x, None if self._r is None else r)
         self.K += 0.5 * dt * (dK0 + dK1)
         if self._r is not None:  # without a reference input L stays zero
             self.L += 0.5 * dt * (dL0 + dL1)

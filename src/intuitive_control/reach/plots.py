@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..checks import ConfigError
+from ..plotting import figure_style, save_figure
 from .dynamics import INSTALL_HINT
 from .exact import ExactReach
 from .hj import HJTube
@@ -89,12 +90,12 @@ def plot_data(
 
 
 def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi: int = 120):
-    """Draw the reach-tube figures as PNG files.
+    """Draw the reach-tube figures as PNG and SVG files.
 
-    * ``{prefix}_projection.png``: the tube projected on the first three states (for the
+    * ``{prefix}_projection``: the tube projected on the first three states (for the
       Harrier ``(v, p, r)``; the minimum of ``V`` over the others), true and identified model,
       as zero isosurfaces by marching cubes (scikit-image).
-    * ``{prefix}_slice.png``: the plane of the two widest coordinates through the initial
+    * ``{prefix}_slice``: the plane of the two widest coordinates through the initial
       set's center: HJ boundaries of both models and the exact boundary of the true tube.
 
     Parameters
@@ -105,18 +106,15 @@ def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi
     out_dir : str or Path
         Directory (created if missing).
     prefix : str, optional
+        Start of the file names.
     dpi : int, optional
+        Resolution of the PNG files.
 
     Returns
     -------
     list of str
         Paths of the files written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     data = result_or_arrays.get("plot_data", result_or_arrays)
     if not isinstance(data, Mapping) or not ({"projection", "slice"} & set(data)):
         raise ConfigError(
@@ -124,27 +122,24 @@ def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi
             "(or its 'plot_data' mapping)"
         )
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     names = list(data.get("state_names", []))
     written = []
-    if "projection" in data:
-        path = out / f"{prefix}_projection.png"
-        _plot_projection(plt, data["projection"], names, path, dpi)
-        written.append(str(path))
-    if "slice" in data:
-        path = out / f"{prefix}_slice.png"
-        _plot_slice(plt, data["slice"], names, path, dpi)
-        written.append(str(path))
+    with figure_style():
+        for key, draw in (("projection", _plot_projection), ("slice", _plot_slice)):
+            if key in data:
+                fig = draw(data[key], names)
+                written += [str(p) for p in save_figure(fig, out / f"{prefix}_{key}", dpi=dpi)]
     return written
 
 
-def _plot_projection(plt, proj: Mapping, names, path: Path, dpi: int):
+def _plot_projection(proj: Mapping, names):
     try:
         from skimage.measure import marching_cubes
     except ImportError as exc:
         raise ImportError(
             f"the 3-D tube figure needs scikit-image; install it with:  {INSTALL_HINT}"
         ) from exc
+    from matplotlib.figure import Figure
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     axes = list(proj["axes"])
@@ -152,7 +147,7 @@ def _plot_projection(plt, proj: Mapping, names, path: Path, dpi: int):
     spacing = tuple(float(c[1] - c[0]) for c in coords)
     origin = np.array([c[0] for c in coords])
     labels = [names[i] if i < len(names) else f"x{i + 1}" for i in axes]
-    fig = plt.figure(figsize=(11, 5.2))
+    fig = Figure(figsize=(11, 5.2))
     panels = [("true", "true model", "tab:blue"), ("identified", "identified model", "tab:orange")]
     for k, (key, title, color) in enumerate(panels):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
@@ -170,16 +165,18 @@ def _plot_projection(plt, proj: Mapping, names, path: Path, dpi: int):
         ax.set_zlabel(labels[2])
         ax.set_title(f"reach tube, {title}")
         ax.set_box_aspect([float(c[-1] - c[0]) for c in coords])
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    return fig
 
 
-def _plot_slice(plt, sl: Mapping, names, path: Path, dpi: int):
+def _plot_slice(sl: Mapping, names):
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+
     axes = list(sl["axes"])
     labels = [names[i] if i < len(names) else f"x{i + 1}" for i in axes]
     x, y = (np.asarray(c, dtype=float) for c in sl["coordinates"])
-    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    fig = Figure(figsize=(6.4, 5.2))
+    ax = fig.subplots()
     handles = []
     styles = [
         ("hj_true", "HJ, true model", "tab:blue", "-"),
@@ -189,13 +186,13 @@ def _plot_slice(plt, sl: Mapping, names, path: Path, dpi: int):
         V = np.asarray(sl[key], dtype=float)
         if V.min() < 0 < V.max():
             ax.contour(x, y, V.T, levels=[0.0], colors=color, linestyles=ls, linewidths=1.6)
-            handles.append(plt.Line2D([], [], color=color, ls=ls, label=label))
+            handles.append(Line2D([], [], color=color, ls=ls, label=label))
     if "exact_true" in sl:
         ex_, ey = (np.asarray(c, dtype=float) for c in sl["exact_coordinates"])
         E = np.asarray(sl["exact_true"], dtype=float)
         if E.min() < 0 < E.max():
             ax.contour(ex_, ey, E.T, levels=[0.0], colors="k", linestyles=":", linewidths=1.6)
-            handles.append(plt.Line2D([], [], color="k", ls=":", label="exact, true model"))
+            handles.append(Line2D([], [], color="k", ls=":", label="exact, true model"))
     at = sl.get("at")
     others = [i for i in range(len(at or [])) if i not in axes]
     where = ", ".join(
@@ -204,8 +201,6 @@ def _plot_slice(plt, sl: Mapping, names, path: Path, dpi: int):
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.set_title(f"tube slice at {where}" if where else "tube")
-    ax.legend(handles=handles, loc="best", fontsize=9)
+    ax.legend(handles=handles, loc="best")
     ax.set_aspect("equal", adjustable="datalim")
-    fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
+    return fig

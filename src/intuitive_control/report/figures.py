@@ -8,65 +8,65 @@ import numpy as np
 
 from ..evaluation.truth import scenario_true_P
 from ..experiments.run import RunResult
+from ..plotting import figure_style, save_figure, stage_changes, write_histories
+from ..signals import SignalNames
 
 __all__ = ["write_plots"]
 
 
-def write_plots(result: RunResult, out_dir) -> list[Path]:
-    """Write the seed's figures of a run as PNG files (Figs. 3.3-3.6 / 4.3-4.6).
+def write_plots(result: RunResult, out_dir, names: SignalNames | None = None) -> list[Path]:
+    """Write the seed's figures of a run as PNG and SVG files (Figs. 3.3-3.6 / 4.3-4.6).
 
     Parameters
     ----------
     result : RunResult
         A finished run.
     out_dir : str or Path
-        Folder for the PNG files (created if needed).
+        Folder of the files (created if needed).
+    names : SignalNames, optional
+        Names and units of the states and inputs (by default the spec's).
+
+    Returns
+    -------
+    list of Path
+        The files written.
 
     Notes
     -----
-    ``states.png`` and ``inputs.png`` (histories with stage boundaries), and one
-    ``P_error_phase<i>.png`` per phase (``||P_k - P*||_F`` against the iteration ``k``).
+    ``states`` and ``inputs`` (one axes per signal, named with its unit, the stages shaded and
+    labelled; see :func:`~intuitive_control.plotting.write_histories`), and one
+    ``P_error_phase<i>`` per phase (``||P_k - P*||_F`` against the iteration ``k``).
     """
-    import matplotlib
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     sim, ctl = result.simulation, result.controller
-    written = []
-    switches = [e.t for e in ctl.events[1:]]
-    for key, data, label in (("states", sim.x, "x"), ("inputs", sim.u, "u")):
-        fig, ax = plt.subplots(figsize=(8, 4.5))
-        for j in range(data.shape[1]):
-            ax.plot(sim.t, data[:, j], lw=1, label=f"${label}_{j + 1}$")
-        for ts in switches:
-            ax.axvline(ts, color="0.6", ls="--", lw=0.8)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("state" if key == "states" else "input")
-        ax.set_title(f"{result.scenario.name}: {key} (dashed: stage changes)")
-        ax.legend(loc="upper right", fontsize=8, ncol=2)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        path = out / f"{key}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
-    for p in ctl.phases:
-        Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R)
-        if Ps is None:
-            continue
-        errs = [np.linalg.norm(P - Ps) for P in p.result.P_history]
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.semilogy(range(1, len(errs) + 1), errs, "o-")
-        ax.set_xlabel("iteration k")
-        ax.set_ylabel(rf"$\|P_{{{p.index},k}} - P_{p.index}^*\|_F$")
-        ax.set_title(f"phase {p.index}: error against the true plant's ARE")
-        ax.grid(alpha=0.3, which="both")
-        fig.tight_layout()
-        path = out / f"P_error_phase{p.index}.png"
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
+    out = Path(out_dir)
+    written = write_histories(
+        out,
+        sim.t,
+        sim.x,
+        sim.y,
+        sim.u,
+        names=result.scenario.spec.names if names is None else names,
+        changes=stage_changes(ctl.events),
+        title=result.scenario.spec.name,
+        measured_states=getattr(result.scenario.simulation.plant, "measured_states", None),
+    )
+    with figure_style():
+        for p in ctl.phases:
+            Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R)
+            if Ps is None:
+                continue
+            errs = [np.linalg.norm(P - Ps) for P in p.result.P_history]
+            fig = Figure(figsize=(5.0, 3.4))
+            ax = fig.subplots()
+            ax.semilogy(range(1, len(errs) + 1), errs, "o-", ms=4)
+            ax.set_xlabel("iteration k")
+            ax.set_ylabel(rf"$\|P_{{{p.index},k}} - P_{p.index}^*\|_F$")
+            ax.set_title(
+                f"{result.scenario.spec.name}, phase {p.index}: error against the true ARE"
+            )
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            written += save_figure(fig, out / f"P_error_phase{p.index}")
     return written

@@ -30,7 +30,7 @@ def write_json(result: RunResult, path) -> Path:
 
 
 def write_series(result: RunResult, path) -> Path:
-    """Write the sampled time series (``t``, ``x``, ``u``, ``stage``) to a NumPy ``.npz``.
+    """Write the sampled time series to a NumPy ``.npz``.
 
     Parameters
     ----------
@@ -38,9 +38,18 @@ def write_series(result: RunResult, path) -> Path:
         A finished run.
     path : str or Path
         Output ``.npz`` file.
+
+    Notes
+    -----
+    One row per sample: ``t`` (N,) the times, ``x`` (N, n_plant) the true plant state, ``y``
+    (N, n) what the controller measured, ``u`` (N, m) the applied input, ``stage`` (N,) the
+    controller's stage, and ``K`` (N, m, n) the gain it applied after each sample (NaN where it
+    applied none; see :class:`~intuitive_control.sim.simulate.SimulationResult`), left out for
+    a controller without a gain.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     sim = result.simulation
-    np.savez_compressed(path, t=sim.t, x=sim.x, u=sim.u, stage=sim.stage)
+    gain = {} if sim.K is None else {"K": sim.K}
+    np.savez_compressed(path, t=sim.t, x=sim.x, y=sim.y, u=sim.u, stage=sim.stage, **gain)
     return path

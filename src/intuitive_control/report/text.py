@@ -6,33 +6,56 @@ import numpy as np
 
 from ..experiments.record import result_to_dict
 from ..experiments.run import RunResult
+from ..signals import SignalNames
 
 __all__ = ["summary"]
+
+#: Longest row name of a printed matrix.
+_NAME_WIDTH = 16
 
 
 def _g(value, spec: str = ".3e") -> str:
     return "n/a" if value is None else format(value, spec)
 
 
-def _fmt_matrix(M, indent: str = "    ") -> str:
+def _fmt_matrix(M, rows, cols, indent: str = "    ") -> str:
     M = np.atleast_2d(np.asarray(M, dtype=float))
-    rows = [" ".join(f"{v:11.5g}" for v in row) for row in M]
-    return "\n".join(indent + r for r in rows)
+    rows = [r[:_NAME_WIDTH] for r in rows]
+    width = max(map(len, rows))
+    head = " " * width + "".join(f" {c[:11]:>11}" for c in cols)
+    body = [
+        f"{r:<{width}}" + "".join(f" {v:11.5g}" for v in row)
+        for r, row in zip(rows, M, strict=True)
+    ]
+    return "\n".join(indent + line for line in [head, *body])
 
 
-def summary(result: RunResult) -> str:
+def _signals(names: SignalNames) -> str:
+    states = ", ".join(names.state_label(i) for i in range(names.n_states))
+    inputs = ", ".join(names.input_label(j) for j in range(names.n_inputs))
+    return f"states: {states}; inputs: {inputs}"
+
+
+def summary(result: RunResult, names: SignalNames | None = None) -> str:
     """A readable multi-line report of the run.
 
     Parameters
     ----------
     result : RunResult
         A finished run.
+    names : SignalNames, optional
+        Names and units of the states and inputs (by default the spec's): listed at the top,
+        and the rows and columns of every matrix.
     """
     d = result_to_dict(result)
+    if names is None:
+        names = result.scenario.spec.names
+    xs, us = names.states, names.inputs
     lines = [
         f"scenario {d['scenario']['name']} ({d['scenario']['case']}), "
         f"{d['sample_rate']:g} Hz, simulated {d['t_end']:.3f} s in "
         f"{d['wall_seconds']:.2f} s",
+        _signals(names),
         "",
         "stages:",
     ]
@@ -47,7 +70,7 @@ def summary(result: RunResult) -> str:
         lines += [
             "",
             f"stabilizing gain K0 (t = {d['stabilize']['t_end']:.3f} s):",
-            _fmt_matrix(d["stabilize"]["K"]),
+            _fmt_matrix(d["stabilize"]["K"], us, xs),
             f"  true eig(A - B K0): {eig}",
         ]
     sup = d["supervisor"]
@@ -63,7 +86,7 @@ def summary(result: RunResult) -> str:
             f" {p['iterations']} iterations, {p['n_windows']} windows, "
             f"data condition {_g(p['condition'], '.3g')}",
         ]
-        lines += ["  P:", _fmt_matrix(p["P"]), "  K:", _fmt_matrix(p["K"])]
+        lines += ["  P:", _fmt_matrix(p["P"], xs, xs), "  K:", _fmt_matrix(p["K"], us, xs)]
         if p["P_se"] is not None:
             lines.append(
                 f"  {p['estimator']}; largest standard error of P {_g(np.max(p['P_se']), '.2e')}"
@@ -76,17 +99,17 @@ def summary(result: RunResult) -> str:
     if "identified" in d:
         ident = d["identified"]
         if ident["A_known"]:
-            lines += ["", "identified (A known):", "  A:", _fmt_matrix(ident["A"])]
+            lines += ["", "identified (A known):", "  A:", _fmt_matrix(ident["A"], xs, xs)]
         else:
             lines += [
                 "",
                 f"identified (rank(H) = {ident['rank']}, cond(H) = "
                 f"{_g(ident['condition'], '.3g')}, residual {_g(ident['residual'], '.2e')}):",
                 "  A_hat:",
-                _fmt_matrix(ident["A"]),
+                _fmt_matrix(ident["A"], xs, xs),
             ]
         lines.append("  B (known):" if ident["B_known"] else "  B_hat:")
-        lines.append(_fmt_matrix(ident["B"]))
+        lines.append(_fmt_matrix(ident["B"], xs, us))
         if not ident["A_known"]:
             lines.append(
                 f"  ||A_hat - A||_F = {ident['A_error']:.3e} "
@@ -129,7 +152,7 @@ def summary(result: RunResult) -> str:
         if "J" in ident:
             lines += [
                 "  J_hat = B_hat^-1 (symmetric part):",
-                _fmt_matrix(ident["J"]),
+                _fmt_matrix(ident["J"], us, xs),
                 f"  ||J_hat - J||_F = {ident['J_error']:.3e}, asymmetry "
                 f"{ident['J_asymmetry']:.1e}, positive definite: {ident['J_positive_definite']}",
             ]

@@ -16,6 +16,7 @@ import numpy as np
 from ..checks import ConfigError, as_vector
 from ..method.controller import FINAL_STAGES
 from ..method.reference import zoh_discretize
+from .adapters import as_plant
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -36,6 +37,9 @@ class SimulationResult:
         Controller stage when the input was computed.
     y : ndarray, shape (N, p)
         What the controller was given at the samples (``x`` itself without a measurement).
+    K : ndarray, shape (N, m, p), or None
+        The controller's ``gain`` after each sample (NaN where it applies none), or ``None``
+        for a controller without a ``gain`` attribute.
     """
 
     t: np.ndarray
@@ -43,6 +47,7 @@ class SimulationResult:
     u: np.ndarray
     stage: np.ndarray
     y: np.ndarray
+    K: np.ndarray | None = None
 
 
 def _rk4_step(f, t, x, u, h):
@@ -51,6 +56,73 @@ def _rk4_step(f, t, x, u, h):
     k3 = f(t + h / 2, x + h / 2 * k2, u)
     k4 = f(t + h, x + h * k3, u)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def sample_count(t_final: float | None, t_max: float, sample_rate: float) -> int:
+    """Index of the last sample of a run, after checking its times.
+
+    Parameters
+    ----------
+    t_final : float or None
+        Fixed duration, or ``None`` for a run that ends after its final stage.
+    t_max : float
+        Longest run when ``t_final`` is ``None``.
+    sample_rate : float
+        Samples per second.
+    """
+    if not sample_rate > 0:
+        raise ConfigError("sample_rate must be > 0")
+    if t_final is not None and not t_final > 0:
+        raise ConfigError("t_final must be > 0")
+    return int(round((t_final if t_final is not None else t_max) * sample_rate))
+
+
+def stage_name(controller) -> str:
+    """The controller's stage as recorded (``""`` for a controller without one).
+
+    Parameters
+    ----------
+    controller : object
+        A controller, with a ``stage`` attribute or without.
+    """
+    stage = getattr(controller, "stage", "")
+    return getattr(stage, "value", stage)
+
+
+class RunEnd:
+    """Where a run without ``t_final`` ends: ``settle_time`` after the first final stage.
+
+    Parameters
+    ----------
+    t_final : float or None
+        Fixed duration; with one, the stages end nothing.
+    settle_time : float
+        Seconds run after the final stage (``identified``, ``unverified`` or ``failed``).
+    sample_rate : float
+        Samples per second.
+    """
+
+    _FINAL = tuple(stage.value for stage in FINAL_STAGES)
+
+    def __init__(self, t_final: float | None, settle_time: float, sample_rate: float):
+        self._settle = None if t_final is not None else int(round(settle_time * sample_rate))
+        self._k_end = None
+
+    def reached(self, k: int, stage: str) -> bool:
+        """``True`` at the sample that ends the run.
+
+        Parameters
+        ----------
+        k : int
+            Sample index.
+        stage : str
+            The controller's stage at that sample.
+        """
+        if self._settle is None:
+            return False
+        if self._k_end is None and stage in self._FINAL:
+            self._k_end = k + self._settle
+        return self._k_end is not None and k >= self._k_end
 
 
 def simulate(
@@ -72,9 +144,12 @@ def simulate(
     ----------
     plant : object
         Has ``dynamics(t, x, u)``, ``n_states``, ``n_inputs`` and ``is_linear`` (with ``A``,
-        ``B`` when linear).
+        ``B`` when linear), or is a continuous ``control.StateSpace`` with ``C = I`` and
+        ``D = 0`` (see :func:`~.adapters.as_plant`; a function ``f(t, x, u)`` is passed as
+        ``as_plant(f, n_states=n, n_inputs=m)``).
     controller : object
-        Has ``step(t, y) -> u``; a ``stage`` attribute is recorded when present.
+        Has ``step(t, y) -> u``; ``stage`` and ``gain`` attributes are recorded when
+        present.
     x0 : array_like, shape (n,)
         Initial state.
     t_final : float, optional
@@ -94,25 +169,21 @@ def simulate(
     stop : callable, optional
         ``stop(controller) -> bool`` ends the run early when it returns ``True``.
     """
+    plant = as_plant(plant)
     n, m = plant.n_states, plant.n_inputs
     x = as_vector(x0, "x0", n).copy()
     if sample_rate is None:
         sample_rate = controller.settings.sample_rate
-    if not sample_rate > 0:
-        raise ConfigError("sample_rate must be > 0")
-    if t_final is not None and not t_final > 0:
-        raise ConfigError("t_final must be > 0")
+    n_max = sample_count(t_final, t_max, sample_rate)
     h = 1.0 / sample_rate
-    n_max = int(round((t_final if t_final is not None else t_max) * sample_rate))
     if plant.is_linear:
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
     T = np.empty(n_max + 1)
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
     S = np.empty(n_max + 1, dtype=object)
-    Y = None
-    final = tuple(stage.value for stage in FINAL_STAGES)
-    k_end = None
+    Y = G = None
+    end = RunEnd(t_final, settle_time, sample_rate)
     k = 0
     for k in range(n_max + 1):
         t = k * h
@@ -122,14 +193,14 @@ def simulate(
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
         if Y is None:
             Y = np.empty((n_max + 1, np.size(y)))
+            if hasattr(controller, "gain"):
+                G = np.empty((n_max + 1, m, np.size(y)))
         T[k], X[k], U[k], Y[k] = t, x, u, y
-        stage = getattr(controller, "stage", "")
-        S[k] = getattr(stage, "value", stage)
-        if t_final is None:
-            if k_end is None and S[k] in final:
-                k_end = k + int(round(settle_time * sample_rate))
-            if k_end is not None and k >= k_end:
-                break
+        if G is not None:
+            G[k] = controller.gain
+        S[k] = stage_name(controller)
+        if end.reached(k, S[k]):
+            break
         if stop is not None and stop(controller):
             break
         if k == n_max:
@@ -141,4 +212,6 @@ def simulate(
             for j in range(substeps):
                 x = _rk4_step(plant.dynamics, t + j * hs, x, u, hs)
     k += 1
-    return SimulationResult(T[:k], X[:k], U[:k], S[:k].astype(str), Y[:k])
+    return SimulationResult(
+        T[:k], X[:k], U[:k], S[:k].astype(str), Y[:k], None if G is None else G[:k]
+    )

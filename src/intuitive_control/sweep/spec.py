@@ -268,8 +268,8 @@ def _check_runs(spec: SweepSpec) -> None:
             )
         except ConfigError as exc:
             raise ConfigError(str(exc)) from None
-        rate = scenario.settings.sample_rate
-        hold = scenario.settings.optimize.hold
+        rate = scenario.spec.settings.sample_rate
+        hold = scenario.spec.settings.optimize.hold
         samples = setting.Ts * rate
         if abs(samples - round(samples)) > 1e-6 * max(1.0, samples) or round(samples) < 1:
             raise ConfigError(
@@ -281,7 +281,8 @@ def _check_runs(spec: SweepSpec) -> None:
                 f"{where}: Ts = {setting.Ts:g} s is {round(samples)} samples, not "
                 f"a whole number of input blocks (optimize.hold = {hold})"
             )
-        duration = scenario.t_final if scenario.t_final is not None else scenario.t_max
+        run = scenario.require_simulation()
+        duration = run.t_final if run.t_final is not None else run.t_max
         total += spec.runs * duration * rate
     if total > MAX_SAMPLES:
         raise ConfigError(

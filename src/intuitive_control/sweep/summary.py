@@ -68,14 +68,15 @@ def _truth(spec: SweepSpec) -> dict:
     from ..config.scenario import parse_scenario
 
     scenario = parse_scenario(scenario_data(spec, 0, 0), source=spec.base_source)
-    B = scenario.truth.B
+    truth = scenario.simulation.truth
+    B = truth.B
     out = {
-        "A": scenario.truth.A.tolist(),
+        "A": truth.A.tolist(),
         "B": B.tolist(),
-        "alpha": scenario.reference.alpha,
+        "alpha": scenario.spec.reference.alpha,
         "phases": [],
     }
-    for w in scenario.weights:
+    for w in scenario.spec.weights:
         P = scenario_true_P(scenario, w.Q, w.R)
         out["phases"].append(
             {

@@ -156,10 +156,8 @@ class FeedforwardPitchRig(Helicopter2DOF):
     """
 
     n_inputs = 1
-    #: Plant states the controller's state ``[theta, theta_dot]`` measures, and their names.
+    #: Plant states the controller's state ``[theta, theta_dot]`` measures.
     measured_states = (0, 2)
-    measured_names = ("pitch [rad]", "pitch rate [rad/s]")
-    input_names = ("v1 (pitch voltage beyond the feedforward) [V]",)
 
     def __init__(
         self, constants: HelicopterConstants | None = None, settings: RigSettings | None = None

@@ -47,7 +47,9 @@ class Encoders:
             True pitch and yaw (rad).
         """
         q_p, q_y = self.resolution
-        return q_p * round(theta / q_p), q_y * round(psi / q_y)
+        # np.round (half to even, like round) passes a NaN or infinite state on to the
+        # controller's supervisor instead of raising
+        return float(q_p * np.round(theta / q_p)), float(q_y * np.round(psi / q_y))
 
 
 class RateFilter:

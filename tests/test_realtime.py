@@ -1,0 +1,173 @@
+"""Real time: solves off the sampling path, the frozen recorder view, the fixed-rate loop,
+reset, listeners and input limits."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from intuitive_control.checks import ConfigError
+from intuitive_control.config import load_scenario
+from intuitive_control.experiments import build_controller
+from intuitive_control.method.reference import zoh_discretize
+from intuitive_control.method.solver import Solver
+from intuitive_control.method.stabilize import MRAC, StabilizeSettings
+from intuitive_control.method.windows import WindowRecorder
+from intuitive_control.realtime import run_realtime
+from intuitive_control.sim import simulate
+
+HARRIER = load_scenario("harrier-unknown-ab")
+
+
+def _with_solves(mode, **more):
+    spec = HARRIER.spec
+    return replace(spec, settings=replace(spec.settings, solves=mode, **more))
+
+
+def _run(spec):
+    ctl = build_controller(spec)
+    sim = simulate(HARRIER.simulation.plant, ctl, HARRIER.simulation.x0)
+    return ctl, sim
+
+
+def test_deferred_solves_repeat_exactly_and_switch_after_the_delay():
+    inline, _ = _run(HARRIER.spec)
+    first, sim1 = _run(_with_solves("deferred", solve_delay=0.05))
+    second, sim2 = _run(_with_solves("deferred", solve_delay=0.05))
+    assert first.outcome == second.outcome == "identified"
+    np.testing.assert_array_equal(sim1.u, sim2.u)
+    # every decision comes 50 samples after its request: the hand-off of the inline run at
+    # 2.0 s (a certificate check) is at 2.05 s
+    assert inline.events[1].t == pytest.approx(2.0, abs=1e-9)
+    assert first.events[1].t == pytest.approx(2.05, abs=1e-9)
+    A = HARRIER.simulation.truth.A
+    assert np.linalg.norm(first.identification.A - A) / np.linalg.norm(A) < 1e-5
+
+
+def test_background_solves_reach_identification():
+    ctl, _ = _run(_with_solves("background"))
+    assert ctl.outcome == "identified"
+    A = HARRIER.simulation.truth.A
+    assert np.linalg.norm(ctl.identification.A - A) / np.linalg.norm(A) < 1e-5
+
+
+def test_solver_rejects_unknown_modes_and_reraises_errors():
+    with pytest.raises(ConfigError, match="solves must be one of"):
+        Solver("sometimes")
+
+    def fail():
+        raise ValueError("boom")
+
+    for mode in ("inline", "deferred"):
+        job = Solver(mode, 2).submit(fail, lambda t, x, a: a)
+        while not job.due():
+            pass
+        with pytest.raises(ValueError, match="boom"):
+            job.answer()
+
+
+def test_a_frozen_view_ignores_later_samples_and_restarts():
+    rng = np.random.default_rng(np.random.SeedSequence(3))
+    rec = WindowRecorder(2, 1, 0.01, 2)
+    rec.start(0.0, rng.normal(size=2))
+    t = 0.0
+    for _ in range(200):
+        t += 1e-3
+        rec.add(t, rng.normal(size=2), rng.normal(size=1))
+    view = rec.frozen()
+    before = view.data()
+    for _ in range(100):
+        t += 1e-3
+        rec.add(t, rng.normal(size=2), rng.normal(size=1))
+    rec.start(t, np.zeros(2))
+    after = view.data()
+    assert view.n_windows == before.n_windows == 20
+    np.testing.assert_array_equal(after.Ixx, before.Ixx)
+    np.testing.assert_array_equal(after.Iux, before.Iux)
+    assert rec.n_windows == 0
+
+
+class _FakeClock:
+    """A clock that advances only when told to (and by sleeping)."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+    def sleep(self, seconds):
+        self.now += seconds
+
+
+def test_the_loop_counts_overruns_and_skips_late_sample_times():
+    clock = _FakeClock()
+
+    class Slow:
+        calls = 0
+
+        def step(self, t, x):
+            Slow.calls += 1
+            clock.now += 2.5e-3 if Slow.calls == 3 else 1e-4  # the third step takes 2.5 ms
+            return np.zeros(1)
+
+    stats = run_realtime(
+        Slow(),
+        lambda: np.zeros(2),
+        lambda u: None,
+        1000.0,
+        duration=0.01,
+        spin=0.0,
+        clock=clock,
+        sleep=clock.sleep,
+    )
+    # sample 3 (read at 2 ms) ends at 4.5 ms: the sample times 3 and 4 ms are skipped
+    assert stats.overruns == 1
+    assert stats.skipped == 2
+    assert stats.samples == 8
+    assert stats.step_us.max() == pytest.approx(2500.0)
+
+
+def test_the_loop_runs_a_controller_at_its_rate():
+    ctl = build_controller(HARRIER.spec)
+    x = {"x": HARRIER.simulation.x0.copy()}
+    stats = run_realtime(ctl, lambda: x["x"], lambda u: None, 1000.0, duration=0.1)
+    assert stats.samples + stats.skipped == 100
+    assert ctl.stage.value == "stabilize"
+
+
+def test_reset_repeats_a_run_and_listeners_see_every_event():
+    ctl = build_controller(HARRIER.spec)
+    seen = []
+    ctl.subscribe(seen.append)
+    sim1 = simulate(HARRIER.simulation.plant, ctl, HARRIER.simulation.x0)
+    events = list(ctl.events)
+    ctl.reset()
+    assert ctl.stage.value == "stabilize" and not ctl.events and not ctl.phases
+    sim2 = simulate(HARRIER.simulation.plant, ctl, HARRIER.simulation.x0)
+    np.testing.assert_array_equal(sim1.u, sim2.u)
+    assert seen == events + list(ctl.events)
+    assert [e.changed for e in events] == [True] * len(events)
+
+
+def test_every_input_respects_the_limits():
+    lim = np.array([[-0.05, 0.05], [-0.2, 0.2]])
+    spec = replace(HARRIER.spec, input_limits=lim)
+    ctl, sim = _run(spec)
+    assert np.all(sim.u >= lim[:, 0]) and np.all(sim.u <= lim[:, 1])
+    assert np.any(sim.u == lim[:, 0]) or np.any(sim.u == lim[:, 1])  # the limits were active
+    with pytest.raises(ConfigError, match="low < high"):
+        build_controller(replace(HARRIER.spec, input_limits=[[1.0, -1.0], [0.0, 1.0]]))
+
+
+def test_jittered_sample_intervals_propagate_the_reference_model_exactly():
+    ref = HARRIER.spec.reference
+    mrac = MRAC(ref, ref.Bm, StabilizeSettings(), reference_input=lambda t: np.ones(2))
+    mrac._discretize(1e-3)
+    for delta in (1e-6, -3e-6, 5e-5):
+        Phi, Gam = mrac._jittered(delta)
+        Phi_ref, Gam_ref = zoh_discretize(ref.A_run, ref.Bm, 1e-3 + delta)
+        assert np.abs(Phi - Phi_ref).max() <= 1e-13 * np.abs(Phi_ref).max()
+        assert np.abs(Gam - Gam_ref).max() <= 1e-13 * np.abs(Gam_ref).max()
