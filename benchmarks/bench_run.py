@@ -6,8 +6,8 @@ Three measurements, each beside a baseline from the same run:
    fixed-gain controller ``u = -K x``;
 2. ``step()`` latency per stage with the solves inline (on the sampling path);
 3. ``step()`` latency per stage with the solves in the background, in a real-time loop at the
-   scenario's sample rate (``run_realtime``, the plant advanced exactly by one sample period
-   between samples), with the loop's overrun count; and the fixed-gain step in the same loop.
+   scenario's sample rate (``run_realtime``; the plant advanced exactly over the wall time
+   between reads), with the loop's overrun count; and the fixed-gain step in the same loop.
 
 Usage: ``python benchmarks/bench_run.py [--repeat N] [--seconds S]``
 """
@@ -61,15 +61,23 @@ class Timed:
 
 
 def realtime(controller, plant, x0, rate, seconds):
-    """Run ``controller`` in the real-time loop against ``plant`` advanced exactly per sample."""
-    Phi, Gam = zoh_discretize(plant.A, plant.B, 1.0 / rate)
-    state = {"x": np.array(x0, dtype=float)}
+    """Run ``controller`` in the real-time loop against ``plant`` advanced, exactly, over the
+    wall time that passed between two reads (the input held meanwhile)."""
+    state = {"x": np.array(x0, dtype=float), "u": np.zeros(plant.n_inputs), "t": None}
+
+    def read_state():
+        now = time.perf_counter()
+        if state["t"] is not None:
+            Phi, Gam = zoh_discretize(plant.A, plant.B, now - state["t"])
+            state["x"] = Phi @ state["x"] + Gam @ state["u"]
+        state["t"] = now
+        return state["x"]
 
     def write_input(u):
-        state["x"] = Phi @ state["x"] + Gam @ u
+        read_state()  # the old input acted until now
+        state["u"] = u
 
-    stats = run_realtime(controller, lambda: state["x"], write_input, rate, duration=seconds)
-    return stats
+    return run_realtime(controller, read_state, write_input, rate, duration=seconds)
 
 
 def table(rows, base):
@@ -123,7 +131,7 @@ def main():
     print("\n2. step() latency per stage [microseconds], simulated run, solves inline")
     table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
 
-    background = replace(spec, settings=replace(spec.settings, solves="background"))
+    background = replace(spec, settings=replace(spec.settings, solves="background", input_delay=1))
     ctl = build_controller(background)
     timed = Timed(ctl)
     stats = realtime(timed, sim.truth, sim.x0, rate, args.seconds)

@@ -1,9 +1,12 @@
 """Drive a Harrier simulated in another process, in real time, at 1 kHz.
 
-The plant process integrates the Harrier's lateral dynamics against the wall clock and shares
-its state and input through shared memory, as a rig's I/O board would. This process runs the
-hybrid controller in a fixed-rate loop with its heavy solves in a background thread, and prints
-the loop's timing and the controller's outcome.
+The plant process holds the Harrier's lateral dynamics and answers one message per sample, as
+a rig's I/O board would: the state at the time stamp of the message, with the input written
+since the last sample acting from that same instant. Between messages it integrates exactly,
+over the wall-clock time that passed, so its state at a read is the continuous plant's.
+This process runs the hybrid controller in a fixed-rate loop with its heavy solves in a
+background thread and its inputs written at the next sample time, and prints the loop's
+timing and the controller's outcome.
 
 Usage: ``python examples/realtime_harrier.py [--seconds 10] [--rate 1000]``
 """
@@ -19,25 +22,37 @@ import numpy as np
 
 from intuitive_control.config import load_scenario
 from intuitive_control.experiments import build_controller
-from intuitive_control.method.reference import zoh_discretize
 from intuitive_control.realtime import run_realtime
 
 
-def plant_process(A, B, x0, shared, running):
-    """Integrate ``dx/dt = A x + B u`` against the wall clock (exact over each step)."""
-    n, m = B.shape
-    buf = np.frombuffer(shared, dtype=float)
-    x = np.array(x0, dtype=float)
-    buf[:n] = x
-    h = 5e-5  # integration step of the plant (20 kHz)
-    Phi, Gam = zoh_discretize(A, B, h)
-    last = time.perf_counter()
-    while running.value:
-        now = time.perf_counter()
-        while now - last >= h:
-            x = Phi @ x + Gam @ buf[n : n + m]
-            last += h
-        buf[:n] = x
+def advance(A, B, x, u, dt):
+    """``x(dt)`` of ``dx/dt = A x + B u`` from ``x(0) = x`` with ``u`` held, by the Taylor
+    series of the exact solution (summed to rounding; ``|A| dt`` is about 1e-3 here)."""
+    term, total = x.copy(), x.copy()
+    forcing = dt * (B @ u)
+    total += forcing
+    k = 1
+    while True:
+        term = (dt / k) * (A @ term)
+        forcing = (dt / (k + 1)) * (A @ forcing)
+        total += term + forcing
+        k += 1
+        if not np.abs(term + forcing).max() > 1e-17 * np.abs(total).max():
+            return total
+
+
+def plant_process(A, B, x0, conn):
+    """Answer ``(t, u)`` with the state at ``t`` and hold ``u`` from ``t`` on (``u = None``
+    keeps the input); ``None`` ends. Times are ``time.perf_counter()`` of this machine."""
+    x, u, t_last = np.array(x0, dtype=float), np.zeros(B.shape[1]), None
+    while (msg := conn.recv()) is not None:
+        t, u_new = msg
+        if t_last is not None and t > t_last:
+            x = advance(A, B, x, u, t - t_last)
+        t_last = t if t_last is None else max(t, t_last)
+        conn.send(x)
+        if u_new is not None:
+            u = np.array(u_new, dtype=float)
 
 
 def main():
@@ -49,28 +64,33 @@ def main():
     sim = scenario.simulation
     spec = replace(
         scenario.spec,
-        settings=replace(scenario.spec.settings, solves="background", sample_rate=args.rate),
+        settings=replace(
+            scenario.spec.settings, solves="background", input_delay=1, sample_rate=args.rate
+        ),
     )
     A, B = sim.truth.A, sim.truth.B
-    n, m = B.shape
-    shared = mp.RawArray("d", n + m)
-    running = mp.RawValue("b", 1)
-    plant = mp.Process(target=plant_process, args=(A, B, sim.x0, shared, running), daemon=True)
+    here, there = mp.Pipe()
+    plant = mp.Process(target=plant_process, args=(A, B, sim.x0, there), daemon=True)
     plant.start()
-    buf = np.frombuffer(shared, dtype=float)
-    time.sleep(0.2)  # let the plant process start
 
-    def read_state():
-        return buf[:n].copy()
+    written = {"u": None}
 
     def write_input(u):
-        buf[n : n + m] = u
+        written["u"] = u  # goes out with the next read, as one exchange
+
+    def read_state():
+        # one message: the state at this instant, and the input written since the last read
+        # acts from this same instant (the controller's sample times are the switch times)
+        here.send((time.perf_counter(), written["u"]))
+        written["u"] = None
+        return here.recv()
 
     controller = build_controller(spec)
+    read_state()  # the plant's clock starts now
     try:
         stats = run_realtime(controller, read_state, write_input, args.rate, duration=args.seconds)
     finally:
-        running.value = 0
+        here.send(None)
         plant.join(timeout=2)
     print(stats.summary())
     print(f"outcome: {controller.outcome}")

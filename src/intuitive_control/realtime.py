@@ -6,6 +6,13 @@ sample time is an *overrun*: the loop counts it and skips to the next sample tim
 (it never runs late samples back to back). Use a controller whose heavy solves run off the
 sampling path (``ControllerSettings(solves="background")``) so that no ``step`` takes longer
 than a sample period.
+
+The learning rests on the input switching exactly at the sample times: an input written a
+few microseconds after its state was read acts partly over the wrong interval, and on the
+Harrier at 1 kHz a 10 us delay already stops the phases from ending (a diagnostic run, not in
+the repository). With ``ControllerSettings(input_delay=1)`` the loop writes each input at the
+next sample time, just before reading the next state, and the controller pairs every interval
+with the input that acted over it.
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ class LoopStats:
     step_us : ndarray
         Wall time of each ``controller.step`` call in microseconds.
     late_us : ndarray
-        How late each sample was read after its sample time, in microseconds.
+        How late each read began after its sample time, in microseconds.
     """
 
     rate: float
@@ -57,8 +64,9 @@ class LoopStats:
         return (
             f"{self.samples} samples at {self.rate:g} Hz: step() p50 {np.median(s):.1f} us, "
             f"p99 {np.percentile(s, 99):.1f} us, max {s.max():.0f} us\n"
-            f"read late by p50 {np.median(lat):.1f} us, p99 {np.percentile(lat, 99):.1f} us, "
-            f"max {lat.max():.0f} us; {self.overruns} overruns, {self.skipped} samples skipped"
+            f"reads began late by p50 {np.median(lat):.1f} us, "
+            f"p99 {np.percentile(lat, 99):.1f} us, max {lat.max():.0f} us; "
+            f"{self.overruns} overruns, {self.skipped} samples skipped"
         )
 
 
@@ -81,7 +89,8 @@ def run_realtime(
     ----------
     controller : object
         Has ``step(t, x) -> u`` (a :class:`~intuitive_control.method.controller.HybridController`
-        or anything with the same method).
+        or anything with the same method). When its ``settings.input_delay`` is 1, each input
+        is written at the next sample time instead of at once.
     read_state : callable
         ``read_state() -> x``, the measured state now.
     write_input : callable
@@ -111,6 +120,7 @@ def run_realtime(
     if duration is None and stop is None:
         raise ConfigError("give a duration or a stop condition")
     period = 1.0 / rate
+    delayed = getattr(getattr(controller, "settings", None), "input_delay", 0) == 1
     n_max = None if duration is None else int(round(duration * rate))
     steps, late = [], []
     overruns = skipped = 0
@@ -120,6 +130,7 @@ def run_realtime(
     try:
         t0 = clock()
         k = 0
+        pending = None  # with a delay, the input to write at the next sample time
         while n_max is None or k < n_max:
             target = t0 + k * period
             while True:
@@ -128,12 +139,18 @@ def run_realtime(
                     break
                 if target - now > spin:
                     sleep(target - now - spin)
+            if pending is not None:
+                write_input(pending)
+            t_read = clock()  # the sampling instant: a read takes the state as of its start
             x = read_state()
-            t_read = clock()
+            t_step = clock()
             u = controller.step(t_read - t0, x)
             t_done = clock()
-            write_input(u)
-            steps.append(t_done - t_read)
+            if delayed:
+                pending = u
+            else:
+                write_input(u)
+            steps.append(t_done - t_step)
             late.append(t_read - target)
             if stop is not None and stop(controller):
                 break

@@ -196,7 +196,10 @@ class HybridController:
         self._restarts = 0
         self._t = None
         self._gap = False
-        self._u = np.zeros(self.m)
+        self._delay = s.input_delay
+        self._u = np.zeros(self.m)  # the input returned at the last sample
+        self._u_before = np.zeros(self.m)  # the one returned at the sample before
+        self._u_held = self._u  # the input that acted since the last sample
         self._explore = np.ones(self.m)  # per-channel exploration scale after the hand-off
         self._explore_cut = -np.inf
         delay = max(1, int(round(s.solve_delay * s.sample_rate)))
@@ -271,6 +274,7 @@ class HybridController:
             raise ValueError(f"state must have shape ({self.n},), got {x.shape}")
         if self._t is not None and not t > self._t:
             raise ValueError(f"sample times must increase (got {t} after {self._t})")
+        self._u_held = self._u_before if self._delay else self._u
         xn = math.sqrt(float(x @ x))  # what np.linalg.norm computes, at a third of the cost
         bad = self.supervisor.screen(x, xn)
         if bad and self.stage != Stage.FAILED:
@@ -290,7 +294,7 @@ class HybridController:
             self._t = t
         if self.input_limits is not None:
             u = np.minimum(np.maximum(u, self.input_limits[:, 0]), self.input_limits[:, 1])
-        self._u = u
+        self._u_before, self._u = self._u, u
         return u.copy()
 
     # ------------------------------------------------------------------ supervision
@@ -402,7 +406,7 @@ class HybridController:
     def _stabilize_step(self, t, x, xn):
         self.supervisor.watch_stabilizing(xn)
         stab = self._stab
-        status = stab.step(t, x, self._u)
+        status = stab.step(t, x, self._u_held)
         if status.kind == "failed":
             self._job = None
             self._log(t, Stage.FAILED, None, status.reason)
@@ -443,7 +447,7 @@ class HybridController:
             index,
             self.weights[index - 1],
             K_start,
-            WindowRecorder(self.n, self.m, opt.window, self._hold),
+            WindowRecorder(self.n, self.m, opt.window, self._hold, self._delay),
             opt,
             self._min_windows,
             B=self.known_B,
@@ -460,7 +464,7 @@ class HybridController:
         return self._u_block
 
     def _optimize_step(self, t, x):
-        status = self._learner.add(t, x, self._u)
+        status = self._learner.add(t, x, self._u_held)
         if self._job is not None:
             return self._poll(t, x, self._optimize_input)
         if status is CHECK:
@@ -573,7 +577,7 @@ class HybridController:
             else f"identified A{'' if self.known_B is not None else ', B'} from "
             f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
         )
-        rec = WindowRecorder(self.n, self.m, self.settings.optimize.window, self._hold)
+        rec = WindowRecorder(self.n, self.m, self.settings.optimize.window, self._hold, self._delay)
         rec.start(t, x)
         self._validating = ValidateStage(
             rec,
@@ -619,7 +623,7 @@ class HybridController:
         return self._u_block
 
     def _validate_step(self, t, x):
-        check = self._validating.add(t, x, self._u)
+        check = self._validating.add(t, x, self._u_held)
         if self._job is not None:
             return self._poll(t, x, self._validate_input)
         if check:

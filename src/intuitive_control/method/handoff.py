@@ -96,7 +96,7 @@ class StabilizeStage:
         self.shift = shift
         m = weights.R.shape[0]
         self.n, self.m = n, m
-        self.recorder = WindowRecorder(n, m, settings.optimize.window, 1)
+        self.recorder = WindowRecorder(n, m, settings.optimize.window, 1, settings.input_delay)
         self.certificates: list[Certificate] = []
         self.certified_gain: np.ndarray | None = None
         self.exploring = False

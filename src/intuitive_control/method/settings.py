@@ -165,6 +165,11 @@ class ControllerSettings:
         worker thread with the switch at the first sample after it finished (real time).
     solve_delay : float
         Seconds between a request and its answer in ``"deferred"`` mode (at least one sample).
+    input_delay : int
+        Samples from the sample an input is computed at to the sample it acts from: 0 (it
+        acts at once, as in a simulation) or 1 (a rig's loop writes it at the next sample
+        time, so the time the controller takes never lands inside a sample interval). The
+        windows pair every interval with the input that really acted over it.
     """
 
     sample_rate: float = 1000.0
@@ -176,6 +181,7 @@ class ControllerSettings:
     max_restarts: int = 3
     solves: str = "inline"
     solve_delay: float = 0.1
+    input_delay: int = 0
 
     def __post_init__(self):
         if not self.sample_rate > 0:
@@ -186,3 +192,5 @@ class ControllerSettings:
             raise ConfigError(f"solves must be one of {', '.join(SOLVE_MODES)}")
         if not self.solve_delay > 0:
             raise ConfigError("solve_delay must be > 0")
+        if self.input_delay not in (0, 1):
+            raise ConfigError("input_delay must be 0 or 1 samples")

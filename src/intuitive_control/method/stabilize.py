@@ -167,8 +167,8 @@ class MRAC:
         self._r = reference_input
         self._zero = np.zeros(m)
         self._disc_dt = None
-        self._A_norm = float(np.linalg.norm(reference.A_run, 2))
-        self._eye = np.eye(n)
+        self._A_run = reference.A_run
+        self._A_norm = float(np.linalg.norm(self._A_run, 2))
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
@@ -211,43 +211,46 @@ class MRAC:
         return self._J
 
     def _propagate_reference(self, dt: float, r: np.ndarray) -> None:
+        """Advance the reference model over ``dt`` with the input ``r`` held.
+
+        A real-time loop's sample intervals jitter by microseconds, and a matrix exponential
+        per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
+        ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
+        corrections are Taylor series applied to vectors, summed until a term falls below
+        1e-17 of the sum. An interval more than 1e-3 / |A| away from ``h`` discretizes anew.
+        """
         ref = self.reference
-        if self._disc_dt is None or abs(dt - self._disc_dt) > 0.5 * self._disc_dt:
+        if self._disc_dt is None:
             self._discretize(dt)
         delta = dt - self._disc_dt
-        if abs(delta) <= 1e-9 * self._disc_dt:  # sample intervals that differ by rounding only
-            Phi, Gam = self._Phi, self._Gam
-        else:
-            Phi, Gam = self._jittered(delta)
-        self.xm = Phi @ self.xm
+        if abs(delta) > 1e-9 * self._disc_dt and self._A_norm * abs(delta) > 1e-3:
+            self._discretize(dt)
+            delta = 0.0
+        jitter = abs(delta) > 1e-9 * self._disc_dt  # else the intervals differ by rounding
+        xm = self._exp_series(delta, self.xm, integral=False) if jitter else self.xm
+        self.xm = self._Phi @ xm
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self.xm = self.xm + Gam @ r
+            self.xm = self.xm + self._Gam @ r
+            if jitter:
+                self.xm = self.xm + self._Phi @ self._exp_series(delta, ref.Bm @ r, integral=True)
 
     def _discretize(self, dt: float) -> None:
         ref = self.reference
         Bm = np.zeros((ref.n_states, 1)) if ref.Bm is None else ref.Bm
-        self._Phi, self._Gam = zoh_discretize(ref.A_run, Bm, dt)
+        self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
         self._disc_dt = dt
-        self._Bm = Bm
 
-    def _jittered(self, delta: float) -> tuple[np.ndarray, np.ndarray]:
-        """``Phi`` and ``Gam`` over ``dt + delta`` from those over ``dt``.
-
-        A real-time loop's sample intervals jitter by microseconds; a matrix exponential per
-        sample would cost a hundred microseconds. ``Phi(dt + d) = Phi(dt) e^{A d}`` and
-        ``Gam(dt + d) = Gam(dt) + Phi(dt) integral_0^d e^{A s} ds Bm``, with the exponential by
-        its Taylor series while ``|A d|`` is small (the first term left out is below 1e-13
-        relative); a larger change of the interval discretizes again.
-        """
-        A = self.reference.A_run
-        if self._A_norm * abs(delta) > 1e-3:
-            self._discretize(self._disc_dt + delta)
-            return self._Phi, self._Gam
-        Ad = A * delta
-        Ad2 = Ad @ Ad
-        E = self._eye + Ad + Ad2 / 2.0 + Ad2 @ Ad / 6.0
-        S = delta * (self._eye + Ad / 2.0 + Ad2 / 6.0 + Ad2 @ Ad / 24.0)
-        return self._Phi @ E, self._Gam + self._Phi @ (S @ self._Bm)
+    def _exp_series(self, d: float, v: np.ndarray, *, integral: bool) -> np.ndarray:
+        """``e^{A d} v``, or ``integral_0^d e^{A s} ds v`` with ``integral``, by Taylor series."""
+        term = d * v if integral else v
+        total = term.copy()
+        k = 2 if integral else 1
+        while True:
+            term = (d / k) * (self._A_run @ term)
+            total += term
+            k += 1
+            if not np.abs(term).max() > 1e-17 * np.abs(total).max():
+                return total
 
     def advance(self, t: float, x: np.ndarray) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.

@@ -254,12 +254,19 @@ class WindowRecorder:
         Window length in seconds (rounded to whole blocks).
     hold : int
         Samples per input block: 1, 2 or 4.
+    delay : int
+        Samples between the sample an input is computed at and the sample it acts from
+        (``ControllerSettings.input_delay``): 0 or 1. With 1, a window (re)opens at the sample
+        after :meth:`start` or :meth:`reopen`, so that every block is held by one input.
     """
 
-    def __init__(self, n: int, m: int, window: float, hold: int = 2):
+    def __init__(self, n: int, m: int, window: float, hold: int = 2, delay: int = 0):
         if hold not in (1, 2, 4):
             raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
-        self.n, self.m, self.window, self.hold = n, m, window, hold
+        if delay not in (0, 1):
+            raise ConfigError("the input delay must be 0 or 1 samples")
+        self.n, self.m, self.window, self.hold, self.delay = n, m, window, hold, delay
+        self._opening = False
         self._iu = _triu(n)
         self._clear()
 
@@ -279,7 +286,8 @@ class WindowRecorder:
         return view
 
     def start(self, t: float, x: np.ndarray) -> None:
-        """Begin the first window at sample ``(t, x)``; discards earlier data."""
+        """Begin the first window at sample ``(t, x)`` (at the next sample with a delay);
+        discards earlier data."""
         self._clear()
         self._open(t, x, continues=False)
 
@@ -296,6 +304,11 @@ class WindowRecorder:
         self._open(t, x, continues=False)
 
     def _open(self, t, x, *, continues):
+        if self.delay and not continues and not self._opening:
+            self._opening = True  # the input computed now acts from the next sample
+            self._in_block = 0
+            return
+        self._opening = False
         self._first = len(self._s.t)
         self._continues = continues
         self._s.t.append(float(t))
@@ -306,7 +319,10 @@ class WindowRecorder:
 
     @property
     def block_start(self) -> bool:
-        """``True`` when the next input may change (the last sample closed a block)."""
+        """``True`` when the input computed at the last sample acts from the start of a block
+        (without a delay: the last sample closed a block)."""
+        if self.delay:
+            return self._opening or self._in_block == self.hold - 1
         return self._in_block == 0
 
     def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
@@ -314,6 +330,9 @@ class WindowRecorder:
 
         Returns ``True`` when this sample closed a window.
         """
+        if self._opening:
+            self._open(t, x, continues=False)
+            return False
         if self._in_block == 0 and t <= self._s.t[-1]:
             return False  # the sample that (re)opened the window
         self._s.t.append(float(t))
@@ -440,6 +459,10 @@ class WindowRecorder:
         tp, tk, tn = T[c - 1], T[c], T[c + 1]
         d1 = (tk - tp) / h
         d2 = (tn - tk) / h
+        # a missed sample (a real-time overrun) makes one step twice the other: the fit of the
+        # curvature on (y_k, u_k, u_k-1) assumes even steps, so such triples are left out
+        even = np.abs(d1 - d2) <= 0.05 * (d1 + d2)
+        c, d1, d2, u_after, u_before = c[even], d1[even], d2[even], u_after[even], u_before[even]
         slopes1 = (X[c] - X[c - 1]) / d1[:, None]
         slopes2 = (X[c + 1] - X[c]) / d2[:, None]
         # y_k-1 - 2 y_k + y_k+1 on an even grid, scaled to the mean step on an uneven one

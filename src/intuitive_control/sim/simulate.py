@@ -168,8 +168,15 @@ def simulate(
         ``measure(t, x) -> y`` turns the true state into what the controller sees.
     stop : callable, optional
         ``stop(controller) -> bool`` ends the run early when it returns ``True``.
+
+    Notes
+    -----
+    A controller whose ``settings.input_delay`` is 1 has each input act from the sample after
+    the one it was computed at, as a real-time loop that writes it at the next sample time
+    does; ``u`` then records the input that acted from each sample on.
     """
     plant = as_plant(plant)
+    delay = getattr(getattr(controller, "settings", None), "input_delay", 0)
     n, m = plant.n_states, plant.n_inputs
     x = as_vector(x0, "x0", n).copy()
     if sample_rate is None:
@@ -185,10 +192,13 @@ def simulate(
     Y = G = None
     end = RunEnd(t_final, settle_time, sample_rate)
     k = 0
+    waiting = np.zeros(m)  # with a delay, the input computed at the last sample
     for k in range(n_max + 1):
         t = k * h
         y = x if measure is None else measure(t, x)
         u = np.asarray(controller.step(t, y), dtype=float)
+        if delay:
+            u, waiting = waiting, u
         if not np.all(np.isfinite(x)):
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
         if Y is None:
