@@ -81,9 +81,10 @@ def main():
     def read_state():
         # one message: the state at this instant, and the input written since the last read
         # acts from this same instant (the controller's sample times are the switch times)
-        here.send((time.perf_counter(), written["u"]))
+        t = time.perf_counter()
+        here.send((t, written["u"]))
         written["u"] = None
-        return here.recv()
+        return t, here.recv()  # the sampling instant is the one the plant was asked for
 
     controller = build_controller(spec)
     read_state()  # the plant's clock starts now

@@ -92,7 +92,9 @@ def run_realtime(
         or anything with the same method). When its ``settings.input_delay`` is 1, each input
         is written at the next sample time instead of at once.
     read_state : callable
-        ``read_state() -> x``, the measured state now.
+        ``read_state() -> x``, the measured state now; or ``-> (t, x)`` with ``t`` the
+        sampling instant on ``clock``'s time scale, when the reader knows it (a time stamp
+        off by a microsecond acts like measurement noise of ``|dx/dt|`` times 1e-6).
     write_input : callable
         ``write_input(u)``, applies the input until the next call.
     rate : float
@@ -143,6 +145,8 @@ def run_realtime(
                 write_input(pending)
             t_read = clock()  # the sampling instant: a read takes the state as of its start
             x = read_state()
+            if isinstance(x, tuple):  # (t, x): the reader knows its sampling instant
+                t_read, x = x
             t_step = clock()
             u = controller.step(t_read - t0, x)
             t_done = clock()

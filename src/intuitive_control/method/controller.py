@@ -204,6 +204,11 @@ class HybridController:
         self._explore_cut = -np.inf
         delay = max(1, int(round(s.solve_delay * s.sample_rate)))
         self._solver = Solver(s.solves, delay)
+        #: Windows between two phase decisions: every window inline, else about 50 ms.
+        self._decide_every = (
+            1 if s.solves == "inline" else max(1, int(round(0.05 / s.optimize.window)))
+        )
+        self._next_decision = 0
         self._job = None  # the solve whose answer the controller waits for
 
     # ------------------------------------------------------------------ interface
@@ -455,6 +460,7 @@ class HybridController:
             prior=prior,
         )
         self._learner.start(t, x)
+        self._next_decision = 0
         self._t_phase, self._phase_added = float(t), added
         self._log(t, Stage.OPTIMIZE, index, reason)
 
@@ -467,7 +473,10 @@ class HybridController:
         status = self._learner.add(t, x, self._u_held)
         if self._job is not None:
             return self._poll(t, x, self._optimize_input)
-        if status is CHECK:
+        if status is CHECK and self._learner.recorder.n_windows >= self._next_decision:
+            # off the sampling path a decision every few windows is enough: the solver
+            # thread shares the interpreter with the sampling thread
+            self._next_decision = self._learner.recorder.n_windows + self._decide_every
             solve = self._phase_solve(t, self._learner)
             return self._request(solve, self._phase_answer, t, x, self._optimize_input)
         return self._optimize_input(t, x)

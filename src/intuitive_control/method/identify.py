@@ -20,8 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .windows import sym_from_reduced
-
 __all__ = [
     "propagate_errors",
     "Identification",
@@ -188,8 +186,8 @@ def propagate_errors(
     The entries of one phase are strongly correlated (``P`` and ``K`` come from one
     regression), and their errors partly cancel in ``A``: drawing them independently
     overstated the errors of ``A`` and ``B`` (100 % coverage of their 95 % intervals). The map
-    goes through ``cond(H)``; drawing keeps it exact to second order and costs ``draws`` small
-    least-squares solves.
+    goes through ``cond(H)``; drawing keeps it exact to second order. The draws are solved
+    together, as one batch of least-squares problems.
 
     Parameters
     ----------
@@ -227,18 +225,64 @@ def propagate_errors(
             theta = np.concatenate([theta, K.ravel()])
         w, V = np.linalg.eigh(0.5 * (C + C.T))
         factors.append((theta, V * np.sqrt(np.maximum(w, 0.0)), K))
-    samples_A, samples_B, samples_J = [], [], []
-    for _ in range(draws):
-        Ps, Ks = [], []
-        for theta, L, K in factors:
-            draw = theta + L @ rng.standard_normal(len(theta))
-            Ps.append(sym_from_reduced(draw[:nr], n))
-            Ks.append(draw[nr:].reshape(K.shape) if len(theta) > nr else K)
-        ident = identify(Ps, Ks, Q_list, R_list, B=B, A=A, shift=shift)
-        samples_A.append(ident.A)
-        samples_B.append(ident.B)
-        if ident.B.shape[0] == ident.B.shape[1]:
-            J = np.linalg.inv(ident.B)
-            samples_J.append(0.5 * (J + J.T))
-    se_J = np.std(samples_J, axis=0, ddof=1) if samples_J else None
-    return np.std(samples_A, axis=0, ddof=1), np.std(samples_B, axis=0, ddof=1), se_J
+    # all draws at once, in the order of one draw after the other (phase by phase inside one)
+    Z = rng.standard_normal((draws, sum(len(f[0]) for f in factors)))
+    Ps, Ks, start = [], [], 0
+    for theta, L, K in factors:
+        drawn = theta + Z[:, start : start + len(theta)] @ L.T
+        start += len(theta)
+        Ps.append(_sym_batch(drawn[:, :nr], n))
+        Ks.append(drawn[:, nr:].reshape((draws,) + K.shape) if len(theta) > nr else K[None])
+    samples_A, samples_B = _identify_batch(Ps, Ks, Q_list, R_list, B=B, A=A, shift=shift)
+    se_J = None
+    if samples_B.shape[1] == samples_B.shape[2]:
+        J = np.linalg.inv(samples_B)
+        se_J = np.std(0.5 * (J + np.swapaxes(J, 1, 2)), axis=0, ddof=1)
+    se_A = np.zeros((n, n)) if A is not None else np.std(samples_A, axis=0, ddof=1)
+    se_B = np.zeros(np.shape(B)) if B is not None else np.std(samples_B, axis=0, ddof=1)
+    return se_A, se_B, se_J
+
+
+def _sym_batch(pbar: np.ndarray, n: int) -> np.ndarray:
+    """:func:`~.windows.sym_from_reduced` of every row of ``pbar``."""
+    iu = np.triu_indices(n)
+    P = np.zeros((pbar.shape[0], n, n))
+    P[:, iu[0], iu[1]] = np.where(iu[0] == iu[1], 1.0, 0.5) * pbar
+    return P + np.triu(P, 1).transpose(0, 2, 1)
+
+
+def _identify_batch(Ps, Ks, Q_list, R_list, *, B, A, shift):
+    """``A`` and ``B`` of :func:`identify` for a batch of draws (``Ps[i]``: ``(d, n, n)``)."""
+    d, n = Ps[0].shape[0], Ps[0].shape[1]
+    if B is None:
+        ests = [
+            np.linalg.solve(P, np.swapaxes(K, 1, 2) @ R)
+            for P, K, R in zip(Ps, Ks, R_list, strict=True)
+        ]
+        B_hat = np.mean(ests, axis=0)
+    else:
+        B_hat = np.broadcast_to(np.asarray(B, dtype=float), (d,) + np.shape(B))
+    if A is not None:
+        return np.broadcast_to(np.asarray(A, dtype=float), (d, n, n)), np.array(B_hat)
+    eye, Pi = np.eye(n), commutation_matrix(n)
+    # kron(P, I) Pi + kron(I, P) for every draw, and the stacked right-hand sides
+    H = np.concatenate(
+        [
+            np.einsum("dij,kl->dikjl", P, eye).reshape(d, n * n, n * n) @ Pi
+            + np.einsum("ij,dkl->dikjl", eye, P).reshape(d, n * n, n * n)
+            for P in Ps
+        ],
+        axis=1,
+    )
+    Y = np.concatenate(
+        [
+            np.swapaxes(
+                P @ B_hat @ np.linalg.solve(R, np.swapaxes(B_hat, 1, 2)) @ P - Q, 1, 2
+            ).reshape(d, -1)
+            for P, Q, R in zip(Ps, Q_list, R_list, strict=True)
+        ],
+        axis=1,
+    )
+    vecA = (np.linalg.pinv(H) @ Y[..., None])[..., 0]
+    M = np.swapaxes(vecA.reshape(d, n, n), 1, 2)
+    return M - shift * eye, np.array(B_hat)
