@@ -225,3 +225,20 @@ def test_with_an_input_delay_the_loop_writes_at_the_next_sample_time():
     assert [e[0] for e in log] == ["read", "write", "read", "write", "read"]
     assert log[1][1] == pytest.approx(1e-3) and log[1][2] == pytest.approx(0.0)
     assert log[3][1] == pytest.approx(2e-3) and log[3][2] == pytest.approx(1e-3)
+
+
+def test_missed_samples_do_not_make_the_adaptation_diverge():
+    # a loop that stalls for 100 ms at its second and fourth samples, against the Harrier
+    # advanced exactly over the real intervals: the gains adapt over at most two nominal
+    # periods per interval (over the whole gap: FAILED at 0.2 s, the tracking error at 2.9e5)
+    truth = HARRIER.simulation.truth
+    ctl = build_controller(HARRIER.spec)
+    x, u, t = HARRIER.simulation.x0.copy(), np.zeros(2), 0.0
+    for k in range(2000):
+        gap = 0.1 if k in (1, 3) else 1e-3
+        Phi, Gam = zoh_discretize(truth.A, truth.B, gap)
+        u = ctl.step(t, x)
+        x = Phi @ x + Gam @ u
+        t += gap
+    assert ctl.stage.value != "failed"
+    assert np.linalg.norm(x) < 2 * np.linalg.norm(HARRIER.simulation.x0)

@@ -166,6 +166,7 @@ class MRAC:
         self.L = np.zeros((m, m))
         self._r = reference_input
         self._zero = np.zeros(m)
+        self._max_adapt_dt = 2.0 / sample_rate
         self._disc_dt = None
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
@@ -263,9 +264,13 @@ class MRAC:
         e = x - self.xm
         dK0, dL0 = self._rates  # the previous sample's rates
         dK1, dL1 = self._rates = self.gain_rates(e, x, None if self._r is None else r)
-        self.K += 0.5 * dt * (dK0 + dK1)
+        # The trapezoid over a gap (a real-time loop's missed samples) would step the gains
+        # far along rates known only at its ends, and a few such steps made MRAC diverge
+        # within 0.2 s; adapting over at most two nominal periods under-adapts instead.
+        da = min(dt, self._max_adapt_dt)
+        self.K += 0.5 * da * (dK0 + dK1)
         if self._r is not None:  # without a reference input L stays zero
-            self.L += 0.5 * dt * (dL0 + dL1)
+            self.L += 0.5 * da * (dL0 + dL1)
         ee = float(e @ e)
         self._J += 0.5 * dt * (self._ee + ee)
         self._t, self._x, self._e, self._rv, self._ee = t, x, e, r, ee
