@@ -62,8 +62,11 @@ class Timed:
 
 def realtime(controller, plant, x0, rate, seconds):
     """Run ``controller`` in the real-time loop against ``plant`` advanced, exactly, over the
-    wall time that passed between two reads (the input held meanwhile)."""
+    wall time that passed between two reads; an input written acts from the next read on, so
+    that the sampling instants are the switching instants (as on an I/O board that latches
+    its outputs at the sample clock)."""
     state = {"x": np.array(x0, dtype=float), "u": np.zeros(plant.n_inputs), "t": None}
+    written = {"u": None}
 
     def read_state():
         now = time.perf_counter()
@@ -71,11 +74,12 @@ def realtime(controller, plant, x0, rate, seconds):
             Phi, Gam = zoh_discretize(plant.A, plant.B, now - state["t"])
             state["x"] = Phi @ state["x"] + Gam @ state["u"]
         state["t"] = now
-        return state["x"]
+        if written["u"] is not None:
+            state["u"], written["u"] = written["u"], None
+        return now, state["x"]  # the state and its sampling instant
 
     def write_input(u):
-        read_state()  # the old input acted until now
-        state["u"] = u
+        written["u"] = u
 
     return run_realtime(controller, read_state, write_input, rate, duration=seconds)
 
