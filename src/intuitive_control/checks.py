@@ -14,6 +14,7 @@ __all__ = [
     "as_matrix",
     "as_vector",
     "check_hurwitz",
+    "check_input_limits",
     "check_positive_definite",
     "check_positive_semidefinite",
     "check_stabilizable",
@@ -221,3 +222,23 @@ def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> No
                 f"the pair {name} is not stabilizable: the mode at {lam:.4g} cannot be "
                 "moved by any input"
             )
+
+
+def check_input_limits(value, name: str, m: int) -> np.ndarray:
+    """``value`` as an ``(m, 2)`` array of ``[low, high]`` rows that hold ``u = 0``.
+
+    Parameters
+    ----------
+    value : array_like
+        One ``[low, high]`` row per input.
+    name : str
+        Name used in the error message.
+    m : int
+        Number of inputs.
+    """
+    lim = as_matrix(value, name, (m, 2))
+    if np.any(lim[:, 0] >= lim[:, 1]):
+        raise ConfigError(f"{name}: each row is [low, high] with low < high")
+    if np.any((lim[:, 0] > 0) | (lim[:, 1] < 0)):
+        raise ConfigError(f"{name} must hold u = 0 (low <= 0 <= high in every row)")
+    return lim

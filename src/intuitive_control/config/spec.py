@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import ConfigError, as_matrix, as_vector
+from ..checks import ConfigError, as_matrix, as_vector, check_input_limits
 from ..method.reference import ReferenceModel
 from ..method.settings import ControllerSettings, WeightPair
 from ..signals import SignalNames
@@ -156,7 +156,8 @@ class ControllerSpec:
         if not all(isinstance(w, WeightPair) for w in self.weights):
             raise TypeError("weights must be WeightPair objects")
         if self.input_limits is not None:
-            object.__setattr__(self, "input_limits", _input_limits(self.input_limits, m))
+            limits = check_input_limits(self.input_limits, "inputs.limits", m)
+            object.__setattr__(self, "input_limits", limits)
         r = self.reference_input
         if r is not None:
             if not isinstance(r, ReferenceInput):
@@ -235,16 +236,6 @@ def check_known(case: str, n: int, Bm, known_B, alpha: float) -> tuple[np.ndarra
     if case == "rigid-body" and (n, m) != (3, 3):
         raise ConfigError(f"case 'rigid-body' has 3 angular rates and 3 torques, got {n}x{m}")
     return known_B, m
-
-
-def _input_limits(raw, m: int) -> np.ndarray:
-    """``inputs.limits`` as an ``(m, 2)`` array that holds ``u = 0`` in every row."""
-    lim = as_matrix(raw, "inputs.limits", (m, 2))
-    if np.any(lim[:, 0] >= lim[:, 1]):
-        raise ConfigError("inputs.limits: each row is [low, high] with low < high")
-    if np.any((lim[:, 0] > 0) | (lim[:, 1] < 0)):
-        raise ConfigError("inputs.limits must hold u = 0 (low <= 0 <= high in every row)")
-    return lim
 
 
 def _check_settings(settings: ControllerSettings, m: int) -> None:

@@ -33,7 +33,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..checks import ConfigError, as_matrix
+from ..checks import ConfigError, as_matrix, check_input_limits
 from .design import extra_weights, is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
 from .excitation import SumOfSines
@@ -134,8 +134,10 @@ class HybridController:
             adapt = float(sign_L) * reference.Bm
         else:
             adapt = self.known_B
-        self.n, self.m = adapt.shape
-        self.input_limits = None if input_limits is None else _limits(input_limits, self.m)
+        self.n, self.m = n, m = adapt.shape
+        self.input_limits = (
+            None if input_limits is None else check_input_limits(input_limits, "input_limits", m)
+        )
         pairs = [w if isinstance(w, WeightPair) else WeightPair(*w) for w in weights]
         if not pairs:
             raise ConfigError("at least one weight pair (Q, R) is needed")
@@ -714,13 +716,3 @@ class HybridController:
         self.K_final = self._K_last
         self._log(t, Stage.UNVERIFIED, None, f"{reason}; keeping the last learned gain")
         return -self.K_final @ x
-
-
-def _limits(value, m: int) -> np.ndarray:
-    """``input_limits`` as an ``(m, 2)`` array with ``low < high`` in every row."""
-    lim = as_matrix(value, "input_limits", (m, 2))
-    if np.any(lim[:, 0] >= lim[:, 1]):
-        raise ConfigError("input_limits: each row is [low, high] with low < high")
-    if np.any((lim[:, 0] > 0) | (lim[:, 1] < 0)):
-        raise ConfigError("input_limits must contain u = 0 (the regulator's rest input)")
-    return lim
