@@ -170,6 +170,8 @@ class MRAC:
         self._disc_dt = None
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
+        A2 = self._A_run @ self._A_run
+        self._A_powers = np.stack([self._A_run, A2, A2 @ self._A_run])  # 3 x n x n
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
@@ -218,7 +220,9 @@ class MRAC:
         per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
         ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
         corrections are Taylor series applied to vectors, summed until a term falls below
-        1e-17 of the sum. An interval more than 1e-3 / |A| away from ``h`` discretizes anew.
+        1e-17 of the sum (for ``|A d| <= 1e-4`` the cubic, with ``A, A^2, A^3`` stacked in one
+        product: its first term left out is below 5e-18). An interval more than 1e-3 / |A|
+        away from ``h`` discretizes anew.
         """
         ref = self.reference
         if self._disc_dt is None:
@@ -228,7 +232,13 @@ class MRAC:
             self._discretize(dt)
             delta = 0.0
         jitter = abs(delta) > 1e-9 * self._disc_dt  # else the intervals differ by rounding
-        xm = self._exp_series(delta, self.xm, integral=False) if jitter else self.xm
+        if not jitter:
+            xm = self.xm
+        elif self._A_norm * abs(delta) <= 1e-4:  # a microsecond jitter: a cubic is exact
+            d = delta
+            xm = self.xm + np.array([d, d * d / 2.0, d**3 / 6.0]) @ (self._A_powers @ self.xm)
+        else:
+            xm = self._exp_series(delta, self.xm, integral=False)
         self.xm = self._Phi @ xm
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
             self.xm = self.xm + self._Gam @ r
