@@ -29,24 +29,24 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 
 import numpy as np
 
 from ..checks import ConfigError, as_matrix, check_input_limits
-from .design import extra_weights, is_positive_definite, lqr_gain
-from .estimate import LinearEstimate, integral_least_squares
+from .conclude import Conclusion, Verdict, conclude_phase, validate_identified
+from .design import extra_weights
+from .estimate import LinearEstimate
 from .excitation import SumOfSines
 from .handoff import StabilizeStage
-from .identify import Identification, identify, propagate_errors
-from .phase import CHECK, PhaseLearner, learn
+from .identify import Identification
+from .phase import CHECK, PhaseLearner
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .solver import Solver
 from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
-from .validate import ValidateStage, Validation, validate_model
+from .validate import ValidateStage, Validation
 from .windows import WindowData, WindowRecorder
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
@@ -487,15 +487,37 @@ class HybridController:
         """The phase's decision and, when it ends, everything that follows from it, as a
         solve that touches no state of the controller (:meth:`_phase_answer` applies it)."""
         decide = learner.decide()
-        ended = (float(t), self._t_phase, self._phase_added)
+        t_start, added = self._t_phase, self._phase_added
         phases, phase_data = list(self.phases), list(self._phase_data)
         last = learner.index >= len(self.weights)
+        told = dict(B=self.known_B, A=self.known_A, shift=self.alpha)
 
         def solve():
             status = decide()
             if status.result is None:
                 return status, None
-            return status, self._conclude(learner, status, ended, phases, phase_data, last)
+            record = PhaseRecord(
+                learner.index,
+                learner.weights,
+                learner.K_start,
+                status.result,
+                t_start,
+                float(t),
+                status.n_windows,
+                status.condition,
+                added,
+                sum(d.n_windows for d in phase_data) + status.data.n_windows,
+            )
+            conclusion = conclude_phase(
+                record,
+                status.data,
+                phases,
+                phase_data,
+                last=last,
+                settings=self.settings.optimize,
+                **told,
+            )
+            return status, conclusion
 
         return solve
 
@@ -507,66 +529,19 @@ class HybridController:
             return self._optimize_input(t, x)
         return self._finish_phase(t, x, status, concluded)
 
-    def _conclude(self, learner, status, ended, phases, phase_data, last):
-        """What an ended phase gives: the records, the baseline model, and after the last
-        phase the identification with its error bars (``ended``: the time of the decision,
-        the phase's start time and whether the controller added it)."""
-        res = status.result
-        t_end, t_start, added = ended
-        phases = phases + [
-            PhaseRecord(
-                learner.index,
-                learner.weights,
-                learner.K_start,
-                res,
-                t_start,
-                t_end,
-                status.n_windows,
-                status.condition,
-                added,
-                sum(d.n_windows for d in phase_data) + status.data.n_windows,
-            )
-        ]
-        phase_data = phase_data + [status.data]
-        all_data = WindowData.concatenate(phase_data)
-        out = dict(
-            phases=phases,
-            phase_data=phase_data,
-            all_data=all_data,
-            baseline=integral_least_squares(all_data, self.known_B),
-            ident=None,
-        )
-        if not last:
-            return out
-        phases = out["phases"] = self._relearn(phases, all_data)  # once per identification
-        learned = (
-            [p.result.P for p in phases],
-            [p.result.K for p in phases],
-            [p.weights.Q for p in phases],
-            [p.weights.R for p in phases],
-        )
-        model = dict(B=self.known_B, A=self.known_A, shift=self.alpha)
-        ident = identify(*learned, **model)
-        covariances = [p.result.covariance for p in phases]
-        if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
-            se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
-            ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
-        out["ident"] = ident
-        return out
-
-    def _finish_phase(self, t, x, status, concluded):
+    def _finish_phase(self, t, x, status, concluded: Conclusion):
         res, index = status.result, self._learner.index
-        self.phases = concluded["phases"]
-        self._phase_data = concluded["phase_data"]
-        self.baseline = concluded["baseline"]
-        ident = concluded["ident"]
+        self.phases = concluded.phases
+        self._phase_data = concluded.phase_data
+        self.baseline = concluded.baseline
+        ident = concluded.identification
         if ident is None:
             self._begin_phase(
                 t,
                 x,
                 res.K,
                 f"phase {index} done after {res.iterations} iterations; next weights",
-                prior=concluded["all_data"],
+                prior=concluded.all_data,
             )
             return self._optimize_input(t, x)
         self._K_last = res.K.copy()
@@ -576,7 +551,7 @@ class HybridController:
                 if not ident.complete
                 else f"cond(H) = {ident.condition:.3g} > {MAX_IDENTIFICATION_CONDITION:.0e}"
             )
-            if self._add_weight_pair(t, x, why, prior=concluded["all_data"]):
+            if self._add_weight_pair(t, x, why, prior=concluded.all_data):
                 return self._optimize_input(t, x)
             if not ident.complete:
                 self.identification = ident
@@ -599,22 +574,6 @@ class HybridController:
         )
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
-
-    def _relearn(self, phases: list[PhaseRecord], data: WindowData) -> list[PhaseRecord]:
-        """Learn the earlier phases of noisy data again from every phase's windows (off-policy
-        data serve any weights); a phase keeps its result if the new one is not positive
-        definite. Clean phases are already exact to rounding, and there more windows of other
-        gains did not help (``harrier-known-b``: P1 1.6e-8 instead of 6.0e-9)."""
-        if not data.noisy:
-            return phases
-        phases = list(phases)
-        for i, p in enumerate(phases[:-1]):
-            res = learn(
-                data, p.weights, p.K_start, self.settings.optimize, B=self.known_B, shift=self.alpha
-            )
-            if is_positive_definite(res.P):
-                phases[i] = replace(p, result=res, learned_windows=data.n_windows)
-        return phases
 
     def _add_weight_pair(self, t, x, why, *, prior=None) -> bool:
         extra = sum(p.added for p in self.phases)
@@ -647,65 +606,38 @@ class HybridController:
         solve that touches no state of the controller (:meth:`_validated` applies it)."""
         decide = self._validating.decide()
         ident, base, phases = self.identification, self.baseline, list(self.phases)
-        tol = self.settings.supervisor.validation_tol
-
-        def check(data, A, B):
-            return validate_model(
-                data,
-                A,
-                B,
-                [p.result.P for p in phases],
-                [p.weights.Q for p in phases],
-                [p.weights.R for p in phases],
-                tol=tol,
-                shift=self.alpha,
-                known_A=self.known_A is not None,
-                P_se=[p.result.P_se for p in phases],
-            )
+        weights, tol = self.weights[0], self.settings.supervisor.validation_tol
 
         def solve():
             data = decide()
             if data is None:
                 return None
-            val, model, source = check(data, ident.A, ident.B), ident, "riccati"
-            if not val.passed and base is not None and self.known_A is None and not self.alpha:
-                # The model from the learned P_i amplifies their errors by cond(H); under
-                # measurement noise the direct least-squares model of the same windows is the
-                # better estimate. It is accepted only when it passes the same validation.
-                val_base = check(data, base.A, base.B)
-                if val_base.passed:
-                    model = replace(
-                        ident, A=base.A, B=base.B, se_A=base.se_A, se_B=base.se_B, se_inverse_B=None
-                    )
-                    source = "integral least squares"
-                    val = replace(
-                        val_base,
-                        reason=f"{val_base.reason} (the integral least-squares model; the one "
-                        f"from the learned P_i was off by {val.window_misfit:.2g})",
-                    )
-            K, error = None, ""
-            if val.passed:
-                try:
-                    K = lqr_gain(model.A, model.B, self.weights[0], self.alpha)
-                except (ValueError, np.linalg.LinAlgError) as exc:
-                    error = f"{val.reason}, but it gives no LQR ({exc})"
-            return val, model, source, K, error
+            return validate_identified(
+                data,
+                ident,
+                base,
+                phases,
+                weights,
+                tol=tol,
+                shift=self.alpha,
+                known_A=self.known_A is not None,
+            )
 
         return solve
 
-    def _validated(self, t, x, answer):
-        if answer is None:
+    def _validated(self, t, x, verdict: Verdict | None):
+        if verdict is None:
             return self._validate_input(t, x)
-        val, model, source, K, error = answer
-        self.validation, self.identification, self.model_source = val, model, source
+        val = self.validation = verdict.validation
+        self.identification, self.model_source = verdict.model, verdict.source
         if not val.passed:
             # more weights give A more equations; with A known they cannot help
             if self.known_A is None and self._add_weight_pair(t, x, val.reason):
                 return self._optimize_input(t, x)
             return self._unverified(t, x, val.reason)
-        if error:
-            return self._unverified(t, x, error)
-        self.K_identified = self.K_final = K
+        if verdict.error:
+            return self._unverified(t, x, verdict.error)
+        self.K_identified = self.K_final = verdict.K
         reason = f"{val.reason}; LQR of the identified model for the first weights"
         if self.alpha:
             reason += f" (worst case A + {self.alpha:g} I)"

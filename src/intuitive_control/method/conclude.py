@@ -1,0 +1,220 @@
+"""What follows from an ended phase and from the fresh windows: pure functions of their data.
+
+The controller asks its :class:`~.solver.Solver` for these, on or off the sampling path; they
+read only what they are given (frozen windows, the phases learned so far, what the controller
+was told) and return plain results that the controller applies at a later sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .design import is_positive_definite, lqr_gain
+from .estimate import LinearEstimate, integral_least_squares
+from .identify import Identification, identify, propagate_errors
+from .optimize import OptimizeSettings
+from .phase import learn
+from .settings import WeightPair
+from .stages import PhaseRecord
+from .validate import Validation, validate_model
+from .windows import WindowData
+
+__all__ = ["Conclusion", "Verdict", "conclude_phase", "validate_identified"]
+
+
+@dataclass(frozen=True)
+class Conclusion:
+    """What an ended phase gives.
+
+    Attributes
+    ----------
+    phases : list of PhaseRecord
+        Every phase so far, this one last (earlier ones learned again for noisy data).
+    phase_data : list of WindowData
+        Each phase's own windows.
+    all_data : WindowData
+        Every phase's windows together (the next phase's prior).
+    baseline : LinearEstimate
+        The integral least-squares model of ``all_data``.
+    identification : Identification or None
+        After the last phase: the model identified from the learned ``P_i`` with its error
+        bars; ``None`` after an earlier phase.
+    """
+
+    phases: list
+    phase_data: list
+    all_data: WindowData
+    baseline: LinearEstimate
+    identification: Identification | None
+
+
+def conclude_phase(
+    record: PhaseRecord,
+    data: WindowData,
+    phases: list,
+    phase_data: list,
+    *,
+    last: bool,
+    settings: OptimizeSettings,
+    B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    shift: float = 0.0,
+) -> Conclusion:
+    """The records, the baseline model and, after the last phase, the identification.
+
+    Parameters
+    ----------
+    record : PhaseRecord
+        The phase that ended.
+    data : WindowData
+        Its own windows.
+    phases, phase_data : list
+        The earlier phases and their windows.
+    last : bool
+        ``True`` after the last weight pair: identify.
+    settings : OptimizeSettings
+        Iteration settings (to learn earlier phases again).
+    B, A : ndarray, optional
+        What the controller was told (known ``B``; ``A = 0`` for a rigid body).
+    shift : float
+        The phases learned the LQR of ``(A + shift I, B)``.
+    """
+    phases = phases + [record]
+    phase_data = phase_data + [data]
+    all_data = WindowData.concatenate(phase_data)
+    baseline = integral_least_squares(all_data, B)
+    if not last:
+        return Conclusion(phases, phase_data, all_data, baseline, None)
+    phases = _relearn(phases, all_data, settings, B=B, shift=shift)  # once per identification
+    learned = (
+        [p.result.P for p in phases],
+        [p.result.K for p in phases],
+        [p.weights.Q for p in phases],
+        [p.weights.R for p in phases],
+    )
+    model = dict(B=B, A=A, shift=shift)
+    ident = identify(*learned, **model)
+    covariances = [p.result.covariance for p in phases]
+    if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
+        se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
+        ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
+    return Conclusion(phases, phase_data, all_data, baseline, ident)
+
+
+def _relearn(phases, data, settings, *, B, shift):
+    """Learn the earlier phases of noisy data again from every phase's windows (off-policy
+    data serve any weights); a phase keeps its result if the new one is not positive
+    definite. Clean phases are already exact to rounding, and there more windows of other
+    gains did not help (``harrier-known-b``: P1 1.6e-8 instead of 6.0e-9)."""
+    if not data.noisy:
+        return phases
+    phases = list(phases)
+    for i, p in enumerate(phases[:-1]):
+        res = learn(data, p.weights, p.K_start, settings, B=B, shift=shift)
+        if is_positive_definite(res.P):
+            phases[i] = replace(p, result=res, learned_windows=data.n_windows)
+    return phases
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The validation of an identified model on fresh windows, and its final gain.
+
+    Attributes
+    ----------
+    validation : Validation
+        The checks of the model that is kept.
+    model : Identification
+        The model kept: the identified one, or the baseline when only it passed.
+    source : str
+        ``"riccati"`` or ``"integral least squares"``.
+    K : ndarray or None
+        The LQR gain of ``model`` for the first weights, when it passed and has one.
+    error : str
+        Why a model that passed gives no LQR (empty otherwise).
+    """
+
+    validation: Validation
+    model: Identification
+    source: str
+    K: np.ndarray | None
+    error: str
+
+
+def validate_identified(
+    data: WindowData,
+    ident: Identification,
+    baseline: LinearEstimate | None,
+    phases: list,
+    weights: WeightPair,
+    *,
+    tol: float,
+    shift: float = 0.0,
+    known_A: bool = False,
+) -> Verdict:
+    """Validate the identified model (or, failing that, the baseline) and design its LQR.
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows.
+    ident : Identification
+        The model identified from the learned ``P_i``.
+    baseline : LinearEstimate or None
+        The integral least-squares model of the phases' windows.
+    phases : list of PhaseRecord
+        The learned phases (their ``P_i`` must agree with the model).
+    weights : WeightPair
+        The first weight pair, for the final LQR.
+    tol : float
+        Validation tolerance.
+    shift : float
+        The phases learned the LQR of ``(A + shift I, B)``.
+    known_A : bool
+        ``A`` was told (a rigid body): only ``B`` is checked.
+    """
+
+    def check(A, B):
+        return validate_model(
+            data,
+            A,
+            B,
+            [p.result.P for p in phases],
+            [p.weights.Q for p in phases],
+            [p.weights.R for p in phases],
+            tol=tol,
+            shift=shift,
+            known_A=known_A,
+            P_se=[p.result.P_se for p in phases],
+        )
+
+    val, model, source = check(ident.A, ident.B), ident, "riccati"
+    if not val.passed and baseline is not None and not known_A and not shift:
+        # The model from the learned P_i amplifies their errors by cond(H); under measurement
+        # noise the direct least-squares model of the same windows is the better estimate. It
+        # is accepted only when it passes the same validation.
+        val_base = check(baseline.A, baseline.B)
+        if val_base.passed:
+            model = replace(
+                ident,
+                A=baseline.A,
+                B=baseline.B,
+                se_A=baseline.se_A,
+                se_B=baseline.se_B,
+                se_inverse_B=None,
+            )
+            source = "integral least squares"
+            val = replace(
+                val_base,
+                reason=f"{val_base.reason} (the integral least-squares model; the one from the "
+                f"learned P_i was off by {val.window_misfit:.2g})",
+            )
+    K, error = None, ""
+    if val.passed:
+        try:
+            K = lqr_gain(model.A, model.B, weights, shift)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            error = f"{val.reason}, but it gives no LQR ({exc})"
+    return Verdict(val, model, source, K, error)
