@@ -117,3 +117,24 @@ def test_summary_prints_the_names(harrier_unknown_ab):
     assert summary(result) == summary(result, result.scenario.spec.names)
     numbered = summary(result, SignalNames.numbered(4, 2))
     assert "states: x_1, x_2, x_3, x_4; inputs: u_1, u_2" in numbered.splitlines()
+
+
+def test_long_histories_are_drawn_through_their_envelope(tmp_path):
+    from intuitive_control.plotting import _envelope
+
+    rng = np.random.default_rng(3)
+    values = np.sin(np.linspace(0.0, 20.0, 50_001)) + 0.1 * rng.standard_normal(50_001)
+    values[12_345], values[40_000] = 5.0, -5.0  # one-sample spikes must survive
+    keep = _envelope(values, 400)
+    assert len(keep) <= 400 and np.all(np.diff(keep) > 0)
+    assert {0, 50_000, 12_345, 40_000} <= set(keep.tolist())
+    assert np.array_equal(_envelope(values[:300], 400), np.arange(300))
+    t = np.linspace(0.0, 1.0, len(values))
+    names = SignalNames(("angle",), ("force",), ("rad",), ("N",))
+    args = {"names": names, "changes": [(0.0, "stabilize")], "title": "test"}
+    write_histories(tmp_path / "all", t, values[:, None], values[:, None], t[:, None], **args)
+    write_histories(
+        tmp_path / "thin", t, values[:, None], values[:, None], t[:, None], max_points=400, **args
+    )
+    full, thin = ((tmp_path / d / "states.svg").stat().st_size for d in ("all", "thin"))
+    assert thin < full / 5

@@ -3,7 +3,8 @@
 :func:`figure_style` applies :data:`STYLE`; :func:`save_figure` writes a figure as PNG and as
 SVG (its text kept as text, so it can be searched and restyled); :func:`stage_changes` and
 :func:`mark_stages` label the controller's stage changes on time axes; :func:`write_histories`
-draws the state and input histories of a run, one axes per signal named with its unit.
+draws the state and input histories of a run, one axes per signal named with its unit, and
+can thin long histories to the envelope of their samples (small vector files).
 
 Figures are :class:`matplotlib.figure.Figure` objects made without pyplot: no backend is
 switched and no figure outlives the call that saved it.
@@ -165,7 +166,27 @@ def mark_stages(axes: Sequence, changes: Sequence[tuple[float, str]], t_end: flo
         )
 
 
-def _stacked(t, traces, labels, changes, title):
+def _envelope(values: np.ndarray, max_points: int | None) -> np.ndarray:
+    """Indices of the samples that draw ``values`` within ``max_points`` points.
+
+    All of them when there are few enough; otherwise the first and the last, and in each of
+    ``max_points // 2 - 1`` equal runs of samples the smallest and the largest value, in time
+    order, so that the drawn line keeps the envelope of the signal (its peaks and its noise
+    band) at a resolution no figure shows anyway.
+    """
+    n = len(values)
+    if max_points is None or n <= max_points:
+        return np.arange(n)
+    edges = np.linspace(1, n - 1, max(max_points // 2 - 1, 1) + 1).astype(int)
+    keep = [0, n - 1]
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        if hi > lo:
+            chunk = values[lo:hi]
+            keep += [lo + int(np.argmin(chunk)), lo + int(np.argmax(chunk))]
+    return np.unique(keep)
+
+
+def _stacked(t, traces, labels, changes, title, max_points=None):
     from matplotlib.figure import Figure
 
     k = len(labels)
@@ -173,14 +194,15 @@ def _stacked(t, traces, labels, changes, title):
     axes = fig.subplots(k, 1, sharex=True, squeeze=False)[:, 0]
     for j, ax in enumerate(axes):
         for (legend, data), style in zip(traces, _TRACES, strict=False):
-            ax.plot(t, data[:, j], label=legend, **style)
+            keep = _envelope(data[:, j], max_points)
+            ax.plot(t[keep], data[keep, j], label=legend, **style)
         ax.set_ylabel(labels[j])
         ax.margins(x=0.0)
     mark_stages(axes, changes, float(t[-1]))
     axes[-1].set_xlabel(TIME_LABEL)
     fig.suptitle(title)
     if len(traces) > 1:
-        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside upper right", ncols=2)
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=2)
     return fig
 
 
@@ -195,6 +217,7 @@ def write_histories(
     changes: Sequence[tuple[float, str]],
     title: str,
     measured_states: Sequence[int] | None = None,
+    max_points: int | None = None,
 ) -> list[Path]:
     """Write ``states`` and ``inputs`` (PNG and SVG): one axes per signal, stages marked.
 
@@ -222,6 +245,10 @@ def write_histories(
     measured_states : sequence of int, optional
         The plant states the columns of ``y`` measure (the plant's ``measured_states``); by
         default ``y`` measures ``x`` column by column.
+    max_points : int, optional
+        Draw each line through at most this many samples, the envelope of the signal (the
+        smallest and the largest sample of each of ``max_points / 2`` equal runs of samples);
+        every sample by default. Long noisy histories then make small vector files.
 
     Returns
     -------
@@ -240,6 +267,6 @@ def write_histories(
     written = []
     with figure_style():
         for key, data, labels in figures:
-            fig = _stacked(t, data, labels, changes, f"{title}: {key}")
+            fig = _stacked(t, data, labels, changes, f"{title}: {key}", max_points)
             written += save_figure(fig, out / key)
     return written

@@ -3,7 +3,8 @@
 ``icf run SCENARIO`` runs a built-in scenario (by name) or a TOML file and prints a summary;
 ``icf check FILE`` validates a controller spec or scenario file and prints what the controller
 is told; ``icf list`` names the built-in scenarios; ``icf reach`` computes reach tubes of the
-identified and the true model; ``icf sweep`` runs repeated seeded experiments. Bad input ends
+identified and the true model; ``icf sweep`` runs repeated seeded experiments; ``icf reproduce``
+regenerates the seed dissertation's figures and tables beside its numbers. Bad input ends
 with a one-line error and exit status 2; a run whose controller fails ends with status 1.
 """
 
@@ -15,6 +16,7 @@ import sys
 from .. import __version__
 from ..checks import ConfigError
 from .reach import cmd_reach
+from .reproduce import add_reproduce_parser
 from .run import cmd_check, cmd_list, cmd_run
 from .sweep import add_sweep_parser
 
@@ -97,6 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_reach)
 
     add_sweep_parser(sub)
+    add_reproduce_parser(sub)
     return parser
 
 

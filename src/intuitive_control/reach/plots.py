@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -89,12 +90,20 @@ def plot_data(
     return data
 
 
-def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi: int = 120):
+def plot_reach(
+    result_or_arrays: Mapping,
+    out_dir,
+    *,
+    prefix: str = "reach",
+    dpi: int = 120,
+    overlay: bool = False,
+):
     """Draw the reach-tube figures as PNG and SVG files.
 
     * ``{prefix}_projection``: the tube projected on the first three states (for the
       Harrier ``(v, p, r)``; the minimum of ``V`` over the others), true and identified model,
-      as zero isosurfaces by marching cubes (scikit-image).
+      as zero isosurfaces by marching cubes (scikit-image): side by side, or with
+      ``overlay`` in one view.
     * ``{prefix}_slice``: the plane of the two widest coordinates through the initial
       set's center: HJ boundaries of both models and the exact boundary of the true tube.
 
@@ -109,6 +118,10 @@ def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi
         Start of the file names.
     dpi : int, optional
         Resolution of the PNG files.
+    overlay : bool, optional
+        Draw both tubes of the projection in one 3-D view (translucent, the true tube solid
+        and the identified one as a wire frame; their facets rasterized in the SVG at
+        ``dpi``, the axes and labels kept as vector text).
 
     Returns
     -------
@@ -125,14 +138,15 @@ def plot_reach(result_or_arrays: Mapping, out_dir, *, prefix: str = "reach", dpi
     names = list(data.get("state_names", []))
     written = []
     with figure_style():
-        for key, draw in (("projection", _plot_projection), ("slice", _plot_slice)):
+        projection = partial(_plot_projection, overlay=overlay)
+        for key, draw in (("projection", projection), ("slice", _plot_slice)):
             if key in data:
                 fig = draw(data[key], names)
                 written += [str(p) for p in save_figure(fig, out / f"{prefix}_{key}", dpi=dpi)]
     return written
 
 
-def _plot_projection(proj: Mapping, names):
+def _plot_projection(proj: Mapping, names, overlay: bool = False):
     try:
         from skimage.measure import marching_cubes
     except ImportError as exc:
@@ -140,6 +154,7 @@ def _plot_projection(proj: Mapping, names):
             f"the 3-D tube figure needs scikit-image; install it with:  {INSTALL_HINT}"
         ) from exc
     from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     axes = list(proj["axes"])
@@ -147,24 +162,40 @@ def _plot_projection(proj: Mapping, names):
     spacing = tuple(float(c[1] - c[0]) for c in coords)
     origin = np.array([c[0] for c in coords])
     labels = [names[i] if i < len(names) else f"x{i + 1}" for i in axes]
-    fig = Figure(figsize=(11, 5.2))
     panels = [("true", "true model", "tab:blue"), ("identified", "identified model", "tab:orange")]
-    for k, (key, title, color) in enumerate(panels):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
+    fig = Figure(figsize=(6.4, 5.4) if overlay else (11, 5.2))
+    count = 1 if overlay else 2
+    views = [fig.add_subplot(1, count, k + 1, projection="3d") for k in range(count)] * (3 - count)
+    for ax, (key, title, color) in zip(views, panels, strict=True):
         V = np.asarray(proj[key], dtype=float)
         if V.min() < 0 < V.max():
             verts, faces, _, _ = marching_cubes(V, level=0.0, spacing=spacing)
             mesh = Poly3DCollection(verts[faces] + origin, alpha=0.55, linewidth=0.1)
             mesh.set_facecolor(color)
             mesh.set_edgecolor("k")
+            if overlay:
+                solid = key == "true"
+                mesh.set_facecolor(color if solid else "none")
+                mesh.set_alpha(0.35 if solid else 0.45)
+                mesh.set_edgecolor("none" if solid else color)
+                mesh.set_linewidth(0.0 if solid else 0.15)
+                mesh.set_rasterized(True)
             ax.add_collection3d(mesh)
         for i, setter in enumerate((ax.set_xlim, ax.set_ylim, ax.set_zlim)):
             setter(coords[i][0], coords[i][-1])
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
         ax.set_zlabel(labels[2])
-        ax.set_title(f"reach tube, {title}")
-        ax.set_box_aspect([float(c[-1] - c[0]) for c in coords])
+        ax.set_title("reach tube, true and identified model" if overlay else f"reach tube, {title}")
+        ax.set_box_aspect([float(c[-1] - c[0]) for c in coords], zoom=0.9 if overlay else 1.0)
+    if overlay:
+        views[0].legend(
+            handles=[
+                Patch(facecolor="tab:blue", alpha=0.35, label="true model"),
+                Patch(facecolor="none", edgecolor="tab:orange", label="identified model"),
+            ],
+            loc="upper left",
+        )
     return fig
 
 

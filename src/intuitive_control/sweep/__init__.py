@@ -8,7 +8,7 @@ and :mod:`~.plots` draws the figures from the stored runs.
 
 from .execute import START_METHOD, SweepResult, make_executor, run_sweep, run_task
 from .plan import RunTask, plan_runs, run_seeds, scenario_data
-from .plots import write_sweep_plots
+from .plots import shown_run, write_sweep_plots
 from .progress import Progress
 from .spec import (
     MAX_RANDOMIZE,
@@ -49,6 +49,7 @@ __all__ = [
     "run_sweep",
     "run_task",
     "scenario_data",
+    "shown_run",
     "summarize",
     "summary_markdown",
     "write_summary_json",
