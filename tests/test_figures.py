@@ -74,7 +74,9 @@ def test_stage_changes_from_events_and_from_their_records(harrier_unknown_ab):
     ]
     expected = [(0.0, "stabilize"), (2.0, "phase 1"), (3.0, "stabilize")]
     assert stage_changes(events) == expected
-    records = [{"t": e.t, "stage": e.stage.value, "phase": e.phase} for e in events]
+    records = [
+        {"t": e.t, "stage": e.stage.value, "phase": e.phase, "changed": e.changed} for e in events
+    ]
     assert stage_changes(records) == expected
 
 

@@ -572,3 +572,33 @@ def test_cli_subcommand(tmp_path, capsys):
     assert data["settings"][0]["runs"] == 1
     with pytest.raises(SystemExit):
         parser.parse_args(["sweep", str(spec_path), "--runs", "0"])
+
+
+def test_summary_counts_returns_to_stabilizing_not_notes():
+    spec = sweep.parse_spec(
+        {
+            "name": "restarts",
+            "scenario": "harrier-unknown-ab",
+            "runs": 1,
+            "seed": 0,
+            "settings": [{"label": "a", "N": 10, "Ts": 0.01}],
+        }
+    )
+
+    def stage(t, name, changed, phase=None):
+        return {"t": t, "stage": name, "phase": phase, "reason": "", "changed": changed}
+
+    stages = [
+        stage(0.0, "stabilize", True),
+        stage(1.0, "stabilize", False),  # a refused certificate: a note, no restart
+        stage(2.0, "optimize", True, 1),
+        stage(3.0, "stabilize", True),  # back to stabilizing: one restart
+        stage(3.5, "stabilize", False),
+    ]
+    record = {
+        "run_id": "0",
+        "setting_index": 0,
+        "status": "ok",
+        "result": {"optimize": [], "stages": stages},
+    }
+    assert sweep.summarize(spec, [record])["settings"][0]["restarts"] == 1

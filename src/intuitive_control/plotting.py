@@ -110,10 +110,8 @@ def stage_changes(events: Iterable) -> list[tuple[float, str]]:
     ----------
     events : iterable
         :class:`~intuitive_control.method.stages.StageEvent` objects (``controller.events``)
-        or their records (mappings with ``t``, ``stage`` and ``phase``, as in the ``stages``
-        of a run's JSON). An entry is a change when its ``changed`` says so; an entry without
-        ``changed`` is one when its stage or phase differs from those of the entry before
-        (the controller's own rule).
+        or their records (mappings with ``t``, ``stage``, ``phase`` and ``changed``, as in
+        the ``stages`` of a run's JSON). An entry is a change when its ``changed`` says so.
 
     Returns
     -------
@@ -121,14 +119,12 @@ def stage_changes(events: Iterable) -> list[tuple[float, str]]:
         ``(t, label)``, the label the stage's name (``"stabilize"``, ``"validate"``,
         ``"identified"``, ...) or ``"phase i"`` for optimize phase ``i``.
     """
-    changes, previous = [], None
+    changes = []
     for event in events:
-        stage, phase = str(_field(event, "stage")), _field(event, "phase")
-        changed = _field(event, "changed")
-        if ((stage, phase) != previous) if changed is None else changed:
+        if _field(event, "changed"):
+            stage, phase = str(_field(event, "stage")), _field(event, "phase")
             label = stage if phase is None else f"phase {phase}"
             changes.append((float(_field(event, "t")), label))
-        previous = stage, phase
     return changes
 
 

@@ -56,8 +56,8 @@ def result_to_dict(result: RunResult) -> dict:
     Keys: ``scenario`` (name, case, source, description, names and units of the states and
     inputs), ``outcome`` (``identified``, ``unverified``, ``incomplete`` or
     ``failed``), ``final_stage``, ``t_end``, ``wall_seconds``, ``stages`` (every stage change
-    and event with time and reason), ``certificate`` (the last certificate of the stabilizing
-    gain), ``supervisor`` (peak ``|x|`` while stabilizing, the envelope, bad samples),
+    and event with time, reason and ``changed``), ``certificate`` (the last certificate of the
+    stabilizing gain), ``supervisor`` (peak ``|x|`` while stabilizing, the envelope, bad samples),
     ``stabilize`` (``t_end``, ``K``), ``optimize`` (one entry per phase: ``Q``, ``R``, ``P``,
     ``K``, their standard errors ``P_se`` and ``K_se``, the ``estimator``, ``iterations``,
     ``n_windows`` (its own) and ``learned_windows`` (all it was learned from),
@@ -87,7 +87,13 @@ def result_to_dict(result: RunResult) -> dict:
         "sample_rate": spec.settings.sample_rate,
         "wall_seconds": result.wall_seconds,
         "stages": [
-            {"t": e.t, "stage": e.stage.value, "phase": e.phase, "reason": e.reason}
+            {
+                "t": e.t,
+                "stage": e.stage.value,
+                "phase": e.phase,
+                "reason": e.reason,
+                "changed": e.changed,
+            }
             for e in ctl.events
         ],
     }

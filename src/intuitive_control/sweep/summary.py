@@ -163,8 +163,12 @@ def summarize(spec: SweepSpec, records: Iterable[dict]) -> dict:
         for key in ("A", "B"):
             mean, std = _stats([i[key] for i in idents])
             entry[f"{key}_mean"], entry[f"{key}_std"] = mean, std
-        entry["restarts"] = sum(
-            max(0, sum(s["stage"] == "stabilize" for s in r["result"]["stages"]) - 1) for r in ok
+        entry["restarts"] = sum(  # returns to stabilizing; notes inside a stage do not count
+            max(
+                0,
+                sum(s["changed"] and s["stage"] == "stabilize" for s in r["result"]["stages"]) - 1,
+            )
+            for r in ok
         )
         settings.append(entry)
     return plain(
