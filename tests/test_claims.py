@@ -210,12 +210,12 @@ def test_method_certificates_and_validation_misfits(
 ):
     """README and docs/method.md: K0 certified with 329 (unknown-ab) and 61 (known-b) standard
     errors at 2.0 s and 1.0 s; the rigid body and the Harrier at rest certified at 4.0 s and
-    8.0 s; validation misfits 1.2e-6, 8.8e-7, 3.1e-3, 4.3e-12."""
+    8.0 s; validation misfits 1.05e-6, 5.6e-7, 2.4e-3, 1.7e-11."""
     expected = [
-        (harrier_unknown_ab[1], 2.0, 329, 1.2e-6),
-        (harrier_known_b[1], 1.0, 61, 8.8e-7),
-        (harrier_lipschitz[1], 8.0, None, 3.1e-3),
-        (spacecraft[1], 4.0, None, 4.3e-12),
+        (harrier_unknown_ab[1], 2.0, 329, 1.05e-6),
+        (harrier_known_b[1], 1.0, 61, 5.6e-7),
+        (harrier_lipschitz[1], 8.0, None, 2.4e-3),
+        (spacecraft[1], 4.0, None, 1.7e-11),
     ]
     for d, t_cert, margin, misfit in expected:
         assert d["certificate"]["certified"]
@@ -223,4 +223,4 @@ def test_method_certificates_and_validation_misfits(
         if margin is not None:
             assert margin / 10 <= _margin(d) <= 10 * margin
         v = d["identified"]["validation"]
-        assert v["passed"] and v["window_misfit"] <= 10 * misfit
+        assert v["passed"] and v["window_misfit"] <= 2 * misfit

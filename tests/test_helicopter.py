@@ -21,7 +21,7 @@ from intuitive_control.checks import ConfigError
 from intuitive_control.config import parse_scenario
 from intuitive_control.config.helicopter import parse_plant
 from intuitive_control.config.plants import plant_parser
-from intuitive_control.experiments import build_controller
+from intuitive_control.experiments import build_controller, run_scenario
 from intuitive_control.plants.helicopter import (
     Encoders,
     FeedforwardPitchRig,
@@ -460,6 +460,27 @@ def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4(helicopter_ideal):
     assert np.linalg.norm(ident.A - truth.A) <= 1e-2 * np.linalg.norm(truth.A)
     assert np.linalg.norm(ident.B - truth.B) <= 2e-4 * np.linalg.norm(truth.B)
     assert abs(result.simulation.x[-1, 0]) < math.radians(2.0)
+
+
+@pytest.mark.slow
+def test_rig_scenario_reaches_identification():
+    """``icf run helicopter-pitch``: with the rate learned as the angle's lag-free derivative
+    (``[states] derivative_of``) the rig learns K_lqr1 to 4e-4 and identifies Eq. 8.4 to 0.1 %
+    (the rate filter's lag put P12 80-96 % off before)."""
+    sc = parse_scenario(scenario_data("helicopter-pitch"), source="helicopter-pitch")
+    result = run_scenario(sc)
+    ctl = result.controller
+    assert ctl.outcome == "identified"
+    truth = sc.simulation.truth
+    for phase in ctl.phases:
+        w = phase.weights
+        P_star = solve_continuous_are(truth.A, truth.B, w.Q, w.R)
+        K_star = np.linalg.solve(w.R, truth.B.T @ P_star)
+        np.testing.assert_allclose(phase.result.K, K_star, rtol=2e-3)
+        assert np.linalg.norm(phase.result.P - P_star) <= 1e-3 * np.linalg.norm(P_star)
+    ident = ctl.identification
+    assert np.linalg.norm(ident.A - truth.A) <= 5e-3 * np.linalg.norm(truth.A)
+    assert np.linalg.norm(ident.B - truth.B) <= 3e-3 * np.linalg.norm(truth.B)
 
 
 def test_rig_scenario_measures_differently_from_the_truth():

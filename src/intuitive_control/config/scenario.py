@@ -343,6 +343,13 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
     ex_kw = read_table(data.get("excitation", {}), "excitation")
     sup_kw = read_table(data.get("supervisor", {}), "supervisor")
     settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
+    states = read_table(data.get("states", {}), "states")
+    names = _strings(states, "states", "names", n) or [f"x_{i + 1}" for i in range(n)]
+    derived = _strings(states, "states", "derivative_of", n)
+    if derived is not None:
+        settings_kw["derivatives"] = _derivatives(derived, names)
+    if "derivative_span" in states:
+        settings_kw["derivative_span"] = states["derivative_span"]
     settings = ControllerSettings(
         stabilize=StabilizeSettings(**stab_kw),
         optimize=OptimizeSettings(**opt_kw),
@@ -350,7 +357,6 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
         supervisor=SupervisorSettings(**sup_kw),
         **settings_kw,
     )
-    states = read_table(data.get("states", {}), "states")
     inputs = read_table(data.get("inputs", {}), "inputs")
     names = SignalNames.of(
         n,
@@ -375,6 +381,20 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
         source=source,
         warnings=tuple(w for w in warnings if w),
     )
+
+
+def _derivatives(derived: list[str], names: list[str]) -> tuple:
+    """``[states] derivative_of`` as pairs ``(i, j)``: state ``i`` is the derivative of ``j``."""
+    pairs = []
+    for i, of in enumerate(derived):
+        if of == "":
+            continue
+        if of not in names:
+            raise ConfigError(
+                f"states.derivative_of: {of!r} is not a state name ({', '.join(names)})"
+            )
+        pairs.append((i, names.index(of)))
+    return tuple(pairs)
 
 
 def _strings(table: dict, name: str, key: str, size: int) -> list[str] | None:

@@ -144,6 +144,22 @@ SCHEMA: dict[str, dict[str, Field]] = {
     "states": {
         "names": Field("strings", "one name per state (n)", "x_1 .. x_n"),
         "units": Field("strings", 'one unit per state (n), `""` for none', '""'),
+        "derivative_of": Field(
+            "strings",
+            "per state (n), the name of the state it is the time derivative of, `\"\"` for "
+            "none: for a rate the rig synthesizes from a measured angle through a filter. The "
+            "feedback uses the rate as measured; learning replaces it by the slope of a cubic "
+            "fitted to the angle's samples, which has no lag",
+            "none",
+        ),
+        "derivative_span": Field(
+            "number",
+            "half-width in seconds of that fit; windows close this much later",
+            "0.03",
+            low=0,
+            low_open=True,
+            high=10,
+        ),
     },
     "inputs": {
         "names": Field("strings", "one name per input (m)", "u_1 .. u_m"),

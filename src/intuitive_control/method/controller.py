@@ -47,7 +47,7 @@ from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
-from .windows import WindowData, WindowRecorder
+from .windows import WindowData, WindowRecorder, recorder_for
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
 
@@ -135,6 +135,8 @@ class HybridController:
         else:
             adapt = self.known_B
         self.n, self.m = n, m = adapt.shape
+        if any(max(pair) >= n for pair in self.settings.derivatives):
+            raise ConfigError(f"settings.derivatives name a state beyond the {n} states")
         self.input_limits = (
             None if input_limits is None else check_input_limits(input_limits, "input_limits", m)
         )
@@ -439,11 +441,15 @@ class HybridController:
         self.stabilizing_gain, self.t_stabilized = K0, float(t)
         self.supervisor.K_safe = K0
         self._explore = (stab.explore if stab.exploring else stab.scale_exploration()).copy()
+        self._explore_handoff = self._explore.copy()
         stab.exploring = False
         self._begin_phase(t, x, K0, status.reason)
         return self._optimize_input(t, x)
 
     # ------------------------------------------------------------------ optimize
+    def _recorder(self, hold: int) -> WindowRecorder:
+        return recorder_for(self.settings, self.n, self.m, hold)
+
     def _begin_phase(self, t, x, K_start, reason, *, added=False, prior=None):
         self._job = None  # a pending solve is for the phase being left
         index = len(self.phases) + 1
@@ -454,7 +460,7 @@ class HybridController:
             index,
             self.weights[index - 1],
             K_start,
-            WindowRecorder(self.n, self.m, opt.window, self._hold, self._delay),
+            self._recorder(self._hold),
             opt,
             self._min_windows,
             B=self.known_B,
@@ -563,15 +569,21 @@ class HybridController:
             else f"identified A{'' if self.known_B is not None else ', B'} from "
             f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
         )
-        rec = WindowRecorder(self.n, self.m, self.settings.optimize.window, self._hold, self._delay)
+        rec = self._recorder(self._hold)
         rec.start(t, x)
         self._validating = ValidateStage(
             rec,
             max(10, self._min_windows // 2),
-            self._K_last,
+            # the certified hand-off gain, not the last learned one: a stiff optimal gain
+            # suppresses the response to exploration that the fresh estimate of A rests on
+            # (on the helicopter rig it left that estimate 3 % off after 2000 windows)
+            self.supervisor.K_safe,
             tol=self.settings.supervisor.validation_tol,
             max_windows=self.settings.optimize.max_windows,
         )
+        # and the exploration of the hand-off, which the supervisor cut wherever the phases'
+        # gains came near the envelope (it cuts it again if this one does)
+        self._explore = self._explore_handoff.copy()
         self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
         return self._validate_input(t, x)
 

@@ -26,7 +26,7 @@ from .estimate import integral_least_squares
 from .excitation import SumOfSines
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
-from .windows import WindowRecorder
+from .windows import WindowRecorder, recorder_for
 
 __all__ = ["HandOff", "StabilizeStage"]
 
@@ -96,7 +96,7 @@ class StabilizeStage:
         self.shift = shift
         m = weights.R.shape[0]
         self.n, self.m = n, m
-        self.recorder = WindowRecorder(n, m, settings.optimize.window, 1, settings.input_delay)
+        self.recorder = recorder_for(settings, n, m, 1)
         self.certificates: list[Certificate] = []
         self.certified_gain: np.ndarray | None = None
         self.exploring = False

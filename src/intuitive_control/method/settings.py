@@ -170,6 +170,14 @@ class ControllerSettings:
         acts at once, as in a simulation) or 1 (a rig's loop writes it at the next sample
         time, so the time the controller takes never lands inside a sample interval). The
         windows pair every interval with the input that really acted over it.
+    derivatives : tuple of (int, int)
+        Pairs ``(i, j)``, 0-based: state ``i`` is the time derivative of state ``j``, e.g. a
+        rate that the rig synthesizes from a measured angle through a filter. The feedback
+        uses the measured state as it is; learning replaces ``x_i`` by a lag-free derivative
+        of the samples of ``x_j`` (:class:`~intuitive_control.method.windows.WindowRecorder`).
+    derivative_span : float
+        Half-width in seconds of the fit behind each derived rate. Windows close this much
+        later; a longer span averages more noise and smooths more of the fast motion.
     """
 
     sample_rate: float = 1000.0
@@ -182,6 +190,8 @@ class ControllerSettings:
     solves: str = "inline"
     solve_delay: float = 0.1
     input_delay: int = 0
+    derivatives: tuple = ()
+    derivative_span: float = 0.03
 
     def __post_init__(self):
         if not self.sample_rate > 0:
@@ -194,3 +204,15 @@ class ControllerSettings:
             raise ConfigError("solve_delay must be > 0")
         if self.input_delay not in (0, 1):
             raise ConfigError("input_delay must be 0 or 1 samples")
+        pairs = tuple((int(i), int(j)) for i, j in self.derivatives)
+        object.__setattr__(self, "derivatives", pairs)
+        derived = [i for i, _ in pairs]
+        if any(i == j or i < 0 or j < 0 or j in derived for i, j in pairs) or len(
+            set(derived)
+        ) < len(derived):
+            raise ConfigError(
+                "derivatives must be pairs (i, j) of different states, each state derived "
+                "at most once and from a state that is measured, not derived"
+            )
+        if not self.derivative_span > 0:
+            raise ConfigError("derivative_span must be > 0 seconds")

@@ -178,7 +178,7 @@ def validate_model(
 
 
 class ValidateStage:
-    """Collect fresh windows under the last learned gain plus exploration, then validate.
+    """Collect fresh windows under a stabilizing gain plus exploration, then validate.
 
     Parameters
     ----------
@@ -187,7 +187,7 @@ class ValidateStage:
     n_windows : int
         Windows to collect.
     K : ndarray, shape (m, n)
-        The last learned gain, applied while collecting.
+        The gain applied while collecting (the controller's certified hand-off gain).
     tol : float
         Validation tolerance; with noisy samples collection goes on until the fresh estimate's
         relative standard error is a third of it.

@@ -8,6 +8,7 @@ input hold (trapezoid for hold 1, Simpson for hold 2, Boole for hold 4).
 
 from __future__ import annotations
 
+import bisect
 import copy
 from dataclasses import dataclass
 
@@ -23,6 +24,8 @@ __all__ = [
     "WindowData",
     "WindowRecorder",
     "gram_condition",
+    "local_derivative",
+    "recorder_for",
     "reduced_coeffs",
     "regression_condition",
     "sym_from_reduced",
@@ -258,14 +261,37 @@ class WindowRecorder:
         Samples between the sample an input is computed at and the sample it acts from
         (``ControllerSettings.input_delay``): 0 or 1. With 1, a window (re)opens at the sample
         after :meth:`start` or :meth:`reopen`, so that every block is held by one input.
+    derivatives : sequence of (int, int), optional
+        Pairs ``(i, j)``: state ``i`` is the time derivative of state ``j`` (a rate
+        synthesized by the rig from a measured angle, through a filter whose lag would bias
+        every learned matrix). The windows replace the measured ``x_i`` by the derivative of
+        a cubic fitted by least squares to ``x_j`` over ``span`` seconds either side of each
+        sample (:func:`local_derivative`), which has no lag; a window therefore closes only
+        once ``span`` seconds of samples follow it.
+    span : float
+        Half-width of the fit in seconds (> 0 when ``derivatives`` are given).
     """
 
-    def __init__(self, n: int, m: int, window: float, hold: int = 2, delay: int = 0):
+    def __init__(
+        self,
+        n: int,
+        m: int,
+        window: float,
+        hold: int = 2,
+        delay: int = 0,
+        *,
+        derivatives=(),
+        span: float = 0.0,
+    ):
         if hold not in (1, 2, 4):
             raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
         if delay not in (0, 1):
             raise ConfigError("the input delay must be 0 or 1 samples")
         self.n, self.m, self.window, self.hold, self.delay = n, m, window, hold, delay
+        self.derivatives = tuple((int(i), int(j)) for i, j in derivatives)
+        if self.derivatives and not span > 0:
+            raise ConfigError("derived rates need a fit span > 0 seconds")
+        self._lag = float(span) if self.derivatives else 0.0
         self._opening = False
         self._iu = _triu(n)
         self._clear()
@@ -310,6 +336,9 @@ class WindowRecorder:
             return
         self._opening = False
         self._first = len(self._s.t)
+        if not continues:  # a new run of samples: windows still waiting for theirs are lost
+            self._s.runs.append(self._first)
+            self._s.pending.clear()
         self._continues = continues
         self._s.t.append(float(t))
         self._s.x.append(np.array(x, dtype=float))
@@ -335,20 +364,29 @@ class WindowRecorder:
             return False
         if self._in_block == 0 and t <= self._s.t[-1]:
             return False  # the sample that (re)opened the window
-        self._s.t.append(float(t))
-        self._s.x.append(np.array(x, dtype=float))
-        self._s.u.append(np.array(u_held, dtype=float))
+        s = self._s
+        s.t.append(float(t))
+        s.x.append(np.array(x, dtype=float))
+        s.u.append(np.array(u_held, dtype=float))
+        settled = bool(s.pending) and t >= s.pending[0][3]
+        if settled:  # derived rates: windows followed by enough samples for the fit
+            while s.pending and t >= s.pending[0][3]:
+                s.windows.append(s.pending.pop(0)[:3])
         self._in_block += 1
         if self._in_block < self.hold:
-            return False
+            return settled
         self._in_block = 0
         if t - self._t_open + 1e-6 * self.window < self.window:
-            return False
-        last = len(self._s.t) - 1
-        self._s.windows.append((self._first, last, self._continues))
+            return settled
+        last = len(s.t) - 1
+        if self._lag:
+            settle = float(t) + self._lag * (1 - 1e-9)  # times are sums: allow rounding
+            s.pending.append((self._first, last, self._continues, settle))
+        else:
+            s.windows.append((self._first, last, self._continues))
         # the closing sample opens the next window, continuing the run
         self._first, self._continues, self._t_open = last, True, float(t)
-        return True
+        return settled or not self._lag
 
     @property
     def n_windows(self) -> int:
@@ -366,7 +404,7 @@ class WindowRecorder:
         lo, hi = todo[0][0], todo[-1][1]
         lo_prev = max(lo - 1, 0)  # hold 1 differences reach one sample back
         T = np.array(s.t[lo_prev : hi + 1])
-        X = np.array(s.x[lo_prev : hi + 1])
+        X = self._states(lo_prev, hi)
         U = np.array(s.u[lo_prev : hi + 1])
         offset = lo_prev
         starts = np.array([w[0] for w in todo]) - offset
@@ -382,6 +420,23 @@ class WindowRecorder:
         s.rows += sorted(new, key=lambda r: r[0])
         s.done = upto
         return upto
+
+    def _states(self, lo: int, hi: int) -> np.ndarray:
+        """The states of samples ``lo .. hi``, derived rates replaced (see the class)."""
+        s = self._s
+        X = np.array(s.x[lo : hi + 1])
+        if not self.derivatives:
+            return X
+        # every sample the fits may reach: a settled window has ``span`` seconds after it
+        reach = self._lag * (1 + 1e-9)  # as far as local_derivative looks
+        far = bisect.bisect_right(s.t, s.t[hi] + reach, lo=hi)
+        near = bisect.bisect_left(s.t, s.t[lo] - reach, hi=lo)
+        t = np.array(s.t[near:far])
+        x = np.array(s.x[near:far])
+        run = np.searchsorted(np.array(s.runs), np.arange(near, far), side="right") - 1
+        for i, j in self.derivatives:
+            X[:, i] = local_derivative(t, x[:, j], run, self._lag)[lo - near : hi + 1 - near]
+        return X
 
     def _window_rows(self, T, X, U):
         """Integrals of windows of equal length: ``T`` (W, L+1), ``X`` (W, L+1, n), ``U``."""
@@ -554,6 +609,31 @@ class WindowRecorder:
         )
 
 
+def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:
+    """A :class:`WindowRecorder` for a controller's ``settings``
+    (:class:`~intuitive_control.method.settings.ControllerSettings`): its window length,
+    input delay and derived rates, with ``hold`` samples per input block.
+
+    Parameters
+    ----------
+    settings : ControllerSettings
+        The controller's settings.
+    n, m : int
+        State and input dimensions.
+    hold : int
+        Samples per input block.
+    """
+    return WindowRecorder(
+        n,
+        m,
+        settings.optimize.window,
+        hold,
+        settings.input_delay,
+        derivatives=settings.derivatives,
+        span=settings.derivative_span,
+    )
+
+
 class _Store:
     """What a recorder collects: samples, window bounds, integrated rows and their sums."""
 
@@ -562,6 +642,9 @@ class _Store:
         self.x: list[np.ndarray] = []
         self.u: list[np.ndarray] = []  # input held over the interval ending at each sample
         self.windows: list[tuple[int, int, bool]] = []  # (first, last sample, continues a run)
+        # windows waiting for the samples a derived rate's fit needs, with the time it ends
+        self.pending: list[tuple[int, int, bool, float]] = []
+        self.runs: list[int] = []  # first sample of every run of samples without a gap
         self.rows: list[tuple] = []  # integrated windows, in order
         self.done = 0  # windows integrated into rows
         # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
@@ -570,6 +653,44 @@ class _Store:
         self.trace_sum = 0.0
         nr = n * (n + 1) // 2
         self.gram = np.zeros((nr + n * m, nr + n * m))
+
+
+def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float) -> np.ndarray:
+    """Derivative of ``y`` at every sample: the slope of a cubic fitted by least squares to the
+    samples within ``span`` seconds of it that belong to the same run.
+
+    A symmetric fit has no phase lag, unlike a causal rate filter; its errors are the
+    smoothing of the signal's higher derivatives over the span and the noise of ``y``
+    averaged over the fit. Near the ends of a run the fit is one-sided.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Increasing sample times.
+    y : ndarray, shape (N,)
+        Samples.
+    run : ndarray of int, shape (N,)
+        Run label of every sample; fits never cross from one run to another.
+    span : float
+        Half-width of the fit in seconds.
+    """
+    lo = np.searchsorted(t, t - span * (1 + 1e-9), side="left")
+    hi = np.searchsorted(t, t + span * (1 + 1e-9), side="right")
+    width = int((hi - lo).max())
+    out = np.empty(len(t))
+    step = max(1, 2_000_000 // width)  # rows per batch: a few tens of MB at most
+    for a in range(0, len(t), step):
+        rows = slice(a, a + step)
+        idx = lo[rows, None] + np.arange(width)
+        inside = idx < hi[rows, None]
+        idx = np.minimum(idx, len(t) - 1)
+        inside &= run[idx] == run[rows, None]
+        tau = np.where(inside, (t[idx] - t[rows, None]) / span, 0.0)
+        V = tau[..., None] ** np.arange(4) * inside[..., None]  # rows x width x 4
+        G = np.einsum("nwi,nwj->nij", V, V)
+        b = np.einsum("nwi,nw->ni", V, np.where(inside, y[idx], 0.0))
+        out[rows] = np.einsum("nj,nj->n", np.linalg.pinv(G, hermitian=True)[:, 1], b) / span
+    return out
 
 
 def _outer(a, b):

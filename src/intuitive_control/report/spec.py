@@ -54,6 +54,11 @@ def spec_summary(scenario: Scenario) -> str:
     ]
     if spec.known_B is not None:
         lines.append(f"    B = {_matrix(spec.known_B)}")
+    for i, j in s.derivatives:
+        lines.append(
+            f"  derived rate: {names.states[i]} = d/dt {names.states[j]} for learning (a cubic "
+            f"fit over +-{s.derivative_span:g} s); the feedback uses it as measured"
+        )
     if spec.input_limits is None:
         lines.append("  input limits: none")
     else:
