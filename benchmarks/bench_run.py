@@ -1,11 +1,13 @@
 """Time a full ``harrier-unknown-ab`` run and the latency of ``HybridController.step()``.
 
-Three measurements, each beside a baseline from the same run:
+Four measurements, each beside a baseline from the same run:
 
 1. wall time of the whole simulated run (solves inline) against the same simulation under a
    fixed-gain controller ``u = -K x``;
 2. ``step()`` latency per stage with the solves inline (on the sampling path);
-3. ``step()`` latency per stage with the solves in the background, in a real-time loop at the
+3. ``step()`` latency per stage with the solves deferred (in a worker thread, their answers
+   used a fixed number of samples later: the same run every time, the solves off the path);
+4. ``step()`` latency per stage with the solves in the background, in a real-time loop at the
    scenario's sample rate (``run_realtime``; the plant advanced exactly over the wall time
    between reads), with the loop's overrun count; and the fixed-gain step in the same loop.
 
@@ -135,6 +137,14 @@ def main():
     print("\n2. step() latency per stage [microseconds], simulated run, solves inline")
     table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
 
+    deferred = replace(spec, settings=replace(spec.settings, solves="deferred"))
+    timed = Timed(build_controller(deferred))
+    simulate(sim.plant, timed, sim.x0)
+    fixed = Timed(FixedGain(K, spec.settings))
+    simulate(sim.plant, fixed, sim.x0, t_final=t_end)
+    print("\n3. step() latency per stage [microseconds], simulated run, solves deferred")
+    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+
     background = replace(spec, settings=replace(spec.settings, solves="background", input_delay=1))
     ctl = build_controller(background)
     timed = Timed(ctl)
@@ -142,7 +152,7 @@ def main():
     fixed = Timed(FixedGain(K, spec.settings))
     fixed_stats = realtime(fixed, sim.truth, sim.x0, rate, args.seconds)
     print(
-        f"\n3. step() latency per stage [microseconds], real-time loop at {rate:g} Hz for "
+        f"\n4. step() latency per stage [microseconds], real-time loop at {rate:g} Hz for "
         f"{args.seconds:g} s, solves in the background (outcome: {ctl.outcome})"
     )
     table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)

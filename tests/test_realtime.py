@@ -3,6 +3,9 @@ reset, listeners and input limits."""
 
 from __future__ import annotations
 
+import gc
+import sys
+import weakref
 from dataclasses import replace
 
 import numpy as np
@@ -242,3 +245,86 @@ def test_missed_samples_do_not_make_the_adaptation_diverge():
         t += gap
     assert ctl.stage.value != "failed"
     assert np.linalg.norm(x) < 2 * np.linalg.norm(HARRIER.simulation.x0)
+
+
+def _fake_loop(step, **options):
+    """Run ``step(t, x)`` for 20 samples at 1 kHz on a fake clock; each takes 0.1 ms."""
+    clock = _FakeClock()
+
+    class Controller:
+        def step(self, t, x):
+            clock.now += 1e-4
+            step(t, x)
+            return np.zeros(1)
+
+    return run_realtime(
+        Controller(),
+        lambda: np.zeros(2),
+        lambda u: None,
+        1000.0,
+        duration=0.02,
+        spin=0.0,
+        clock=clock,
+        sleep=clock.sleep,
+        **options,
+    )
+
+
+def test_the_loop_sets_the_interpreter_for_itself_and_restores_it():
+    seen = []
+
+    def step(t, x):
+        seen.append((gc.isenabled(), gc.get_freeze_count() > 0, sys.getswitchinterval()))
+        if t > 0.01:
+            raise RuntimeError("the controller failed")
+
+    interval = sys.getswitchinterval()
+    with pytest.raises(RuntimeError):
+        _fake_loop(step, switch_interval=1e-4)
+    # automatic collection off and the older objects frozen during the loop, all undone after
+    # it, even when it ends in an exception
+    assert {(on, frozen) for on, frozen, _ in seen} == {(False, True)}
+    assert [s for _, _, s in seen] == pytest.approx([1e-4] * len(seen))
+    assert gc.isenabled() and gc.get_freeze_count() == 0
+    assert sys.getswitchinterval() == interval
+    seen.clear()
+    _fake_loop(step=lambda t, x: seen.append(gc.isenabled()), collect_in_slack=False)
+    assert set(seen) == {True}
+
+
+def test_the_loop_collects_cyclic_garbage_in_the_slack_and_never_fully():
+    class Node:
+        pass
+
+    refs, generations = [], []
+
+    def step(t, x):
+        for _ in range(300):  # cyclic garbage, freed only by the collector
+            node = Node()
+            node.self = node
+            refs.append(weakref.ref(node))
+
+    def watch(phase, info):
+        if phase == "start":
+            generations.append(info["generation"])
+
+    gc.callbacks.append(watch)
+    try:
+        _fake_loop(step)
+    finally:
+        gc.callbacks.remove(watch)
+    assert generations and max(generations) < 2
+    assert sum(r() is None for r in refs) > len(refs) // 2
+
+
+def test_the_loop_leaves_a_collector_switched_off_alone():
+    generations = []
+    gc.disable()
+    gc.callbacks.append(lambda phase, info: generations.append(info["generation"]))
+    try:
+        _fake_loop(lambda t, x: [[] for _ in range(2000)])
+        assert not gc.isenabled() and gc.get_freeze_count() == 0
+    finally:
+        gc.callbacks.pop()
+        gc.enable()
+    assert generations == []

@@ -13,10 +13,17 @@ Harrier at 1 kHz a 10 us delay already stops the phases from ending (a diagnosti
 the repository). With ``ControllerSettings(input_delay=1)`` the loop writes each input at the
 next sample time, just before reading the next state, and the controller pairs every interval
 with the input that acted over it.
+
+Two interpreter settings decide how long the sampling thread can be kept from running while a
+solve runs in another thread: the thread switch interval, which bounds how long the sampling
+thread waits for the solver thread to give way (``switch_interval``), and the garbage
+collector, whose automatic collections hold every thread, in whichever thread they start, for
+milliseconds (``collect_in_slack``). Both are restored when the loop ends.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections.abc import Callable
@@ -80,6 +87,7 @@ def run_realtime(
     stop: Callable[[object], bool] | None = None,
     spin: float = 2e-4,
     switch_interval: float | None = 5e-5,
+    collect_in_slack: bool = True,
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
 ) -> LoopStats:
@@ -109,6 +117,13 @@ def run_realtime(
     switch_interval : float or None
         Python's thread switch interval during the loop (seconds): how long the sampling
         thread may wait for a solver thread to give way. ``None`` keeps the interpreter's.
+    collect_in_slack : bool
+        Switch the automatic garbage collection off during the loop and collect the young
+        generations in the loop instead, after a sample's work and only while at least half a
+        period is left before the next sample time, when the collector's own thresholds say a
+        collection is due. The objects that exist when the loop starts are frozen out of these
+        collections (``gc.freeze``, unless some already are), and full collections wait until
+        the loop ends. Nothing changes when the collector is already off.
     clock, sleep : callable
         Time source and sleep; replaceable for tests.
 
@@ -129,6 +144,12 @@ def run_realtime(
     old_interval = sys.getswitchinterval()
     if switch_interval is not None:
         sys.setswitchinterval(switch_interval)
+    collect = collect_in_slack and gc.isenabled()
+    freeze = collect and gc.get_freeze_count() == 0
+    if collect:
+        gc.disable()
+    if freeze:
+        gc.freeze()  # the objects of before the loop stay out of its collections
     try:
         t0 = clock()
         k = 0
@@ -165,8 +186,14 @@ def run_realtime(
                 ahead = int(np.ceil((end - t0) / period))
                 skipped += ahead - k
                 k = ahead
+            elif collect and end < t0 + (k - 0.5) * period:
+                _collect_young()
     finally:
         sys.setswitchinterval(old_interval)
+        if freeze:
+            gc.unfreeze()
+        if collect:
+            gc.enable()
     return LoopStats(
         float(rate),
         len(steps),
@@ -175,3 +202,10 @@ def run_realtime(
         np.array(steps) * 1e6,
         np.array(late) * 1e6,
     )
+
+
+def _collect_young() -> None:
+    """The collection the automatic collector would make now, short of a full one."""
+    count, threshold = gc.get_count(), gc.get_threshold()
+    if threshold[0] and count[0] > threshold[0]:
+        gc.collect(1 if count[1] >= threshold[1] else 0)

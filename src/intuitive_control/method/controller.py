@@ -140,6 +140,8 @@ class HybridController:
         self.input_limits = (
             None if input_limits is None else check_input_limits(input_limits, "input_limits", m)
         )
+        if self.input_limits is not None:
+            self._u_low, self._u_high = self.input_limits.T.copy()
         pairs = [w if isinstance(w, WeightPair) else WeightPair(*w) for w in weights]
         if not pairs:
             raise ConfigError("at least one weight pair (Q, R) is needed")
@@ -284,7 +286,7 @@ class HybridController:
         if self._t is not None and not t > self._t:
             raise ValueError(f"sample times must increase (got {t} after {self._t})")
         self._u_held = self._u_before if self._delay else self._u
-        xn = math.sqrt(float(x @ x))  # what np.linalg.norm computes, at a third of the cost
+        xn = math.sqrt(x.dot(x))  # what np.linalg.norm computes, at a third of the cost
         bad = self.supervisor.screen(x, xn)
         if bad and self.stage != Stage.FAILED:
             u = self._bad_sample(t, bad)
@@ -302,7 +304,7 @@ class HybridController:
         if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
         if self.input_limits is not None:
-            u = np.minimum(np.maximum(u, self.input_limits[:, 0]), self.input_limits[:, 1])
+            u = np.minimum(np.maximum(u, self._u_low), self._u_high)
         self._u_before, self._u = self._u, u
         return u.copy()
 
@@ -351,7 +353,7 @@ class HybridController:
         if self.stage == Stage.VALIDATE:
             return self._validate_step(t, x)
         if self.stage in (Stage.IDENTIFIED, Stage.UNVERIFIED):
-            return -self.K_final @ x
+            return -self.K_final.dot(x)
         return np.zeros(self.m)
 
     def _breach(self, t, x, xn):
@@ -474,7 +476,7 @@ class HybridController:
 
     def _optimize_input(self, t, x):
         if self._learner.recorder.block_start:
-            self._u_block = -self._learner.K_apply @ x + self._explore * self.excitation(t)
+            self._u_block = -self._learner.K_apply.dot(x) + self._explore * self.excitation(t)
         return self._u_block
 
     def _optimize_step(self, t, x):
@@ -599,9 +601,8 @@ class HybridController:
 
     # ------------------------------------------------------------------ validate
     def _validate_input(self, t, x):
-        u = self._validating.input(t, x, self._explore * self.excitation(t))
-        if u is not None:
-            self._u_block = u
+        if self._validating.recorder.block_start:  # the exploration only where it is used
+            self._u_block = self._validating.input(t, x, self._explore * self.excitation(t))
         return self._u_block
 
     def _validate_step(self, t, x):

@@ -62,7 +62,10 @@ class SumOfSines:
         """Signal value at time ``t`` (shape ``(n_channels,)``)."""
         if self.amplitude == 0:
             return np.zeros(self.n_channels)
-        return self.amplitude * np.sin(self.omega * t + self.phase).sum(axis=1)
+        angle = self.omega * t
+        if self.random_phase:  # the phases are zero otherwise
+            angle += self.phase
+        return self.amplitude * np.sin(angle, out=angle).sum(axis=1)
 
     @property
     def rms(self) -> float:

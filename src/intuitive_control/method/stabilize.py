@@ -171,13 +171,13 @@ class MRAC:
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
         A2 = self._A_run @ self._A_run
-        self._A_powers = np.stack([self._A_run, A2, A2 @ self._A_run])  # 3 x n x n
+        self._A_powers = np.vstack([self._A_run, A2, A2 @ self._A_run])  # 3n x n
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
         """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``; ``r = None`` stands for no
         reference input, and ``dL_hat/dt`` is then ``None`` (``L_hat`` stays zero)."""
-        Ge = (self.gamma * (self._GP @ e))[:, None]
+        Ge = (self.gamma * self._GP.dot(e))[:, None]
         return Ge * x, (None if r is None else -(Ge * r))
 
     def _ref_input(self, t: float) -> np.ndarray:
@@ -236,12 +236,13 @@ class MRAC:
             xm = self.xm
         elif self._A_norm * abs(delta) <= 1e-4:  # a microsecond jitter: a cubic is exact
             d = delta
-            xm = self.xm + np.array([d, d * d / 2.0, d**3 / 6.0]) @ (self._A_powers @ self.xm)
+            powers = self._A_powers.dot(self.xm).reshape(3, -1)  # A xm, A^2 xm, A^3 xm
+            xm = self.xm + np.array([d, d * d / 2.0, d**3 / 6.0]).dot(powers)
         else:
             xm = self._exp_series(delta, self.xm, integral=False)
-        self.xm = self._Phi @ xm
+        self.xm = self._Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self.xm = self.xm + self._Gam @ r
+            self.xm = self.xm + self._Gam.dot(r)
             if jitter:
                 self.xm = self.xm + self._Phi @ self._exp_series(delta, ref.Bm @ r, integral=True)
 
@@ -281,7 +282,7 @@ class MRAC:
         self.K += 0.5 * da * (dK0 + dK1)
         if self._r is not None:  # without a reference input L stays zero
             self.L += 0.5 * da * (dL0 + dL1)
-        ee = float(e @ e)
+        ee = float(e.dot(e))
         self._J += 0.5 * dt * (self._ee + ee)
         self._t, self._x, self._e, self._rv, self._ee = t, x, e, r, ee
         if ee > self._e_limit:
@@ -327,5 +328,5 @@ class MRAC:
 
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
-        u = -self.K @ x
-        return u if self._r is None else u + self.L @ self._rv
+        u = -self.K.dot(x)
+        return u if self._r is None else u + self.L.dot(self._rv)

@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .settings import SupervisorSettings
@@ -53,7 +55,7 @@ class Supervisor:
         xn : float
             Its norm (computed once per sample by the caller).
         """
-        if not np.isfinite(xn):
+        if not math.isfinite(xn):
             return "the sample is not finite" if not np.all(np.isfinite(x)) else "|x| overflows"
         limit = self.settings.bad_sample_factor * self.envelope
         if xn > limit:

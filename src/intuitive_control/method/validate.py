@@ -223,7 +223,7 @@ class ValidateStage:
         exploration : ndarray
             Exploration input at ``t``.
         """
-        return -self.K @ x + exploration if self.recorder.block_start else None
+        return -self.K.dot(x) + exploration if self.recorder.block_start else None
 
     def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
         """Record the sample; ``True`` when a window closed and :meth:`decide` is due.
