@@ -7,8 +7,9 @@ with ``d`` the built-in exploration (200 sines of amplitude 0.1 up to 25 Hz, its
 run) and ``y = x + v`` the measured state: white noise of standard deviation ``LEVEL`` times
 each state's RMS (measured on a noise-free batch of the same length). From each batch it
 learns both weight pairs of the built-in scenario by off-policy iteration (noisy samples: the
-test-function equations), identifies ``A`` and ``B`` from the two ``P_i, K_i`` with their
-propagated standard errors, and fits the integral least-squares baseline. For every entry of
+test-function equations), identifies ``A`` and ``B`` from the two ``P_i, K_i``, fits the
+integral least-squares baseline, and takes the standard errors of all of them from the block
+bootstrap the controller uses for noisy runs (``method/bootstrap.py``). For every entry of
 ``P_1, P_2, K_1, K_2``, the identified ``A, B`` and the baseline's ``A, B`` it counts whether
 ``|estimate - truth| <= 1.96 se``. A calibrated error bar covers about 95 % of the entries;
 one that is 2x too small covers about 68 %, 2x too large 99.99 %.
@@ -35,11 +36,13 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.linalg import solve_continuous_are  # noqa: E402
 
+from intuitive_control.method.bootstrap import bootstrap_errors  # noqa: E402
 from intuitive_control.method.design import lqr_gain  # noqa: E402
 from intuitive_control.method.estimate import integral_least_squares  # noqa: E402
 from intuitive_control.method.excitation import SumOfSines  # noqa: E402
-from intuitive_control.method.identify import identify, propagate_errors  # noqa: E402
-from intuitive_control.method.optimize import off_policy_iteration  # noqa: E402
+from intuitive_control.method.identify import identify  # noqa: E402
+from intuitive_control.method.optimize import OptimizeSettings  # noqa: E402
+from intuitive_control.method.phase import learn  # noqa: E402
 from intuitive_control.method.reference import zoh_discretize  # noqa: E402
 from intuitive_control.method.settings import WeightPair  # noqa: E402
 from intuitive_control.method.windows import WindowRecorder  # noqa: E402
@@ -82,25 +85,27 @@ def batch(windows: int, scale: np.ndarray | None, seq: np.random.SeedSequence):
 def one_run(windows: int, scale, seed: int, key) -> dict:
     """z-scores ``(estimate - truth) / se`` of every entry of one noisy batch."""
     data, _ = batch(windows, scale, np.random.SeedSequence(seed, spawn_key=key))
-    res = [off_policy_iteration(data, w.Q, w.R, K0) for w in WEIGHTS]
+    settings = OptimizeSettings()
+    res = [learn(data, w, K0, settings) for w in WEIGHTS]
     Ps = [solve_continuous_are(HARRIER_A, HARRIER_B, w.Q, w.R) for w in WEIGHTS]
     Ks = [lqr_gain(HARRIER_A, HARRIER_B, w) for w in WEIGHTS]
-    learned = ([r.P for r in res], [r.K for r in res], [w.Q for w in WEIGHTS])
-    ident = identify(learned[0], learned[1], learned[2], [w.R for w in WEIGHTS])
-    se_A, se_B, _ = propagate_errors(
-        learned[0], learned[1], [r.covariance for r in res], learned[2], [w.R for w in WEIGHTS]
+    ident = identify(
+        [r.P for r in res], [r.K for r in res], [w.Q for w in WEIGHTS], [w.R for w in WEIGHTS]
     )
     base = integral_least_squares(data)
+    # the error bars the controller reports for noisy samples (conclude.conclude_phase)
+    boot_seed = int(np.random.SeedSequence(seed, spawn_key=key + (1,)).generate_state(1)[0])
+    errs = bootstrap_errors(data, WEIGHTS, [K0, K0], settings, seed=boot_seed)
     iu = np.triu_indices(4)
     pairs = [
-        ((res[0].P - Ps[0])[iu], res[0].P_se[iu]),
-        ((res[1].P - Ps[1])[iu], res[1].P_se[iu]),
-        (res[0].K - Ks[0], res[0].K_se),
-        (res[1].K - Ks[1], res[1].K_se),
-        (ident.A - HARRIER_A, se_A),
-        (ident.B - HARRIER_B, se_B),
-        (base.A - HARRIER_A, base.se_A),
-        (base.B - HARRIER_B, base.se_B),
+        ((res[0].P - Ps[0])[iu], errs.P_se[0][iu]),
+        ((res[1].P - Ps[1])[iu], errs.P_se[1][iu]),
+        (res[0].K - Ks[0], errs.K_se[0]),
+        (res[1].K - Ks[1], errs.K_se[1]),
+        (ident.A - HARRIER_A, errs.se_A),
+        (ident.B - HARRIER_B, errs.se_B),
+        (base.A - HARRIER_A, errs.baseline_se_A),
+        (base.B - HARRIER_B, errs.baseline_se_B),
     ]
     out = {name: (e / s).ravel() for name, (e, s) in zip(NAMES, pairs, strict=True)}
     out["P error"] = max(

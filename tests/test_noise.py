@@ -71,6 +71,42 @@ def test_error_bars_of_test_function_equations_cover_the_truth():
     assert 0.85 <= coverage <= 1.0
 
 
+def test_bootstrap_error_bars_of_a_noisy_run_cover_the_truth():
+    """The block bootstrap the controller uses for noisy runs (``method/bootstrap.py``): over
+    10 seeded noisy batches (noise about 1e-3 of the state RMS) its 95 % intervals of both
+    phases' ``P`` and of the identified ``A`` and ``B`` hold the truth in 98.6 % of the 440
+    entries, and in 97.2 % of those of ``P_2`` and ``B``, where the regressions' own errors
+    (propagated to ``B``) cover 77.8 % of the same draws."""
+    from scipy.linalg import solve_continuous_are
+
+    from intuitive_control.method.bootstrap import bootstrap_errors
+    from intuitive_control.method.identify import identify
+    from intuitive_control.method.optimize import OptimizeSettings
+    from intuitive_control.method.phase import learn
+    from intuitive_control.method.settings import WeightPair
+
+    weights = [WeightPair(Q, R), WeightPair(4.0 * Q, 0.5 * R)]
+    truth_P = [solve_continuous_are(HARRIER_A, HARRIER_B, w.Q, w.R) for w in weights]
+    settings = OptimizeSettings()
+    iu = np.triu_indices(4)
+    z = []
+    for seed in range(10):
+        d = collect(1000.0, windows=1000, window=0.01, sigma=1.2e-4, seed=200 + seed).data()
+        res = [learn(d, w, K0, settings) for w in weights]
+        ident = identify(
+            [r.P for r in res], [r.K for r in res], [w.Q for w in weights], [w.R for w in weights]
+        )
+        errs = bootstrap_errors(d, weights, [K0, K0], settings, seed=seed)
+        for r, P, se in zip(res, truth_P, errs.P_se, strict=True):
+            z.append(((r.P - P) / se)[iu])
+        z.append(((ident.A - HARRIER_A) / errs.se_A).ravel())
+        z.append(((ident.B - HARRIER_B) / errs.se_B).ravel())
+    coverage = np.mean(np.abs(np.concatenate(z)) < 1.96)
+    hard = np.mean(np.abs(np.concatenate(z[1::4] + z[3::4])) < 1.96)  # P_2 and B
+    assert 0.90 <= coverage <= 0.995
+    assert 0.90 <= hard <= 0.995
+
+
 def test_clean_samples_keep_the_window_equations(exact):
     P0 = _P0()
     assert not exact.noisy and exact.learning() is exact

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .bootstrap import bootstrap_errors
 from .design import is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
 from .identify import Identification, identify, propagate_errors
@@ -96,11 +97,35 @@ def conclude_phase(
     )
     model = dict(B=B, A=A, shift=shift)
     ident = identify(*learned, **model)
+    if all_data.noisy:  # every phase learned from all_data: resample it for all together
+        errs = bootstrap_errors(
+            all_data,
+            [p.weights for p in phases],
+            [p.K_start for p in phases],
+            settings,
+            **model,
+        )
+        phases = [
+            _with_errors(p, P_se, K_se)
+            for p, P_se, K_se in zip(phases, errs.P_se, errs.K_se, strict=True)
+        ]
+        if ident.complete:
+            ident = replace(ident, se_A=errs.se_A, se_B=errs.se_B, se_inverse_B=errs.se_inverse_B)
+        if errs.baseline_se_A is not None and errs.baseline_se_B is not None:
+            baseline = replace(baseline, se_A=errs.baseline_se_A, se_B=errs.baseline_se_B)
+        return Conclusion(phases, phase_data, all_data, baseline, ident)
     covariances = [p.result.covariance for p in phases]
     if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
         se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
         ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
     return Conclusion(phases, phase_data, all_data, baseline, ident)
+
+
+def _with_errors(phase: PhaseRecord, P_se, K_se) -> PhaseRecord:
+    """The phase with the bootstrap's standard errors (its own where the bootstrap has none)."""
+    if P_se is None or K_se is None:
+        return phase
+    return replace(phase, result=replace(phase.result, P_se=P_se, K_se=K_se))
 
 
 def _relearn(phases, data, settings, *, B, shift):

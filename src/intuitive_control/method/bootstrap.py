@@ -1,0 +1,184 @@
+"""Error bars of noisy runs by a block bootstrap over the test-function equations.
+
+The standard errors of one regression (:func:`~.optimize._lstsq`) describe that regression:
+they leave out that a phase's gain comes out of an iteration on the same data, and that every
+phase of a noisy run learns from the same windows, so that the errors of the ``P_i`` are
+correlated and the identified ``A, B`` inherit that correlation. Over 100 seeded noisy
+Harrier batches (noise 1e-3 of the state RMS, both weight pairs learned from each batch;
+``python benchmarks/bench_coverage.py`` before this module) the 95 % intervals from the
+regressions held the truth in 93 % of the entries of ``P_1`` but 86 % of ``P_2``, and those
+propagated to the identified ``B`` in 74 %.
+
+:func:`bootstrap_errors` resamples the equations instead, with replacement, in blocks of
+:data:`BLOCK` neighbouring rows (test functions overlap their neighbours by half), learns
+every phase again from each resample from the same starting gain, identifies ``A, B`` from
+the resampled phases together, and fits the integral least-squares baseline to the same
+resample; the standard errors are the standard deviations over the resamples. On the same
+batches, and on 100 more at noise 1e-2, its 95 % intervals held the truth in 92.0-99.1 % of the
+entries of every quantity (table in docs/method.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .estimate import integral_least_squares
+from .identify import identify
+from .optimize import OptimizeSettings
+from .phase import learn
+from .settings import WeightPair
+from .windows import WindowData
+
+__all__ = ["BLOCK", "BOOTSTRAP_REPLICATES", "BootstrapErrors", "bootstrap_errors"]
+
+#: Rows per resampled block: a test function overlaps its neighbours by half, so blocks of
+#: neighbouring rows keep that correlation (blocks of 2 and of 4 gave the same coverage
+#: within 0.5 %, except the baseline's A at noise 1e-2: 99.3 % and 99.1 %).
+BLOCK = 4
+
+#: Resamples of :func:`bootstrap_errors`: the standard errors themselves are then known to
+#: about 7 % (``1 / sqrt(2 * 100)``).
+BOOTSTRAP_REPLICATES = 100
+
+
+@dataclass(frozen=True)
+class BootstrapErrors:
+    """Standard errors from :func:`bootstrap_errors` (``None`` where too few resamples gave
+    an answer).
+
+    Attributes
+    ----------
+    P_se, K_se : tuple of ndarray
+        Per phase, of the entries of ``P_i`` (n x n) and ``K_i`` (m x n).
+    se_A, se_B : ndarray or None
+        Of the model identified from the phases.
+    se_inverse_B : ndarray or None
+        Of ``sym(B^-1)`` when ``B`` is square (``J`` of a rigid body).
+    baseline_se_A, baseline_se_B : ndarray or None
+        Of the integral least-squares baseline.
+    replicates : int
+        Resamples drawn.
+    """
+
+    P_se: tuple
+    K_se: tuple
+    se_A: np.ndarray | None
+    se_B: np.ndarray | None
+    se_inverse_B: np.ndarray | None
+    baseline_se_A: np.ndarray | None
+    baseline_se_B: np.ndarray | None
+    replicates: int
+
+
+def _rows(data: WindowData, idx: np.ndarray) -> WindowData:
+    fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")
+    return replace(data, **{f: getattr(data, f)[idx] for f in fields})
+
+
+def _spread(samples: list) -> np.ndarray | None:
+    """Standard deviation over the finite samples, if at least half of the resamples gave
+    one."""
+    good = [s for s in samples if s is not None and np.all(np.isfinite(s))]
+    if len(good) < 2 or 2 * len(good) < len(samples):
+        return None
+    return np.std(np.array(good), axis=0, ddof=1)
+
+
+def bootstrap_errors(
+    data: WindowData,
+    weights: Sequence[WeightPair],
+    K_starts: Sequence[np.ndarray],
+    settings: OptimizeSettings,
+    *,
+    B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    shift: float = 0.0,
+    replicates: int = BOOTSTRAP_REPLICATES,
+    seed: int = 0,
+) -> BootstrapErrors:
+    """Block-bootstrap standard errors of every phase learned from ``data``, of the model
+    identified from them and of the baseline.
+
+    Parameters
+    ----------
+    data : WindowData
+        The windows every phase learned from; noisy data are resampled as the test-function
+        equations they are learned from (:meth:`WindowData.learning`).
+    weights : sequence of WeightPair
+        The phases' weights.
+    K_starts : sequence of ndarray
+        The gain each phase's iteration started from.
+    settings : OptimizeSettings
+        Iteration settings.
+    B, A : ndarray, optional
+        What the controller was told (known ``B``; ``A = 0`` for a rigid body).
+    shift : float
+        The phases learned the LQR of ``(A + shift I, B)``.
+    replicates : int
+        Resamples.
+    seed : int
+        Seed of the resampling (``numpy.random.SeedSequence``).
+    """
+    eq = data.learning()
+    rows = eq.n_windows
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    L = min(BLOCK, rows)
+    blocks = -(-rows // L)
+    draws: dict[str, list] = {k: [] for k in ("A", "B", "J", "bA", "bB")}
+    draws["P"] = [[] for _ in weights]
+    draws["K"] = [[] for _ in weights]
+    for _ in range(replicates):
+        starts = rng.integers(0, max(rows - L + 1, 1), blocks)
+        sub = _rows(eq, np.minimum(starts[:, None] + np.arange(L), rows - 1).ravel()[:rows])
+        learned = []
+        for i, (w, K0) in enumerate(zip(weights, K_starts, strict=True)):
+            try:
+                res = learn(sub, w, K0, settings, B=B, shift=shift)
+            except (ValueError, np.linalg.LinAlgError):
+                res = None
+            learned.append(res)
+            draws["P"][i].append(None if res is None else res.P)
+            draws["K"][i].append(None if res is None else res.K)
+        ident = None
+        if all(r is not None and np.all(np.isfinite(r.P)) for r in learned):
+            try:
+                ident = identify(
+                    [r.P for r in learned],
+                    [r.K for r in learned],
+                    [w.Q for w in weights],
+                    [w.R for w in weights],
+                    B=B,
+                    A=A,
+                    shift=shift,
+                )
+            except (ValueError, np.linalg.LinAlgError):
+                ident = None
+        complete = ident is not None and ident.complete
+        draws["A"].append(ident.A if complete else None)
+        draws["B"].append(ident.B if complete else None)
+        square = complete and ident.B.shape[0] == ident.B.shape[1]
+        draws["J"].append(_sym_inverse(ident.B) if square else None)
+        base = integral_least_squares(sub, B)
+        draws["bA"].append(base.A)
+        draws["bB"].append(base.B)
+    return BootstrapErrors(
+        tuple(_spread(p) for p in draws["P"]),
+        tuple(_spread(k) for k in draws["K"]),
+        _spread(draws["A"]),
+        _spread(draws["B"]),
+        _spread(draws["J"]),
+        _spread(draws["bA"]),
+        _spread(draws["bB"]),
+        replicates,
+    )
+
+
+def _sym_inverse(B: np.ndarray) -> np.ndarray | None:
+    try:
+        inv = np.linalg.inv(B)
+    except np.linalg.LinAlgError:
+        return None
+    return 0.5 * (inv + inv.T)
