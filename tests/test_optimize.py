@@ -123,3 +123,21 @@ def test_input_held_over_four_samples_on_the_harrier():
     assert P2 <= 2.3e-10  # 2.28e-11
     assert d["identified"]["A_error"] <= 3.3e-9  # 3.27e-10
     assert d["identified"]["B_error"] <= 2.7e-13  # 2.69e-14
+
+
+def test_regressions_fall_back_when_divide_and_conquer_does_not_converge(monkeypatch):
+    """LAPACK's divide-and-conquer SVD can fail on a finite matrix (it stopped a diesel
+    engine run of ``benchmarks/bench_noise.py``); the regressions then use QR iteration."""
+    from intuitive_control.method import linalg
+
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    A = rng.standard_normal((40, 6)) @ np.diag([1.0, 1e-2, 1e-4, 1e-5, 1e-6, 1e-7])
+    expected = np.linalg.svd(A, full_matrices=False)
+
+    def fails(*args, **kwargs):
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+    monkeypatch.setattr(linalg.np.linalg, "svd", fails)
+    U, s, Vt = linalg.thin_svd(A)
+    np.testing.assert_allclose(s, expected[1], rtol=1e-9)
+    np.testing.assert_allclose((U * s) @ Vt, A, atol=1e-13)

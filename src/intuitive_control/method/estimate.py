@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linalg import thin_svd
 from .windows import WindowData
 
 __all__ = ["LinearEstimate", "integral_least_squares"]
@@ -93,7 +94,7 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
         )
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
-    U, sv, Vt = np.linalg.svd(Z / norms, full_matrices=False)
+    U, sv, Vt = thin_svd(Z / norms)
     keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
     theta = (Vt[keep].T @ ((U[:, keep].T @ Y) / sv[keep][:, None])) / norms[:, None]  # p x n
     resid = Z @ theta - Y

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
+from .linalg import thin_svd
 from .windows import WindowData, batch_covariance, reduced_coeffs, sym_from_reduced
 
 __all__ = [
@@ -178,7 +179,7 @@ def _lstsq(
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
     A = Theta / norms
-    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
+    U, sv, Vt = thin_svd(A)
     keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
     resid = Theta @ (z / norms) - Xi
