@@ -210,11 +210,11 @@ def test_method_certificates_and_validation_misfits(
 ):
     """README and docs/method.md: K0 certified with 329 (unknown-ab) and 61 (known-b) standard
     errors at 2.0 s and 1.0 s; the rigid body and the Harrier at rest certified at 4.0 s and
-    8.0 s; validation misfits 1.05e-6, 5.6e-7, 2.4e-3, 1.7e-11."""
+    8.0 s; validation misfits 1.05e-6, 5.6e-7, 2.6e-3, 1.7e-11."""
     expected = [
         (harrier_unknown_ab[1], 2.0, 329, 1.05e-6),
         (harrier_known_b[1], 1.0, 61, 5.6e-7),
-        (harrier_lipschitz[1], 8.0, None, 2.4e-3),
+        (harrier_lipschitz[1], 8.0, None, 2.6e-3),
         (spacecraft[1], 4.0, None, 1.7e-11),
     ]
     for d, t_cert, margin, misfit in expected:

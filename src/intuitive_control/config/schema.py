@@ -146,7 +146,7 @@ SCHEMA: dict[str, dict[str, Field]] = {
         "units": Field("strings", 'one unit per state (n), `""` for none', '""'),
         "derivative_of": Field(
             "strings",
-            "per state (n), the name of the state it is the time derivative of, `\"\"` for "
+            'per state (n), the name of the state it is the time derivative of, `""` for '
             "none: for a rate the rig synthesizes from a measured angle through a filter. The "
             "feedback uses the rate as measured; learning replaces it by the slope of a cubic "
             "fitted to the angle's samples, which has no lag",

@@ -22,7 +22,13 @@ from .stages import PhaseRecord
 from .validate import Validation, validate_model
 from .windows import WindowData
 
-__all__ = ["Conclusion", "Verdict", "conclude_phase", "validate_identified"]
+__all__ = [
+    "Conclusion",
+    "Verdict",
+    "conclude_phase",
+    "most_informative_phase",
+    "validate_identified",
+]
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,9 @@ class Conclusion:
     identification : Identification or None
         After the last phase: the model identified from the learned ``P_i`` with its error
         bars; ``None`` after an earlier phase.
+    informative : int
+        Index of the phase whose own windows determine the model best per window
+        (:func:`most_informative_phase`): the fresh windows are recorded under its gain.
     """
 
     phases: list
@@ -49,6 +58,33 @@ class Conclusion:
     all_data: WindowData
     baseline: LinearEstimate
     identification: Identification | None
+    informative: int = 0
+
+
+def most_informative_phase(phase_data: list, B: np.ndarray | None = None) -> int:
+    """The phase whose own windows give the integral least-squares model the smallest
+    variance per window: ``n_i (||se_i|| / ||[A_i B_i]||)^2``, Frobenius norms.
+
+    Which gain makes the most informative data depends on the plant: on the helicopter rig
+    the certified MRAC gain moves the pitch by many encoder counts and the stiff learned gains
+    do not, on the noisy Harrier the learned gains' data are the better ones. The phases have
+    measured it, each under its own gain.
+
+    Parameters
+    ----------
+    phase_data : list of WindowData
+        Each phase's own windows.
+    B : ndarray, optional
+        The known input matrix.
+    """
+    scores = []
+    for data in phase_data:
+        est = integral_least_squares(data, B)
+        size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
+        se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
+        score = data.n_windows * (se / size) ** 2 if size > 0 else np.inf
+        scores.append(score if np.isfinite(score) else np.inf)
+    return int(np.argmin(scores))
 
 
 def conclude_phase(
@@ -97,6 +133,7 @@ def conclude_phase(
     )
     model = dict(B=B, A=A, shift=shift)
     ident = identify(*learned, **model)
+    informative = most_informative_phase(phase_data, B)
     if all_data.noisy:  # every phase learned from all_data: resample it for all together
         errs = bootstrap_errors(
             all_data,
@@ -113,12 +150,12 @@ def conclude_phase(
             ident = replace(ident, se_A=errs.se_A, se_B=errs.se_B, se_inverse_B=errs.se_inverse_B)
         if errs.baseline_se_A is not None and errs.baseline_se_B is not None:
             baseline = replace(baseline, se_A=errs.baseline_se_A, se_B=errs.baseline_se_B)
-        return Conclusion(phases, phase_data, all_data, baseline, ident)
+        return Conclusion(phases, phase_data, all_data, baseline, ident, informative)
     covariances = [p.result.covariance for p in phases]
     if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
         se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
         ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
-    return Conclusion(phases, phase_data, all_data, baseline, ident)
+    return Conclusion(phases, phase_data, all_data, baseline, ident, informative)
 
 
 def _with_errors(phase: PhaseRecord, P_se, K_se) -> PhaseRecord:

@@ -208,6 +208,7 @@ class HybridController:
         self._u_held = self._u  # the input that acted since the last sample
         self._explore = np.ones(self.m)  # per-channel exploration scale after the hand-off
         self._explore_cut = -np.inf
+        self._phase_explore: dict[int, np.ndarray] = {}
         delay = max(1, int(round(s.solve_delay * s.sample_rate)))
         self._solver = Solver(s.solves, delay)
         #: Windows between two phase decisions: every window inline, else about 50 ms.
@@ -443,7 +444,6 @@ class HybridController:
         self.stabilizing_gain, self.t_stabilized = K0, float(t)
         self.supervisor.K_safe = K0
         self._explore = (stab.explore if stab.exploring else stab.scale_exploration()).copy()
-        self._explore_handoff = self._explore.copy()
         stab.exploring = False
         self._begin_phase(t, x, K0, status.reason)
         return self._optimize_input(t, x)
@@ -470,6 +470,7 @@ class HybridController:
             prior=prior,
         )
         self._learner.start(t, x)
+        self._phase_explore[index] = self._explore.copy()  # what the phase starts exploring with
         self._next_decision = 0
         self._t_phase, self._phase_added = float(t), added
         self._log(t, Stage.OPTIMIZE, index, reason)
@@ -573,20 +574,25 @@ class HybridController:
         )
         rec = self._recorder(self._hold)
         rec.start(t, x)
+        # the gain and exploration of the phase whose windows determined the model best: the
+        # fresh estimate rests on the same response to exploration (under the stiff learned
+        # gains of the helicopter rig, with the exploration the supervisor had cut, it was
+        # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
+        chosen = self.phases[concluded.informative]
+        self._explore = self._phase_explore[chosen.index].copy()
         self._validating = ValidateStage(
             rec,
             max(10, self._min_windows // 2),
-            # the certified hand-off gain, not the last learned one: a stiff optimal gain
-            # suppresses the response to exploration that the fresh estimate of A rests on
-            # (on the helicopter rig it left that estimate 3 % off after 2000 windows)
-            self.supervisor.K_safe,
+            chosen.K_start.copy(),
             tol=self.settings.supervisor.validation_tol,
             max_windows=self.settings.optimize.max_windows,
         )
-        # and the exploration of the hand-off, which the supervisor cut wherever the phases'
-        # gains came near the envelope (it cuts it again if this one does)
-        self._explore = self._explore_handoff.copy()
-        self._log(t, Stage.VALIDATE, None, f"{what}; validating on fresh data")
+        self._log(
+            t,
+            Stage.VALIDATE,
+            None,
+            f"{what}; validating on fresh data under the gain of phase {chosen.index}",
+        )
         return self._validate_input(t, x)
 
     def _add_weight_pair(self, t, x, why, *, prior=None) -> bool:
