@@ -178,3 +178,14 @@ def test_the_record_reports_error_bars_and_the_baseline():
     assert np.max(phase["P_se"]) < 1e-7  # 8.1e-9; the error is 1.7e-8 in the Frobenius norm
     base = d["baseline"]
     assert base["A_error"] < 1.5e-11 and base["B_error"] < 4e-13  # 1.4e-12, 3.7e-14
+
+
+def test_validation_records_under_the_gain_of_the_most_informative_phase():
+    """Of two noisy batches, the one with ten times the exploration determines the model
+    better per window, whatever their lengths."""
+    from intuitive_control.method.conclude import most_informative_phase
+
+    weak = collect(1000.0, windows=1200, window=0.01, amplitude=0.01, sigma=1e-4, seed=7)
+    rich = collect(1000.0, windows=300, window=0.01, amplitude=0.1, sigma=1e-4, seed=8)
+    assert most_informative_phase([weak.data(), rich.data()]) == 1
+    assert most_informative_phase([rich.data(), weak.data()]) == 0

@@ -187,7 +187,8 @@ class ValidateStage:
     n_windows : int
         Windows to collect.
     K : ndarray, shape (m, n)
-        The gain applied while collecting (the controller's certified hand-off gain).
+        The gain applied while collecting (that of the most informative phase,
+        :func:`~intuitive_control.method.conclude.most_informative_phase`).
     tol : float
         Validation tolerance; with noisy samples collection goes on until the fresh estimate's
         relative standard error is a third of it.
