@@ -130,20 +130,15 @@ def main():
     wall = statistics.median(walls)
     print(f"| full framework run | {wall:.3f} | {wall / statistics.median(base):.2f} |")
 
-    timed = Timed(build_controller(spec))
-    simulate(sim.plant, timed, sim.x0)
-    fixed = Timed(FixedGain(K, spec.settings))
-    simulate(sim.plant, fixed, sim.x0, t_final=t_end)
-    print("\n2. step() latency per stage [microseconds], simulated run, solves inline")
-    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
-
-    deferred = replace(spec, settings=replace(spec.settings, solves="deferred"))
-    timed = Timed(build_controller(deferred))
-    simulate(sim.plant, timed, sim.x0)
-    fixed = Timed(FixedGain(K, spec.settings))
-    simulate(sim.plant, fixed, sim.x0, t_final=t_end)
-    print("\n3. step() latency per stage [microseconds], simulated run, solves deferred")
-    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+    for part, solves in ((2, "inline"), (3, "deferred")):
+        timed = Timed(
+            build_controller(replace(spec, settings=replace(spec.settings, solves=solves)))
+        )
+        simulate(sim.plant, timed, sim.x0)
+        fixed = Timed(FixedGain(K, spec.settings))
+        simulate(sim.plant, fixed, sim.x0, t_final=t_end)
+        print(f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves}")
+        table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
 
     background = replace(spec, settings=replace(spec.settings, solves="background", input_delay=1))
     ctl = build_controller(background)
