@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gc
 import sys
+import time
 import weakref
 from dataclasses import replace
 
@@ -51,9 +52,18 @@ def test_deferred_solves_repeat_exactly_and_switch_after_the_delay():
 
 
 def test_background_solves_reach_identification():
-    # when the answers arrive depends on the machine, so the windows differ from run to run:
-    # relative A errors of 1e-6 to 1.1e-5 were seen
-    ctl, _ = _run(_with_solves("background"))
+    """When the answers arrive depends on the machine, so the windows differ from run to run
+    (relative A errors of 1e-6 to 1.1e-5 were seen). A real-time loop waits between samples
+    and the solver thread runs meanwhile; the sampling path itself never gives the
+    interpreter up (its small products hold it), so a simulation that runs flat out would
+    starve the solver: this one yields at every sample, as the loop's wait does."""
+
+    def measure(t, x):
+        time.sleep(0)
+        return x
+
+    ctl = build_controller(_with_solves("background"))
+    simulate(HARRIER.simulation.plant, ctl, HARRIER.simulation.x0, measure=measure)
     assert ctl.outcome == "identified"
     A = HARRIER.simulation.truth.A
     assert np.linalg.norm(ctl.identification.A - A) / np.linalg.norm(A) < 5e-5
