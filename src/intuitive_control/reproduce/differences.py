@@ -201,6 +201,14 @@ DIFFERENCES: dict[int, tuple[Difference, ...]] = {
             _HELI,
             "The rig: `icf sweep helicopter-sampling` against the seed's Table 8.1",
         ),
+        Difference(
+            "Learning replaces the filtered pitch rate by the lag-free derivative of the "
+            "encoder angle (a cubic fitted over +-30 ms); the feedback uses the filtered rate "
+            "as the seed's does. The seed learns from the filtered rate, whose lag biases its "
+            "K12 and P12.",
+            _METHOD,
+            "Measurement noise",
+        ),
         _CERTIFIED,
         _VALIDATE,
     ),
