@@ -342,21 +342,7 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
     opt_kw = read_table(data.get("optimize", {}), "optimize")
     ex_kw = read_table(data.get("excitation", {}), "excitation")
     sup_kw = read_table(data.get("supervisor", {}), "supervisor")
-    settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
     states = read_table(data.get("states", {}), "states")
-    names = _strings(states, "states", "names", n) or [f"x_{i + 1}" for i in range(n)]
-    derived = _strings(states, "states", "derivative_of", n)
-    if derived is not None:
-        settings_kw["derivatives"] = _derivatives(derived, names)
-    if "derivative_span" in states:
-        settings_kw["derivative_span"] = states["derivative_span"]
-    settings = ControllerSettings(
-        stabilize=StabilizeSettings(**stab_kw),
-        optimize=OptimizeSettings(**opt_kw),
-        excitation=ExcitationSettings(**ex_kw),
-        supervisor=SupervisorSettings(**sup_kw),
-        **settings_kw,
-    )
     inputs = read_table(data.get("inputs", {}), "inputs")
     names = SignalNames.of(
         n,
@@ -365,6 +351,19 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
         state_units=_strings(states, "states", "units", n),
         inputs=_strings(inputs, "inputs", "names", m),
         input_units=_strings(inputs, "inputs", "units", m),
+    )
+    settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
+    derived = _strings(states, "states", "derivative_of", n)
+    if derived is not None:
+        settings_kw["derivatives"] = _derivatives(derived, names.states)
+    if "derivative_span" in states:
+        settings_kw["derivative_span"] = states["derivative_span"]
+    settings = ControllerSettings(
+        stabilize=StabilizeSettings(**stab_kw),
+        optimize=OptimizeSettings(**opt_kw),
+        excitation=ExcitationSettings(**ex_kw),
+        supervisor=SupervisorSettings(**sup_kw),
+        **settings_kw,
     )
     return ControllerSpec(
         name=top["name"],
@@ -383,7 +382,7 @@ def _parse_spec(data: dict, top: dict, sim: dict, source: str) -> ControllerSpec
     )
 
 
-def _derivatives(derived: list[str], names: list[str]) -> tuple:
+def _derivatives(derived: list[str], names: tuple[str, ...]) -> tuple:
     """``[states] derivative_of`` as pairs ``(i, j)``: state ``i`` is the derivative of ``j``."""
     pairs = []
     for i, of in enumerate(derived):

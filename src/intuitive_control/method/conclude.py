@@ -150,11 +150,11 @@ def conclude_phase(
             ident = replace(ident, se_A=errs.se_A, se_B=errs.se_B, se_inverse_B=errs.se_inverse_B)
         if errs.baseline_se_A is not None and errs.baseline_se_B is not None:
             baseline = replace(baseline, se_A=errs.baseline_se_A, se_B=errs.baseline_se_B)
-        return Conclusion(phases, phase_data, all_data, baseline, ident, informative)
-    covariances = [p.result.covariance for p in phases]
-    if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
-        se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
-        ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
+    else:
+        covariances = [p.result.covariance for p in phases]
+        if ident.complete and all(C is not None and np.all(np.isfinite(C)) for C in covariances):
+            se_A, se_B, se_J = propagate_errors(*learned[:2], covariances, *learned[2:], **model)
+            ident = replace(ident, se_A=se_A, se_B=se_B, se_inverse_B=se_J)
     return Conclusion(phases, phase_data, all_data, baseline, ident, informative)
 
 

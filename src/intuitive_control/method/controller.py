@@ -449,8 +449,8 @@ class HybridController:
         return self._optimize_input(t, x)
 
     # ------------------------------------------------------------------ optimize
-    def _recorder(self, hold: int) -> WindowRecorder:
-        return recorder_for(self.settings, self.n, self.m, hold)
+    def _recorder(self) -> WindowRecorder:
+        return recorder_for(self.settings, self.n, self.m, self._hold)
 
     def _begin_phase(self, t, x, K_start, reason, *, added=False, prior=None):
         self._job = None  # a pending solve is for the phase being left
@@ -462,7 +462,7 @@ class HybridController:
             index,
             self.weights[index - 1],
             K_start,
-            self._recorder(self._hold),
+            self._recorder(),
             opt,
             self._min_windows,
             B=self.known_B,
@@ -572,7 +572,7 @@ class HybridController:
             else f"identified A{'' if self.known_B is not None else ', B'} from "
             f"{len(self.phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
         )
-        rec = self._recorder(self._hold)
+        rec = self._recorder()
         rec.start(t, x)
         # the gain and exploration of the phase whose windows determined the model best: the
         # fresh estimate rests on the same response to exploration (under the stiff learned
