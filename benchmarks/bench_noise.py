@@ -33,23 +33,6 @@ from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-#: Jiang & Jiang (2012), the turbocharged diesel engine (their Section 5).
-DIESEL_A = [
-    [-0.4125, -0.0248, 0.0741, 0.0089, 0.0, 0.0],
-    [101.5873, -7.2651, 2.7608, 2.8068, 0.0, 0.0],
-    [0.0704, 0.0085, -0.0741, -0.0089, 0.0, 0.0200],
-    [0.0878, 0.2672, 0.0, -0.3674, 0.0044, 0.3962],
-    [-1.8414, 0.0990, 0.0, 0.0, -0.0343, -0.0330],
-    [0.0, 0.0, 0.0, -359.0, 187.5364, -87.0316],
-]
-DIESEL_B = [
-    [-0.0042, 0.0064],
-    [-1.0360, 1.5849],
-    [0.0042, 0.0],
-    [0.1261, 0.0],
-    [0.0, -0.0168],
-    [0.0, 0.0],
-]
 CASES = ("harrier", "diesel")
 
 
@@ -58,19 +41,22 @@ def base_case(name: str) -> dict:
     from intuitive_control.config import read_toml
     from intuitive_control.method.design import lqr_gain
     from intuitive_control.method.settings import WeightPair
+    from intuitive_control.plants import DIESEL_A, DIESEL_B, DIESEL_Q, DIESEL_X0
 
     if name == "harrier":
         return read_toml("harrier-unknown-ab", "scenarios", "scenario")[0]
-    A, B = np.array(DIESEL_A), np.array(DIESEL_B)
-    Q = np.diag([1.0, 1.0, 0.1, 0.1, 0.1, 0.1])
-    K = lqr_gain(A, B, WeightPair(Q, np.eye(2)))
+    K = lqr_gain(DIESEL_A, DIESEL_B, WeightPair(DIESEL_Q, np.eye(2)))
     return {
         "name": "diesel-engine",
         "case": "unknown-ab",
-        "plant": {"A": DIESEL_A, "B": DIESEL_B, "x0": [10.0, 2.0, 10.0, 2.0, -1.0, -2.0]},
-        "reference": {"Am": (A - B @ K).tolist(), "Bm": DIESEL_B, "sign_L": 1},
+        "plant": {"A": DIESEL_A.tolist(), "B": DIESEL_B.tolist(), "x0": DIESEL_X0.tolist()},
+        "reference": {
+            "Am": (DIESEL_A - DIESEL_B @ K).tolist(),
+            "Bm": DIESEL_B.tolist(),
+            "sign_L": 1,
+        },
         "weights": [
-            {"Q": [1.0, 1.0, 0.1, 0.1, 0.1, 0.1], "R": 1.0},
+            {"Q": np.diag(DIESEL_Q).tolist(), "R": 1.0},
             {"Q": [2.0, 0.5, 0.3, 0.1, 0.2, 0.1], "R": 0.5},
         ],
     }

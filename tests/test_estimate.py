@@ -55,12 +55,45 @@ def test_the_model_certificate_needs_more_windows_than_unknowns_per_row():
 
 
 def test_the_model_certificate_requires_its_margin():
-    """With a margin above the robustness the same gain is refused."""
+    """Above the norm bound's robustness the ellipsoid of models decides; with a margin whose
+    ellipsoid reaches an unstable model the same gain is refused."""
     rec = collect(1000.0)
     cert = certify_from_model(rec, K0, max_condition=1e8, margin=2.0)
-    assert cert.certified
-    refused = certify_from_model(rec, K0, max_condition=1e8, margin=2.0 * cert.min_eigenvalue)
+    assert cert.certified and np.isnan(cert.worst_abscissa)  # the norm bound sufficed
+    wider = certify_from_model(rec, K0, max_condition=1e8, margin=2.0 * cert.min_eigenvalue)
+    est = integral_least_squares(rec.data())
+    abscissa = np.linalg.eigvals(est.A - est.B @ K0).real.max()
+    assert wider.certified and abscissa < wider.worst_abscissa < 0  # -0.055
+    refused = certify_from_model(rec, K0, max_condition=1e8, margin=1e3 * cert.min_eigenvalue)
     assert not refused.certified and "does not prove" in refused.reason
+    assert refused.worst_abscissa > 0  # 33
+
+
+def test_the_worst_model_is_at_least_as_unstable_as_any_drawn_on_the_ellipsoid():
+    """The search finds a model on the ellipsoid at least as unstable as the worst of 2000
+    drawn on its surface, its figure grows with the radius, and at radius 0 it is the
+    estimate's spectral abscissa."""
+    from intuitive_control.method.certify import worst_abscissa
+
+    rec = collect(1000.0, sigma=1e-3, windows=400, window=0.01)
+    est = integral_least_squares(rec.data())
+    C = np.vstack([np.eye(4), -K0])
+    Ac = est.A - est.B @ K0
+    s2, H = est.residual_variance, est.unit_covariance
+    abscissa = np.linalg.eigvals(Ac).real.max()
+    assert worst_abscissa(Ac, C, H, s2, 0.0) == pytest.approx(abscissa)
+    radius = 3.0
+    found = worst_abscissa(Ac, C, H, s2, radius)
+    L = np.linalg.cholesky(H)
+    rng = np.random.default_rng(np.random.SeedSequence(2))
+    drawn = -np.inf
+    for _ in range(2000):
+        Z = rng.standard_normal((6, 4))
+        Z *= radius / np.linalg.norm(Z)  # on the ellipsoid's surface (whitened)
+        E = (L @ Z) * np.sqrt(s2)  # p x n: column i is row i's error
+        drawn = max(drawn, np.linalg.eigvals(Ac + E.T @ C).real.max())
+    assert abscissa < drawn <= found
+    assert found < worst_abscissa(Ac, C, H, s2, 2 * radius)
 
 
 def test_known_b_iteration_learns_the_riccati_solution_from_one_batch():

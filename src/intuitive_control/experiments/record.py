@@ -141,7 +141,7 @@ def result_to_dict(result: RunResult) -> dict:
             "learned_windows": p.learned_windows,
             "condition": p.condition,
             "added_by_controller": p.added,
-            "estimator": "test functions" if p.result.modulated else "least squares",
+            "estimator": _estimator(p.result),
             "P_se": None if p.result.P_se is None else _m(p.result.P_se),
             "K_se": None if p.result.K_se is None else _m(p.result.K_se),
         }
@@ -212,3 +212,9 @@ def result_to_dict(result: RunResult) -> dict:
         out["identified"] = entry
     out["warnings"] = list(spec.warnings)
     return plain(out)
+
+
+def _estimator(result) -> str:
+    """How a phase was learned: its iteration's equations, or the least-squares model's LQR."""
+    rows = "test functions" if result.modulated else "least squares"
+    return f"certainty equivalence ({rows})" if result.model_based else rows

@@ -74,7 +74,7 @@ class BootstrapErrors:
 
 
 def _rows(data: WindowData, idx: np.ndarray) -> WindowData:
-    fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")
+    fields = ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu", "t0", "duration")
     return replace(data, **{f: getattr(data, f)[idx] for f in fields})
 
 
@@ -96,6 +96,7 @@ def bootstrap_errors(
     B: np.ndarray | None = None,
     A: np.ndarray | None = None,
     shift: float = 0.0,
+    model_based: Sequence[bool] | None = None,
     replicates: int = BOOTSTRAP_REPLICATES,
     seed: int = 0,
 ) -> BootstrapErrors:
@@ -117,6 +118,10 @@ def bootstrap_errors(
         What the controller was told (known ``B``; ``A = 0`` for a rigid body).
     shift : float
         The phases learned the LQR of ``(A + shift I, B)``.
+    model_based : sequence of bool, optional
+        Per phase, whether it was learned as the LQR of the least-squares model
+        (:func:`~.phase.learn`); each resample learns it the same way. By default the
+        iteration.
     replicates : int
         Resamples.
     seed : int
@@ -130,13 +135,14 @@ def bootstrap_errors(
     draws: dict[str, list] = {k: [] for k in ("A", "B", "J", "bA", "bB")}
     draws["P"] = [[] for _ in weights]
     draws["K"] = [[] for _ in weights]
+    how = [False] * len(weights) if model_based is None else list(model_based)
     for _ in range(replicates):
         starts = rng.integers(0, max(rows - L + 1, 1), blocks)
         sub = _rows(eq, np.minimum(starts[:, None] + np.arange(L), rows - 1).ravel()[:rows])
         learned = []
-        for i, (w, K0) in enumerate(zip(weights, K_starts, strict=True)):
+        for i, (w, K0, mb) in enumerate(zip(weights, K_starts, how, strict=True)):
             try:
-                res = learn(sub, w, K0, settings, B=B, shift=shift)
+                res = learn(sub, w, K0, settings, B=B, A=A, shift=shift, model_based=mb)
             except (ValueError, np.linalg.LinAlgError):
                 res = None
             learned.append(res)

@@ -31,9 +31,23 @@ true closed loop is ``A_c + D`` with ``D = (A - A_hat) - (B - B_hat) K``, and ::
     (A_c + D)'P + P(A_c + D) = -I + D'P + P D  <  0    whenever  2 ||P||_2 ||D||_2 < 1.
 
 Row ``i`` of ``D`` is the error of row ``i`` of ``[A B]`` times ``[I; -K]``, whose covariance is
-``sigma_i^2 (Z'Z)^-1``; so ``||D||_F`` has the standard error
-``s_D = sqrt(sum_i sigma_i^2 tr([I; -K]'(Z'Z)^-1 [I; -K]))``, and the gain is certified when
-``2 ||P||_2 margin s_D < 1`` (``||D||_2 <= ||D||_F``).
+``sigma_i^2 H`` (``H`` = :attr:`~.estimate.LinearEstimate.unit_covariance`); so ``||D||_F`` has
+the standard error ``s_D = sqrt(sum_i sigma_i^2 tr([I; -K]'H [I; -K]))``, and the gain is
+certified when ``2 ||P||_2 margin s_D < 1`` (``||D||_2 <= ||D||_F``).
+
+That bound treats every error alike. On a plant with modes far apart it asks far more than
+stability needs: on the diesel engine of Jiang & Jiang (2012), with slow modes near -0.025
+and a fast one near -85, at noise 1e-3 of the state RMS the norm bound covered 0.008 of its
+standard errors where 2 are asked, while the slowest closed-loop mode of the model's LQR gain
+was 18 of its own standard errors from the imaginary axis. The third proof
+(:func:`worst_abscissa`) therefore searches the ellipsoid of models within
+``margin sqrt(n p)`` standard errors of the estimate (Mahalanobis distance; ``n p`` is the
+number of estimated entries, so the radius is ``margin`` times the root mean square distance
+of the truth from the estimate, as the norm bound's ``margin s_D``) for the model whose
+closed loop under ``K`` is least stable, and certifies ``K`` when even that one is stable.
+The search follows the first-order worst direction of each closed-loop eigenvalue and is
+checked on the exact eigenvalues, so it finds a lower bound of the ellipsoid's worst case: a
+statistical certificate of the same kind as the others, not a worst case over all models.
 """
 
 from __future__ import annotations
@@ -41,13 +55,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
+from scipy.linalg import eig, solve_continuous_lyapunov
 
 from .estimate import LinearEstimate, integral_least_squares
 from .optimize import off_policy_evaluation, policy_evaluation
 from .windows import WindowRecorder
 
-__all__ = ["Certificate", "certify_from_model", "certify_gain"]
+__all__ = ["Certificate", "certify_from_model", "certify_gain", "worst_abscissa"]
 
 
 @dataclass(frozen=True)
@@ -72,6 +86,10 @@ class Certificate:
         ``"off-policy"`` (:func:`certify_gain`) or ``"model"`` (:func:`certify_from_model`,
         where ``P`` is the model's Lyapunov matrix, ``min_eigenvalue`` the robustness
         ``1 / (2 ||P||_2 s_D)`` and ``standard_error`` ``s_D``).
+    worst_abscissa : float
+        For ``"model"`` when the norm bound did not suffice: the largest real part of a
+        closed-loop eigenvalue found within the ellipsoid of models (:func:`worst_abscissa`);
+        ``nan`` otherwise.
     """
 
     certified: bool
@@ -82,6 +100,7 @@ class Certificate:
     condition: float
     reason: str
     kind: str = "off-policy"
+    worst_abscissa: float = np.nan
 
 
 def certify_gain(
@@ -225,21 +244,93 @@ def certify_from_model(
         )
     P = solve_continuous_lyapunov(Ac.T, -np.eye(n))
     C = np.eye(n) if B is not None else np.vstack([np.eye(n), -K])
-    s_D = float(np.sqrt(est.residual_variance.sum() * np.trace(C.T @ est.gram_inverse @ C)))
+    s_D = float(np.sqrt(est.residual_variance.sum() * np.trace(C.T @ est.unit_covariance @ C)))
     robustness = 1.0 / (2.0 * np.linalg.norm(P, 2) * s_D) if s_D > 0 else np.inf
-    certified = bool(robustness > margin)
+    source = f"the least-squares model of {est.n_windows} windows"
+    if robustness > margin:
+        reason = (
+            f"gain certified from {source}: robust to {robustness:.3g} standard errors of its "
+            f"closed loop (condition {est.condition:.3g})"
+        )
+        return Certificate(True, P, robustness, s_D, p, est.condition, reason, "model")
+    radius = margin * np.sqrt(C.shape[0] * n)
+    worst = worst_abscissa(Ac, C, est.unit_covariance, est.residual_variance, radius)
+    certified = bool(worst < 0.0)
     verdict = "gain certified" if certified else "the model's error bar does not prove the gain"
-    return Certificate(
-        certified,
-        P,
-        robustness,
-        s_D,
-        p,
-        est.condition,
-        f"{verdict} from the least-squares model of {est.n_windows} windows: robust to "
-        f"{robustness:.3g} standard errors of its closed loop (condition {est.condition:.3g})",
-        "model",
+    reason = (
+        f"{verdict} from {source}: robust to {robustness:.3g} standard errors of its closed "
+        f"loop by the norm bound; the slowest closed-loop mode within {radius:.3g} standard "
+        f"errors of the model (Mahalanobis) has real part {worst:.3g} "
+        f"(condition {est.condition:.3g})"
     )
+    return Certificate(certified, P, robustness, s_D, p, est.condition, reason, "model", worst)
+
+
+def worst_abscissa(
+    Ac: np.ndarray,
+    C: np.ndarray,
+    unit_covariance: np.ndarray,
+    residual_variance: np.ndarray,
+    radius: float,
+    *,
+    iterations: int = 8,
+) -> float:
+    """Largest real part of a closed-loop eigenvalue found over the models within ``radius``
+    standard errors of the least-squares estimate (the third proof of the module docstring).
+
+    Parameters
+    ----------
+    Ac : ndarray, shape (n, n)
+        The estimated closed loop ``A_hat + shift I - B_hat K``.
+    C : ndarray, shape (p, n)
+        ``[I; -K]`` (``I`` when ``B`` is known): row ``i`` of the closed loop is row ``i`` of
+        the estimated ``[A B]`` times ``C``.
+    unit_covariance : ndarray, shape (p, p)
+        ``H`` of the regression (:attr:`~.estimate.LinearEstimate.unit_covariance`).
+    residual_variance : ndarray, shape (n,)
+        ``sigma_i^2`` of each row's regression.
+    radius : float
+        Mahalanobis radius of the ellipsoid of models searched.
+    iterations : int
+        Linearizations per start.
+
+    Notes
+    -----
+    Row ``i`` of ``[A B]`` has the covariance ``sigma_i^2 H``, rows
+    independent. For an eigenvalue ``lambda`` of the closed loop with right and left vectors
+    ``v``, ``w`` (``w^H v = 1``) the gradient of ``Re lambda`` with respect to row ``i`` is
+    ``g_i = Re(conj(w_i) C v)``, and the model on the ellipsoid's boundary that raises the
+    linearized ``Re lambda`` most is ``theta_i + radius sigma_i^2 H g_i / s`` with
+    ``s^2 = sum_i sigma_i^2 g_i'H g_i``. Starting from each eigenvalue of the estimate, the
+    search moves to that model, takes the gradient of the slowest mode there, and repeats; it
+    returns the largest spectral abscissa among the estimate and every model visited (each
+    one inside the ellipsoid, so the figure is a lower bound of the ellipsoid's worst case).
+    """
+    worst = float(np.linalg.eigvals(Ac).real.max())
+    if not np.all(np.isfinite(residual_variance)) or not np.isfinite(worst):
+        return np.inf
+    s2 = np.asarray(residual_variance, dtype=float)
+
+    def spectrum(M):
+        lam, vl, vr = eig(M, left=True, right=True)
+        scale = np.einsum("ik,ik->k", vl.conj(), vr)  # w^H v
+        return lam, vl / scale.conj(), vr
+
+    def ascent(lam, vl, vr, k):
+        g = np.real(vl[:, k].conj()[:, None] * (C @ vr[:, k])[None, :])  # n x p: g_i
+        step = s2[:, None] * (g @ unit_covariance)  # sigma_i^2 H g_i, as rows
+        s = float(np.sqrt(np.einsum("ip,ip->", step, g)))
+        return (radius / s) * (step @ C) if s > 0 else np.zeros_like(Ac)
+
+    lam0, vl0, vr0 = spectrum(Ac)
+    for k0 in np.flatnonzero(lam0.imag >= 0):
+        delta = ascent(lam0, vl0, vr0, k0)
+        for _ in range(iterations):
+            lam, vl, vr = spectrum(Ac + delta)
+            k = int(np.argmax(lam.real))
+            worst = max(worst, float(lam[k].real))
+            delta = ascent(lam, vl, vr, k)
+    return worst
 
 
 def _model_refusal(why: str, *, condition: float = np.inf) -> Certificate:

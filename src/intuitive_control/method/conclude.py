@@ -124,7 +124,7 @@ def conclude_phase(
     baseline = integral_least_squares(all_data, B)
     if not last:
         return Conclusion(phases, phase_data, all_data, baseline, None)
-    phases = _relearn(phases, all_data, settings, B=B, shift=shift)  # once per identification
+    phases = _relearn(phases, all_data, settings, B=B, A=A, shift=shift)  # once per identification
     learned = (
         [p.result.P for p in phases],
         [p.result.K for p in phases],
@@ -140,6 +140,7 @@ def conclude_phase(
             [p.weights for p in phases],
             [p.K_start for p in phases],
             settings,
+            model_based=[p.result.model_based for p in phases],
             **model,
         )
         phases = [
@@ -165,7 +166,7 @@ def _with_errors(phase: PhaseRecord, P_se, K_se) -> PhaseRecord:
     return replace(phase, result=replace(phase.result, P_se=P_se, K_se=K_se))
 
 
-def _relearn(phases, data, settings, *, B, shift):
+def _relearn(phases, data, settings, *, B, A, shift):
     """Learn the earlier phases of noisy data again from every phase's windows (off-policy
     data serve any weights); a phase keeps its result if the new one is not positive
     definite. Clean phases are already exact to rounding, and there more windows of other
@@ -174,7 +175,7 @@ def _relearn(phases, data, settings, *, B, shift):
         return phases
     phases = list(phases)
     for i, p in enumerate(phases[:-1]):
-        res = learn(data, p.weights, p.K_start, settings, B=B, shift=shift)
+        res = learn(data, p.weights, p.K_start, settings, B=B, A=A, shift=shift)
         if is_positive_definite(res.P):
             phases[i] = replace(p, result=res, learned_windows=data.n_windows)
     return phases

@@ -466,6 +466,7 @@ class HybridController:
             opt,
             self._min_windows,
             B=self.known_B,
+            A=self.known_A,
             shift=self.alpha,
             prior=prior,
         )

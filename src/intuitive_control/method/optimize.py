@@ -137,6 +137,9 @@ class IterationResult:
     modulated : bool
         Whether the iteration learned from test-function equations
         (:meth:`~.windows.WindowData.learning`: the samples were noisy).
+    model_based : bool
+        Whether ``P`` and ``K`` are the LQR of the integral least-squares model of the windows
+        (:func:`~.certainty.model_iteration`) rather than the iteration's.
     """
 
     P: np.ndarray
@@ -149,6 +152,7 @@ class IterationResult:
     K_se: np.ndarray | None = None
     covariance: np.ndarray | None = None
     modulated: bool = False
+    model_based: bool = False
 
     @property
     def iterations(self) -> int:

@@ -15,7 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .certainty import model_cost, model_iteration
 from .design import is_positive_definite
+from .estimate import integral_least_squares
 from .optimize import (
     IterationResult,
     OptimizeSettings,
@@ -27,7 +29,7 @@ from .optimize import (
 from .settings import WeightPair
 from .windows import NOISE_FLOOR, WindowData, WindowRecorder
 
-__all__ = ["CHECK", "MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn"]
+__all__ = ["CHECK", "MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn", "relative_se"]
 
 
 def learn(
@@ -37,9 +39,12 @@ def learn(
     settings: OptimizeSettings,
     *,
     B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
     shift: float = 0.0,
+    model_based: bool | None = None,
 ) -> IterationResult:
-    """The iteration of one phase on ``data``: off-policy, or policy iteration with the known B.
+    """The iteration of one phase on ``data``: off-policy, or policy iteration with the known B;
+    for noisy data, the LQR of the windows' least-squares model when that is the more precise.
 
     Parameters
     ----------
@@ -53,13 +58,48 @@ def learn(
         Its ``tol`` and ``max_iterations``.
     B : ndarray, optional
         The known input matrix.
+    A : ndarray, optional
+        The known ``A`` (a rigid body's zero): the phase is always learned by the iteration.
     shift : float
-        Learn the LQR of ``(A + shift I, B)``.
+        Learn the LQR of ``(A + shift I, B)``; a Lipschitz plant's worst-case design
+        (``shift > 0``) is always learned by the iteration.
+    model_based : bool, optional
+        Force the iteration (``False``) or the model (``True``). By default the phase keeps
+        the one whose ``P`` has the smaller relative standard error
+        (:mod:`~intuitive_control.method.certainty`) when the data are noisy or the
+        iteration's regression is conditioned beyond ``settings.max_condition``; otherwise
+        (clean, well-conditioned data, where the iteration is exact to rounding) the
+        iteration.
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
+    if model_based:
+        return model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
     if B is None:
-        return off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
-    return known_b_iteration(data, weights.Q, weights.R, K_start, B, **common)
+        res = off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
+    else:
+        res = known_b_iteration(data, weights.Q, weights.R, K_start, B, **common)
+    doubtful = data.noisy or not res.condition <= settings.max_condition
+    if model_based is None and A is None and not shift and doubtful:
+        alt = model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
+        if relative_se(alt.P, alt.P_se) < relative_se(res.P, res.P_se):
+            return alt
+    return res
+
+
+def relative_se(P: np.ndarray, se: np.ndarray | None) -> float:
+    """``||se||_F / ||P||_F`` (``inf`` without finite errors or with ``P = 0``).
+
+    Parameters
+    ----------
+    P : ndarray
+        An estimate.
+    se : ndarray or None
+        Its standard errors, entry by entry.
+    """
+    norm = float(np.linalg.norm(P)) if np.all(np.isfinite(P)) else 0.0
+    if se is None or not np.all(np.isfinite(se)) or not norm > 0:
+        return np.inf
+    return float(np.linalg.norm(se)) / norm
 
 
 @dataclass(frozen=True)
@@ -115,6 +155,8 @@ class PhaseLearner:
         Windows to collect before the first attempt.
     B : ndarray, optional
         The known input matrix (integral policy iteration); ``None`` for off-policy iteration.
+    A : ndarray, optional
+        The known ``A`` (a rigid body's zero; see :func:`learn`).
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
     prior : WindowData, optional
@@ -131,6 +173,7 @@ class PhaseLearner:
         min_windows: int,
         *,
         B: np.ndarray | None = None,
+        A: np.ndarray | None = None,
         shift: float = 0.0,
         prior: WindowData | None = None,
     ):
@@ -142,6 +185,7 @@ class PhaseLearner:
         self.settings = settings
         self.min_windows = min_windows
         self.B = B
+        self.A = A
         self.shift = shift
         n, m = self.K_start.shape[1], self.K_start.shape[0]
         nr = n * (n + 1) // 2
@@ -212,7 +256,7 @@ class PhaseLearner:
                 if self._relative_standard_error(recorder) > tolerance:
                     return _GO_ON
             data = self._data(recorder)
-            res = learn(data, self.weights, self.K_start, opt, B=self.B, shift=self.shift)
+            res = learn(data, self.weights, self.K_start, opt, B=self.B, A=self.A, shift=self.shift)
             if not is_positive_definite(res.P_history[0]):
                 return self._refuse("the starting gain", cond)
             if not is_positive_definite(res.P):
@@ -234,10 +278,13 @@ class PhaseLearner:
         return own if self.prior is None else WindowData.concatenate([self.prior, own])
 
     def _relative_standard_error(self, recorder: WindowRecorder) -> float:
-        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``recorder``'s windows.
+        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``recorder``'s windows
+        (for noisy data, the smaller of the iteration's and the model's, as :func:`learn`
+        chooses).
 
-        ``inf`` while the regression's condition number exceeds :data:`MAX_SE_CONDITION`,
-        beyond which rounding, not the residual, limits the precision of ``P``.
+        The iteration's is ``inf`` while its regression's condition number exceeds
+        :data:`MAX_SE_CONDITION`, beyond which rounding, not the residual, limits the
+        precision of ``P``.
         """
         data, w = self._data(recorder), self.weights
         if self.B is None:
@@ -246,10 +293,14 @@ class PhaseLearner:
             P, cond, se = policy_evaluation(
                 data, w.Q, w.R, self.K_apply, self.B, shift=self.shift, entrywise=True
             )
-        norm = float(np.linalg.norm(P))
-        if not (cond <= MAX_SE_CONDITION and norm > 0):
-            return np.inf
-        return float(np.linalg.norm(se)) / norm
+        own = relative_se(P, se) if cond <= MAX_SE_CONDITION else np.inf
+        if self.A is not None or self.shift or not data.noisy:
+            return own
+        est = integral_least_squares(data, self.B)
+        if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
+            return own
+        P_model, se_model = model_cost(est, w.Q, w.R, self.K_apply, shift=self.shift)
+        return min(own, relative_se(P_model, se_model))
 
     def _refuse(self, what: str, cond: float) -> PhaseStatus:
         return PhaseStatus(

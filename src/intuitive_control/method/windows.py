@@ -95,7 +95,8 @@ class WindowData:
         First moments ``integral (t - t_j-1) f dt`` of ``x x'``, ``u x'``, ``x`` and ``u`` per
         window (shapes as ``Ixx``, ``Iux``, ``Ix``, ``Iu``), for :meth:`modulated`.
     t0, duration : ndarray, shape (l,), optional
-        Start time and length of each window.
+        Start time and length of each window (of each test function's support when
+        modulated).
     span : int
         ``0`` for the windows' own equations; else the number of windows per test function
         of :meth:`modulated` equations (one row each).
@@ -168,7 +169,8 @@ class WindowData:
         their first moments; the equations stay exact and linear in the same unknowns, and
         white noise adds no bias to the left side (``integral phi' dt = 0``). Hats are laid
         only over runs of windows that follow each other without a gap. The result has no
-        moments (it cannot be modulated again).
+        moments (it cannot be modulated again); its ``t0`` and ``duration`` are each hat's
+        support.
 
         Parameters
         ----------
@@ -204,6 +206,8 @@ class WindowData:
             apply(phi, self.Iu) + apply(slope, Mu),
             self.noise,
             0.5 * span * self.window,
+            t0=ta,
+            duration=tb - ta,
             span=span,
         )
 

@@ -1,0 +1,86 @@
+"""Certainty equivalence: the LQR of the windows' least-squares model, its error bars, and
+when a noisy phase keeps it."""
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+
+from intuitive_control.method.certainty import model_cost, model_iteration
+from intuitive_control.method.estimate import integral_least_squares
+from intuitive_control.method.optimize import OptimizeSettings
+from intuitive_control.method.phase import learn, relative_se
+from intuitive_control.method.settings import WeightPair
+from intuitive_control.plants import HARRIER_A, HARRIER_B
+
+from .test_optimize import K0, Q, R, collect
+
+SIGMA = 1.2e-4  # about 1e-3 of the state RMS in these windows
+
+
+def _P0():
+    Ak = HARRIER_A - HARRIER_B @ K0
+    return solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0))
+
+
+@pytest.fixture(scope="module")
+def noisy():
+    return collect(1000.0, windows=1000, window=0.01, sigma=SIGMA, seed=40).data()
+
+
+def test_model_iteration_is_exact_on_clean_windows():
+    """On exact samples the model is exact to rounding, and so are its LQR and the cost of
+    the starting gain."""
+    res = model_iteration(collect(1000.0).data(), Q, R, K0)
+    P_star = solve_continuous_are(HARRIER_A, HARRIER_B, Q, R)
+    assert res.model_based and res.converged
+    assert np.linalg.norm(res.P - P_star) <= 1e-9 * np.linalg.norm(P_star)  # 2.4e-12
+    K_star = np.linalg.solve(R, HARRIER_B.T @ P_star)
+    assert np.linalg.norm(res.K - K_star) <= 1e-9 * np.linalg.norm(K_star)
+    P0 = _P0()
+    assert np.linalg.norm(res.P_history[0] - P0) <= 1e-9 * np.linalg.norm(P0)
+
+
+def test_model_cost_errors_match_the_spread_of_models_drawn_from_the_estimate(noisy):
+    """The first-order errors of the model's ``P`` agree within 10 % with the spread of ``P``
+    over 400 models drawn from the estimate's own error distribution."""
+    est = integral_least_squares(noisy)
+    P, se = model_cost(est, Q, R, K0)
+    rng = np.random.default_rng(np.random.SeedSequence(1))
+    L = np.linalg.cholesky(est.unit_covariance)
+    draws = []
+    for _ in range(400):
+        E = (L @ rng.standard_normal((6, 4))) * np.sqrt(est.residual_variance)  # p x n
+        Ak = (est.A + E[:4].T) - (est.B + E[4:].T) @ K0
+        draws.append(solve_continuous_lyapunov(Ak.T, -(Q + K0.T @ R @ K0)))
+    spread = np.std(np.array(draws), axis=0, ddof=1)
+    assert np.linalg.norm(se) == pytest.approx(np.linalg.norm(spread), rel=0.1)
+    assert np.abs(se / spread - 1).max() < 0.25
+
+
+def test_error_bars_of_the_model_lqr_cover_the_truth():
+    """Over 12 seeded noisy batches the 95 % intervals of the model LQR's ``P`` and ``K`` hold
+    the truth in 85-100 % of the 216 entries (one third of the errors would cover about 50 %)."""
+    P_star = solve_continuous_are(HARRIER_A, HARRIER_B, Q, R)
+    K_star = np.linalg.solve(R, HARRIER_B.T @ P_star)
+    iu = np.triu_indices(4)
+    z = []
+    for seed in range(12):
+        d = collect(1000.0, windows=1000, window=0.01, sigma=SIGMA, seed=300 + seed).data()
+        res = model_iteration(d, Q, R, K0)
+        z.append(((res.P - P_star) / res.P_se)[iu])
+        z.append(((res.K - K_star) / res.K_se).ravel())
+    coverage = np.mean(np.abs(np.concatenate(z)) < 1.96)
+    assert 0.85 <= coverage <= 1.0
+
+
+def test_a_noisy_phase_keeps_the_more_precise_estimate(noisy):
+    settings, w = OptimizeSettings(), WeightPair(Q, R)
+    chosen = learn(noisy, w, K0, settings)
+    iteration = learn(noisy, w, K0, settings, model_based=False)
+    model = learn(noisy, w, K0, settings, model_based=True)
+    assert not iteration.model_based and model.model_based
+    best = min((iteration, model), key=lambda r: relative_se(r.P, r.P_se))
+    assert chosen.model_based == best.model_based
+    # a rigid body's known A keeps the iteration, and so do clean samples
+    assert not learn(noisy, w, K0, settings, A=np.zeros((4, 4))).model_based
+    assert not learn(collect(1000.0).data(), w, K0, settings).model_based
