@@ -6,8 +6,9 @@ Every run simulates the Harrier (the plant of ``harrier-unknown-ab``) under
 with ``d`` the built-in exploration (200 sines of amplitude 0.1 up to 25 Hz, its own seed per
 run) and ``y = x + v`` the measured state: white noise of standard deviation ``LEVEL`` times
 each state's RMS (measured on a noise-free batch of the same length). From each batch it
-learns both weight pairs of the built-in scenario by off-policy iteration (noisy samples: the
-test-function equations), identifies ``A`` and ``B`` from the two ``P_i, K_i``, fits the
+learns both weight pairs of the built-in scenario as a noisy phase does (``phase.learn``: the
+more precise of off-policy iteration and the LQR of the integral least-squares model, both on
+the test-function equations), identifies ``A`` and ``B`` from the two ``P_i, K_i``, fits the
 integral least-squares baseline, and takes the standard errors of all of them from the block
 bootstrap the controller uses for noisy runs (``method/bootstrap.py``). For every entry of
 ``P_1, P_2, K_1, K_2``, the identified ``A, B`` and the baseline's ``A, B`` it counts whether
@@ -95,7 +96,8 @@ def one_run(windows: int, scale, seed: int, key) -> dict:
     base = integral_least_squares(data)
     # the error bars the controller reports for noisy samples (conclude.conclude_phase)
     boot_seed = int(np.random.SeedSequence(seed, spawn_key=key + (1,)).generate_state(1)[0])
-    errs = bootstrap_errors(data, WEIGHTS, [K0, K0], settings, seed=boot_seed)
+    how = [r.model_based for r in res]
+    errs = bootstrap_errors(data, WEIGHTS, [K0, K0], settings, model_based=how, seed=boot_seed)
     iu = np.triu_indices(4)
     pairs = [
         ((res[0].P - Ps[0])[iu], errs.P_se[0][iu]),

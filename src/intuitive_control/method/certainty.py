@@ -6,9 +6,10 @@ regressor; the integral least-squares model (:mod:`~intuitive_control.method.est
 ``n + m`` regressors per state to linear ones. Under noise the second is often the far more
 precise route to the same ``P``: on the diesel engine of Jiang & Jiang (2012) at noise 1e-3 of
 the state RMS, 60 s of the stabilize stage's windows gave off-policy evaluations of the LQR
-gain 30-40 % off at every test-function span, while the Riccati solution of the model of the
-same windows was within 1e-3. Both are consistent and both come from measurements alone; a
-noisy phase keeps the one with the smaller standard error (:func:`~.phase.learn`).
+gain 30-40 % off at every test-function span from 2 to 128 windows, while the Riccati solution
+of the model of the same windows was within 3.1e-3 (span 16). Both are consistent and both
+come from measurements alone; a noisy phase keeps the one with the smaller standard error
+(:func:`~.phase.learn`).
 
 The standard errors are those of the model propagated to first order. Row ``i`` of the
 estimate ``[A B]`` has the covariance ``sigma_i^2 H`` (rows independent; ``H`` is

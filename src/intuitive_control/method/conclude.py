@@ -42,7 +42,7 @@ class Conclusion:
     phase_data : list of WindowData
         Each phase's own windows.
     all_data : WindowData
-        Every phase's windows together (the next phase's prior).
+        Every phase's windows together, after any ``earlier`` ones (the next phase's prior).
     baseline : LinearEstimate
         The integral least-squares model of ``all_data``.
     identification : Identification or None
@@ -93,6 +93,7 @@ def conclude_phase(
     phases: list,
     phase_data: list,
     *,
+    earlier: list | None = None,
     last: bool,
     settings: OptimizeSettings,
     B: np.ndarray | None = None,
@@ -109,6 +110,9 @@ def conclude_phase(
         Its own windows.
     phases, phase_data : list
         The earlier phases and their windows.
+    earlier : list of WindowData, optional
+        Windows recorded before the phases (a noisy run's stabilize stage), learned from
+        with theirs.
     last : bool
         ``True`` after the last weight pair: identify.
     settings : OptimizeSettings
@@ -120,7 +124,7 @@ def conclude_phase(
     """
     phases = phases + [record]
     phase_data = phase_data + [data]
-    all_data = WindowData.concatenate(phase_data)
+    all_data = WindowData.concatenate(list(earlier or []) + phase_data)
     baseline = integral_least_squares(all_data, B)
     if not last:
         return Conclusion(phases, phase_data, all_data, baseline, None)

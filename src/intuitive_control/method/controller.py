@@ -185,6 +185,7 @@ class HybridController:
         self.events: list[StageEvent] = []
         self.phases: list[PhaseRecord] = []
         self._phase_data: list = []
+        self._early_data: list = []  # noisy stabilize-stage windows, learned from by every phase
         #: Direct integral least squares of ``[A B]`` on the windows of every phase
         #: (:func:`~intuitive_control.method.estimate.integral_least_squares`), reported beside
         #: the model identified from the learned ``P_i``.
@@ -399,7 +400,6 @@ class HybridController:
         self._log(t, Stage.STABILIZE, None, f"{reason}; back to the certified gain, stabilizing")
         return self._stab.input(t, x)
 
-    # ------------------------------------------------------------------ stabilize
     # ------------------------------------------------------------------ solves
     def _request(self, solve, apply, t, x, hold):
         """Ask the solver for ``solve()``; hold the current law until ``apply`` is due."""
@@ -441,6 +441,8 @@ class HybridController:
         if status.kind != "certified":
             return stab.input(t, x)
         K0 = stab.certified_gain.copy()
+        if status.data is not None:
+            self._early_data.append(status.data)
         self.stabilizing_gain, self.t_stabilized = K0, float(t)
         self.supervisor.K_safe = K0
         self._explore = (stab.explore if stab.exploring else stab.scale_exploration()).copy()
@@ -456,8 +458,8 @@ class HybridController:
         self._job = None  # a pending solve is for the phase being left
         index = len(self.phases) + 1
         opt = self.settings.optimize
-        if prior is None and self._phase_data:
-            prior = WindowData.concatenate(self._phase_data)
+        if prior is None and (self._early_data or self._phase_data):
+            prior = WindowData.concatenate(self._early_data + self._phase_data)
         self._learner = PhaseLearner(
             index,
             self.weights[index - 1],
@@ -499,6 +501,7 @@ class HybridController:
         decide = learner.decide()
         t_start, added = self._t_phase, self._phase_added
         phases, phase_data = list(self.phases), list(self._phase_data)
+        earlier = list(self._early_data)
         last = learner.index >= len(self.weights)
         told = dict(B=self.known_B, A=self.known_A, shift=self.alpha)
 
@@ -516,13 +519,14 @@ class HybridController:
                 status.n_windows,
                 status.condition,
                 added,
-                sum(d.n_windows for d in phase_data) + status.data.n_windows,
+                sum(d.n_windows for d in earlier + phase_data) + status.data.n_windows,
             )
             conclusion = conclude_phase(
                 record,
                 status.data,
                 phases,
                 phase_data,
+                earlier=earlier,
                 last=last,
                 settings=self.settings.optimize,
                 **told,

@@ -26,7 +26,7 @@ from .estimate import integral_least_squares
 from .excitation import SumOfSines
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
-from .windows import WindowRecorder, recorder_for
+from .windows import WindowData, WindowRecorder, recorder_for
 
 __all__ = ["HandOff", "StabilizeStage"]
 
@@ -43,14 +43,24 @@ class HandOff:
         ``"certified"`` or ``"failed"``.
     reason : str
         One sentence for the stage log.
+    data : WindowData or None
+        With ``"certified"`` and noisy samples: the stage's windows, which every phase then
+        learns from as well (clean phases keep their own exact equations).
     """
 
     kind: str
     reason: str = ""
+    data: WindowData | None = None
 
 
 _GO_ON = HandOff("go on")
 _CHECK = HandOff("check")
+
+
+def _noisy(recorder: WindowRecorder) -> WindowData | None:
+    """The recorder's windows when their samples are noisy, else ``None``."""
+    data = recorder.data()
+    return data if data.noisy else None
 
 
 class StabilizeStage:
@@ -184,7 +194,7 @@ class StabilizeStage:
         def solve() -> HandOff:
             cert = self._certify(recorder, K)
             if cert.certified:
-                return HandOff("certified", f"{why}; {cert.reason}")
+                return HandOff("certified", f"{why}; {cert.reason}", _noisy(recorder))
             late = elapsed >= stab.replacement_after - 1e-9
             alternative = self._certify_alternatives(recorder, K) if late else cert
             if alternative.certified:
@@ -192,6 +202,7 @@ class StabilizeStage:
                     "certified",
                     f"{why}; MRAC's gain refused ({cert.reason}), its replacement: "
                     f"{alternative.reason}",
+                    _noisy(recorder),
                 )
             if elapsed >= stab.max_time - 1e-9:
                 return HandOff("failed", f"no gain could be certified: {cert.reason}")

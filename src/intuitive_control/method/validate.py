@@ -190,8 +190,8 @@ class ValidateStage:
         The gain applied while collecting (that of the most informative phase,
         :func:`~intuitive_control.method.conclude.most_informative_phase`).
     tol : float
-        Validation tolerance; with noisy samples collection goes on until the fresh estimate's
-        relative standard error is a third of it.
+        Validation tolerance; with noisy samples collection goes on until the relative
+        standard errors of the fresh estimates of ``A`` and of ``B`` are a third of it.
     max_windows : int
         Most windows to collect.
     """
@@ -252,14 +252,17 @@ class ValidateStage:
         def solve() -> WindowData | None:
             n, data = recorder.n_windows, recorder.data()
             if n < self.max_windows and data.noisy:
-                # noisy samples: collect until the fresh estimate is precise to a third of the
-                # tolerance (its standard errors relative to it, in the Frobenius norm) from
-                # enough rows that the residual variance behind those errors is itself reliable
+                # noisy samples: collect until the fresh estimates of A and of B are each
+                # precise to a third of the tolerance (their standard errors relative to them,
+                # in the Frobenius norm, as validate_model compares them) from enough rows that
+                # the residual variance behind those errors is itself reliable
                 est = integral_least_squares(data)
-                se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
-                size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
+                relative = max(
+                    np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
+                    np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
+                )
                 rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
-                if not (se <= self.tol / 3.0 * size and est.n_windows >= rows):
+                if not (relative <= self.tol / 3.0 and est.n_windows >= rows):
                     self._next_check = int(np.ceil(1.25 * n))
                     return None
             return data
