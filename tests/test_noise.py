@@ -73,10 +73,10 @@ def test_error_bars_of_test_function_equations_cover_the_truth():
 
 def test_bootstrap_error_bars_of_a_noisy_run_cover_the_truth():
     """The block bootstrap the controller uses for noisy runs (``method/bootstrap.py``): over
-    10 seeded noisy batches (noise about 1e-3 of the state RMS) its 95 % intervals of both
-    phases' ``P`` and of the identified ``A`` and ``B`` hold the truth in 98.6 % of the 440
-    entries, and in 97.2 % of those of ``P_2`` and ``B``, where the regressions' own errors
-    (propagated to ``B``) cover 77.8 % of the same draws."""
+    10 seeded noisy batches (noise about 1e-3 of the state RMS; both phases learned as the LQR
+    of the least-squares model, the more precise estimate here) its 95 % intervals of both
+    phases' ``P`` and of the identified ``A`` and ``B`` hold the truth in 97.3 % of the 440
+    entries, and in 95.0 % of those of ``P_2`` and ``B``."""
     from scipy.linalg import solve_continuous_are
 
     from intuitive_control.method.bootstrap import bootstrap_errors
@@ -93,6 +93,7 @@ def test_bootstrap_error_bars_of_a_noisy_run_cover_the_truth():
     for seed in range(10):
         d = collect(1000.0, windows=1000, window=0.01, sigma=1.2e-4, seed=200 + seed).data()
         res = [learn(d, w, K0, settings) for w in weights]
+        assert all(r.model_based for r in res)
         ident = identify(
             [r.P for r in res], [r.K for r in res], [w.Q for w in weights], [w.R for w in weights]
         )

@@ -4,18 +4,19 @@ The standard errors of one regression (:func:`~.optimize._lstsq`) describe that 
 they leave out that a phase's gain comes out of an iteration on the same data, and that every
 phase of a noisy run learns from the same windows, so that the errors of the ``P_i`` are
 correlated and the identified ``A, B`` inherit that correlation. Over 100 seeded noisy
-Harrier batches (noise 1e-3 of the state RMS, both weight pairs learned from each batch;
-``python benchmarks/bench_coverage.py`` before this module) the 95 % intervals from the
-regressions held the truth in 93 % of the entries of ``P_1`` but 86 % of ``P_2``, and those
-propagated to the identified ``B`` in 74 %.
+Harrier batches (noise 1e-3 of the state RMS, both weight pairs learned from each batch by
+off-policy iteration; ``python benchmarks/bench_coverage.py`` before this module) the 95 %
+intervals from the regressions held the truth in 93 % of the entries of ``P_1`` but 86 % of
+``P_2``, and those propagated to the identified ``B`` in 74 %.
 
 :func:`bootstrap_errors` resamples the equations instead, with replacement, in blocks of
 :data:`BLOCK` neighbouring rows (test functions overlap their neighbours by half), learns
 every phase again from each resample from the same starting gain, identifies ``A, B`` from
 the resampled phases together, and fits the integral least-squares baseline to the same
-resample; the standard errors are the standard deviations over the resamples. On the same
-batches, and on 100 more at noise 1e-2, its 95 % intervals held the truth in 92.0-99.1 % of the
-entries of every quantity (table in docs/method.md).
+resample; the standard errors are the standard deviations over the resamples. Each resample
+learns a phase the way the phase was learned (the iteration or the model's LQR,
+:func:`~.phase.learn`). On the same batches, and on 100 more at noise 1e-2, its 95 % intervals
+held the truth in 91.9-98.8 % of the entries of every quantity (table in docs/method.md).
 """
 
 from __future__ import annotations
@@ -34,10 +35,13 @@ from .windows import WindowData
 
 __all__ = ["BLOCK", "BOOTSTRAP_REPLICATES", "BootstrapErrors", "bootstrap_errors"]
 
-#: Rows per resampled block: a test function overlaps its neighbours by half, so blocks of
-#: neighbouring rows keep that correlation (blocks of 2 and of 4 gave the same coverage
-#: within 0.5 %, except the baseline's A at noise 1e-2: 99.3 % and 99.1 %).
-BLOCK = 4
+#: Rows per resampled block: a test function overlaps its neighbours by half, and the noise of
+#: neighbouring rows is a differenced white noise (correlation -1/2) that a block boundary
+#: breaks, which widens the intervals of directions the smooth regressors determine. Over the
+#: batches of ``benchmarks/bench_coverage.py`` blocks of 4 held P_1, K_1 and the baseline's A in
+#: 99.1-99.2 % of the entries (above the 90-99 % band), blocks of 16 held B in 90.1 %; blocks
+#: of 8 keep every quantity within 91.9-98.8 %.
+BLOCK = 8
 
 #: Resamples of :func:`bootstrap_errors`: the standard errors themselves are then known to
 #: about 7 % (``1 / sqrt(2 * 100)``).
