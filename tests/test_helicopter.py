@@ -465,8 +465,9 @@ def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4(helicopter_ideal):
 @pytest.mark.slow
 def test_rig_scenario_reaches_identification():
     """``icf run helicopter-pitch``: with the rate learned as the angle's lag-free derivative
-    (``[states] derivative_of``) the rig learns K_lqr1 to 4e-4 and identifies Eq. 8.4 to 0.1 %
-    (the rate filter's lag put P12 80-96 % off before)."""
+    (``[states] derivative_of``) the rig learns K_lqr1 to 1.1e-4 entry by entry (phase 2:
+    1.5e-4), P to 1.0e-4, and identifies Eq. 8.4 to 0.045 % (A) and 0.11 % (B) (the rate
+    filter's lag put P12 80-96 % off before)."""
     sc = parse_scenario(scenario_data("helicopter-pitch"), source="helicopter-pitch")
     result = run_scenario(sc)
     ctl = result.controller
@@ -476,10 +477,10 @@ def test_rig_scenario_reaches_identification():
         w = phase.weights
         P_star = solve_continuous_are(truth.A, truth.B, w.Q, w.R)
         K_star = np.linalg.solve(w.R, truth.B.T @ P_star)
-        np.testing.assert_allclose(phase.result.K, K_star, rtol=2e-3)
-        assert np.linalg.norm(phase.result.P - P_star) <= 1e-3 * np.linalg.norm(P_star)
+        np.testing.assert_allclose(phase.result.K, K_star, rtol=5e-4)
+        assert np.linalg.norm(phase.result.P - P_star) <= 5e-4 * np.linalg.norm(P_star)
     ident = ctl.identification
-    assert np.linalg.norm(ident.A - truth.A) <= 5e-3 * np.linalg.norm(truth.A)
+    assert np.linalg.norm(ident.A - truth.A) <= 2.5e-3 * np.linalg.norm(truth.A)
     assert np.linalg.norm(ident.B - truth.B) <= 3e-3 * np.linalg.norm(truth.B)
 
 
