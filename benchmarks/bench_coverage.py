@@ -87,7 +87,7 @@ def one_run(windows: int, scale, seed: int, key) -> dict:
     """z-scores ``(estimate - truth) / se`` of every entry of one noisy batch."""
     data, _ = batch(windows, scale, np.random.SeedSequence(seed, spawn_key=key))
     settings = OptimizeSettings()
-    res = [learn(data, w, K0, settings) for w in WEIGHTS]
+    res = [learn(data, w, K0, settings, model_based=None) for w in WEIGHTS]
     Ps = [solve_continuous_are(HARRIER_A, HARRIER_B, w.Q, w.R) for w in WEIGHTS]
     Ks = [lqr_gain(HARRIER_A, HARRIER_B, w) for w in WEIGHTS]
     ident = identify(

@@ -73,14 +73,26 @@ def test_error_bars_of_the_model_lqr_cover_the_truth():
     assert 0.85 <= coverage <= 1.0
 
 
-def test_a_noisy_phase_keeps_the_more_precise_estimate(noisy):
+def test_a_phase_asked_to_choose_keeps_the_more_precise_estimate(noisy):
     settings, w = OptimizeSettings(), WeightPair(Q, R)
-    chosen = learn(noisy, w, K0, settings)
-    iteration = learn(noisy, w, K0, settings, model_based=False)
+    chosen = learn(noisy, w, K0, settings, model_based=None)
+    iteration = learn(noisy, w, K0, settings)
     model = learn(noisy, w, K0, settings, model_based=True)
     assert not iteration.model_based and model.model_based
     best = min((iteration, model), key=lambda r: relative_se(r.P, r.P_se))
     assert chosen.model_based == best.model_based
-    # a rigid body's known A keeps the iteration, and so do clean samples
-    assert not learn(noisy, w, K0, settings, A=np.zeros((4, 4))).model_based
-    assert not learn(collect(1000.0).data(), w, K0, settings).model_based
+    # a rigid body's known A and a Lipschitz plant's shifted design keep the iteration
+    assert not learn(noisy, w, K0, settings, A=np.zeros((4, 4)), model_based=None).model_based
+    assert not learn(noisy, w, K0, settings, shift=0.01, model_based=True).model_based
+
+
+def test_clean_phases_that_end_conditioned_keep_the_iteration():
+    """The built-in clean runs: phases whose windows end conditioned are learned by the
+    iteration, which is exact to rounding there."""
+    from intuitive_control.config import load_scenario
+    from intuitive_control.experiments import run_scenario
+
+    for name in ("harrier-unknown-ab", "harrier-known-b"):
+        ctl = run_scenario(load_scenario(name)).controller
+        assert ctl.outcome == "identified"
+        assert not any(p.result.model_based for p in ctl.phases), name

@@ -92,7 +92,7 @@ def test_bootstrap_error_bars_of_a_noisy_run_cover_the_truth():
     z = []
     for seed in range(10):
         d = collect(1000.0, windows=1000, window=0.01, sigma=1.2e-4, seed=200 + seed).data()
-        res = [learn(d, w, K0, settings) for w in weights]
+        res = [learn(d, w, K0, settings, model_based=None) for w in weights]
         assert all(r.model_based for r in res)
         ident = identify(
             [r.P for r in res], [r.K for r in res], [w.Q for w in weights], [w.R for w in weights]

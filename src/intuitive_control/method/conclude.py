@@ -179,7 +179,7 @@ def _relearn(phases, data, settings, *, B, A, shift):
         return phases
     phases = list(phases)
     for i, p in enumerate(phases[:-1]):
-        res = learn(data, p.weights, p.K_start, settings, B=B, A=A, shift=shift)
+        res = learn(data, p.weights, p.K_start, settings, B=B, A=A, shift=shift, model_based=None)
         if is_positive_definite(res.P):
             phases[i] = replace(p, result=res, learned_windows=data.n_windows)
     return phases

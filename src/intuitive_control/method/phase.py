@@ -3,9 +3,12 @@
 A :class:`PhaseLearner` is told each sample and answers with a :class:`PhaseStatus`: go on
 collecting, the phase is learned (an :class:`IterationResult`), or the data show that the gain
 it started from does not stabilize. Both variants learn from one batch of windows: off-policy
-iteration when B is unknown, integral policy iteration with the known B otherwise. The batch
-includes the windows of earlier phases: the identity they rest on holds for any input, so
-data collected under an earlier gain serve every later weight pair.
+iteration when B is unknown, integral policy iteration with the known B otherwise; noisy or
+poorly conditioned data may instead give the LQR of their least-squares model
+(:mod:`~intuitive_control.method.certainty`), whichever is the more precise. The batch
+includes the windows of earlier phases (and, for noisy samples, the stabilize stage's): the
+identities they rest on hold for any input, so data collected under an earlier gain serve
+every later weight pair.
 """
 
 from __future__ import annotations
@@ -41,10 +44,10 @@ def learn(
     B: np.ndarray | None = None,
     A: np.ndarray | None = None,
     shift: float = 0.0,
-    model_based: bool | None = None,
+    model_based: bool | None = False,
 ) -> IterationResult:
-    """The iteration of one phase on ``data``: off-policy, or policy iteration with the known B;
-    for noisy data, the LQR of the windows' least-squares model when that is the more precise.
+    """One phase learned from ``data``: off-policy iteration, policy iteration with the known B,
+    or the LQR of the windows' least-squares model (:mod:`~intuitive_control.method.certainty`).
 
     Parameters
     ----------
@@ -63,25 +66,25 @@ def learn(
     shift : float
         Learn the LQR of ``(A + shift I, B)``; a Lipschitz plant's worst-case design
         (``shift > 0``) is always learned by the iteration.
-    model_based : bool, optional
-        Force the iteration (``False``) or the model (``True``). By default the phase keeps
-        the one whose ``P`` has the smaller relative standard error
-        (:mod:`~intuitive_control.method.certainty`) when the data are noisy or the
-        iteration's regression is conditioned beyond ``settings.max_condition``; otherwise
-        (clean, well-conditioned data, where the iteration is exact to rounding) the
-        iteration.
+    model_based : bool or None
+        ``False`` (default) the iteration, ``True`` the model's LQR. ``None`` (what a phase
+        asks for, :meth:`PhaseLearner.decide`): the iteration when the relative standard
+        error of its ``P`` is at most ``settings.se_tol`` (clean, well-conditioned windows,
+        where it is exact to rounding), else whichever of the two gives ``P`` the smaller
+        relative standard error (noisy windows, or clean ones too poorly conditioned for the
+        iteration to be exact).
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
-    if model_based:
+    if model_based and A is None and not shift:
         return model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
     if B is None:
         res = off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
     else:
         res = known_b_iteration(data, weights.Q, weights.R, K_start, B, **common)
-    doubtful = data.noisy or not res.condition <= settings.max_condition
-    if model_based is None and A is None and not shift and doubtful:
+    own = relative_se(res.P, res.P_se)
+    if model_based is None and A is None and not shift and not own <= settings.se_tol:
         alt = model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
-        if relative_se(alt.P, alt.P_se) < relative_se(res.P, res.P_se):
+        if relative_se(alt.P, alt.P_se) < own:
             return alt
     return res
 
@@ -256,7 +259,16 @@ class PhaseLearner:
                 if self._relative_standard_error(recorder) > tolerance:
                     return _GO_ON
             data = self._data(recorder)
-            res = learn(data, self.weights, self.K_start, opt, B=self.B, A=self.A, shift=self.shift)
+            res = learn(
+                data,
+                self.weights,
+                self.K_start,
+                opt,
+                B=self.B,
+                A=self.A,
+                shift=self.shift,
+                model_based=None,
+            )
             if not is_positive_definite(res.P_history[0]):
                 return self._refuse("the starting gain", cond)
             if not is_positive_definite(res.P):
