@@ -209,6 +209,15 @@ DIFFERENCES: dict[int, tuple[Difference, ...]] = {
             _METHOD,
             "Measurement noise",
         ),
+        Difference(
+            "With the rig's quantized, noisy samples each phase keeps the more precise of two "
+            "estimates of P and K from the same windows: off-policy iteration, or the LQR of "
+            "their integral least-squares model; in every phase of the 50 runs here, the "
+            "model's, so the identified A and B are that model. The seed learns by off-policy "
+            "iteration alone.",
+            _METHOD,
+            "Measurement noise",
+        ),
         _CERTIFIED,
         _VALIDATE,
     ),
