@@ -95,7 +95,8 @@ def model_iteration(
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
     """
-    est = integral_least_squares(data, B)
+    rows = data.learning()
+    est = integral_least_squares(rows, B)
     n = K0.shape[1]
     K0 = np.asarray(K0, dtype=float)
     if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
@@ -120,7 +121,7 @@ def model_iteration(
         condition=est.condition,
         P_se=se_P,
         K_se=se_K,
-        modulated=data.learning() is not data,
+        modulated=rows is not data,
         model_based=True,
     )
 

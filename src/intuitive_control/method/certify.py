@@ -316,7 +316,7 @@ def worst_abscissa(
         scale = np.einsum("ik,ik->k", vl.conj(), vr)  # w^H v
         return lam, vl / scale.conj(), vr
 
-    def ascent(lam, vl, vr, k):
+    def ascent(vl, vr, k):
         g = np.real(vl[:, k].conj()[:, None] * (C @ vr[:, k])[None, :])  # n x p: g_i
         step = s2[:, None] * (g @ unit_covariance)  # sigma_i^2 H g_i, as rows
         s = float(np.sqrt(np.einsum("ip,ip->", step, g)))
@@ -324,12 +324,12 @@ def worst_abscissa(
 
     lam0, vl0, vr0 = spectrum(Ac)
     for k0 in np.flatnonzero(lam0.imag >= 0):
-        delta = ascent(lam0, vl0, vr0, k0)
+        delta = ascent(vl0, vr0, k0)
         for _ in range(iterations):
             lam, vl, vr = spectrum(Ac + delta)
             k = int(np.argmax(lam.real))
             worst = max(worst, float(lam[k].real))
-            delta = ascent(lam, vl, vr, k)
+            delta = ascent(vl, vr, k)
     return worst
 
 

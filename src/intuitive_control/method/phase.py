@@ -256,9 +256,11 @@ class PhaseLearner:
                     return _GO_ON
                 self._next_se_check = int(np.ceil(1.25 * n_windows))
                 tolerance = opt.se_tol if is_clean() else opt.se_limit
-                if self._relative_standard_error(recorder) > tolerance:
+                data = self._data(recorder)
+                if self._relative_standard_error(data) > tolerance:
                     return _GO_ON
-            data = self._data(recorder)
+            else:
+                data = self._data(recorder)
             res = learn(
                 data,
                 self.weights,
@@ -289,16 +291,16 @@ class PhaseLearner:
         own = recorder.data()
         return own if self.prior is None else WindowData.concatenate([self.prior, own])
 
-    def _relative_standard_error(self, recorder: WindowRecorder) -> float:
-        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``recorder``'s windows
-        (for noisy data, the smaller of the iteration's and the model's, as :func:`learn`
-        chooses).
+    def _relative_standard_error(self, data: WindowData) -> float:
+        """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``data`` (the phase's
+        windows after the earlier ones; for noisy data, the smaller of the iteration's and the
+        model's, as :func:`learn` chooses).
 
         The iteration's is ``inf`` while its regression's condition number exceeds
         :data:`MAX_SE_CONDITION`, beyond which rounding, not the residual, limits the
         precision of ``P``.
         """
-        data, w = self._data(recorder), self.weights
+        w = self.weights
         if self.B is None:
             P, _, cond, se = off_policy_evaluation(data, w.Q, w.R, self.K_apply, shift=self.shift)
         else:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import bisect
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -114,6 +114,7 @@ class WindowData:
     t0: np.ndarray | None = None
     duration: np.ndarray | None = None
     span: int = 0
+    _rows: WindowData | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_windows(self) -> int:
@@ -150,11 +151,14 @@ class WindowData:
 
         Clean samples keep the windows' own rows, which are exact; noisy ones use test
         functions over :data:`MODULATION_SPAN` windows. Data already modulated (no moments)
-        are returned as they are.
+        are returned as they are. The equations are made once per object (every learner of a
+        decision asks for them).
         """
         if self.span or self.moments is None or not self.noisy:
             return self
-        return self.modulated(MODULATION_SPAN)
+        if self._rows is None:
+            self._rows = self.modulated(MODULATION_SPAN)
+        return self._rows
 
     def modulated(self, span: int) -> WindowData:
         """The equations of hat-shaped test functions over ``span`` windows, half overlapping.
