@@ -80,6 +80,8 @@ def test_statespace_runs_exactly_like_the_linear_plant(control, exact_run):
     other = _controller()
     sim = simulate(system, other, X0)
     assert other.outcome == controller.outcome == "identified"
+    # bit for bit: the StateSpace becomes the same LinearPlant, so both runs do the same
+    # arithmetic in the same process (on any BLAS kernel)
     assert np.array_equal(sim.x, reference.x) and np.array_equal(sim.u, reference.u)
     assert np.array_equal(other.identification.A, controller.identification.A)
 
@@ -91,7 +93,11 @@ def test_function_plant_agrees_to_runge_kutta_accuracy(exact_run):
     other = _controller()
     sim = simulate(plant, other, X0)  # 2 RK4 steps per 1 ms sample
     assert other.outcome == "identified" and sim.x.shape == reference.x.shape
-    # measured: 1.4e-13 in the states, 1.5e-10 in the identified A
+    # different arithmetic (RK4 against the exact discretization), so tolerances: measured
+    # 1.4e-13 in the states and 1.5e-10 in the identified A with the default and the Prescott
+    # kernel alike (RK4's own error; the kernels' rounding is 1e-15). Both runs make the same
+    # decisions on every kernel, which the bounds need: with validation under another phase's
+    # gain the states part by 1e-3 from 2.72 s on
     assert np.abs(sim.x - reference.x).max() < 1e-12
     assert np.abs(other.identification.A - controller.identification.A).max() < 1e-9
 
@@ -184,7 +190,8 @@ def test_environment_run_identifies_the_plant(linear_env):
     # measured: 2.2e-6 (float64 observations)
     assert np.linalg.norm(controller.identification.A - HARRIER_A) < 5e-6
     assert np.isnan(run.reward[-1]) and np.all(run.reward[:-1] < 0)
-    # the same series as the simulation of the same plant from the same state
+    # the same series as the simulation of the same plant from the same state, bit for bit:
+    # the environment steps with the same zero-order-hold matrices as the simulation
     other = _controller()
     sim = simulate(LinearPlant(HARRIER_A, HARRIER_B), other, env.reset(seed=0)[0])
     assert np.array_equal(run.x, sim.x) and np.array_equal(run.y, sim.y)

@@ -42,7 +42,7 @@ def test_deferred_solves_repeat_exactly_and_switch_after_the_delay():
     first, sim1 = _run(_with_solves("deferred", solve_delay=0.05))
     second, sim2 = _run(_with_solves("deferred", solve_delay=0.05))
     assert first.outcome == second.outcome == "identified"
-    np.testing.assert_array_equal(sim1.u, sim2.u)
+    np.testing.assert_array_equal(sim1.u, sim2.u)  # the same run twice: the same arithmetic
     # every decision comes 50 samples after its request: the hand-off of the inline run at
     # 2.0 s (a certificate check) is at 2.05 s
     assert inline.events[1].t == pytest.approx(2.0, abs=1e-9)
@@ -163,7 +163,7 @@ def test_reset_repeats_a_run_and_listeners_see_every_event():
     ctl.reset()
     assert ctl.stage.value == "stabilize" and not ctl.events and not ctl.phases
     sim2 = simulate(HARRIER.simulation.plant, ctl, HARRIER.simulation.x0)
-    np.testing.assert_array_equal(sim1.u, sim2.u)
+    np.testing.assert_array_equal(sim1.u, sim2.u)  # the same run twice: the same arithmetic
     assert seen == events + list(ctl.events)
     assert [e.changed for e in events] == [True] * len(events)
 

@@ -19,6 +19,7 @@ from .optimize import OptimizeSettings
 from .phase import learn
 from .settings import WeightPair
 from .stages import PhaseRecord
+from .ties import preferred
 from .validate import Validation, validate_model
 from .windows import WindowData
 
@@ -70,6 +71,12 @@ def most_informative_phase(phase_data: list, B: np.ndarray | None = None) -> int
     do not, on the noisy Harrier the learned gains' data are the better ones. The phases have
     measured it, each under its own gain.
 
+    Tie rule: on clean windows (none :attr:`~.windows.WindowData.noisy`) the standard errors
+    are rounding residue, so the first phase (the certified hand-off gain) is kept; on noisy
+    ones the first phase whose score is within
+    :data:`~intuitive_control.method.ties.TIE_FACTOR` of the smallest
+    (:func:`~intuitive_control.method.ties.preferred`).
+
     Parameters
     ----------
     phase_data : list of WindowData
@@ -77,14 +84,15 @@ def most_informative_phase(phase_data: list, B: np.ndarray | None = None) -> int
     B : ndarray, optional
         The known input matrix.
     """
+    if not any(data.noisy for data in phase_data):
+        return 0
     scores = []
     for data in phase_data:
         est = integral_least_squares(data, B)
         size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
         se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
-        score = data.n_windows * (se / size) ** 2 if size > 0 else np.inf
-        scores.append(score if np.isfinite(score) else np.inf)
-    return int(np.argmin(scores))
+        scores.append(data.n_windows * (se / size) ** 2 if size > 0 else np.inf)
+    return preferred(scores)
 
 
 def conclude_phase(

@@ -30,6 +30,7 @@ from .optimize import (
     policy_evaluation,
 )
 from .settings import WeightPair
+from .ties import displaces
 from .windows import NOISE_FLOOR, WindowData, WindowRecorder
 
 __all__ = ["CHECK", "MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn", "relative_se"]
@@ -70,9 +71,10 @@ def learn(
         ``False`` (default) the iteration, ``True`` the model's LQR. ``None`` (what a phase
         asks for, :meth:`PhaseLearner.decide`): the iteration when the relative standard
         error of its ``P`` is at most ``settings.se_tol`` (clean, well-conditioned windows,
-        where it is exact to rounding), else whichever of the two gives ``P`` the smaller
-        relative standard error (noisy windows, or clean ones too poorly conditioned for the
-        iteration to be exact).
+        where it is exact to rounding), else the model's LQR when it gives ``P`` a relative
+        standard error smaller by :data:`~intuitive_control.method.ties.TIE_FACTOR` (noisy
+        windows, or clean ones too poorly conditioned for the iteration to be exact), else
+        the iteration.
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
     if model_based and A is None and not shift:
@@ -84,7 +86,7 @@ def learn(
     own = relative_se(res.P, res.P_se)
     if model_based is None and A is None and not shift and not own <= settings.se_tol:
         alt = model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
-        if relative_se(alt.P, alt.P_se) < own:
+        if displaces(relative_se(alt.P, alt.P_se), own):
             return alt
     return res
 
@@ -293,8 +295,8 @@ class PhaseLearner:
 
     def _relative_standard_error(self, data: WindowData) -> float:
         """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``data`` (the phase's
-        windows after the earlier ones; for noisy data, the smaller of the iteration's and the
-        model's, as :func:`learn` chooses).
+        windows after the earlier ones; for noisy data, the model's when it displaces the
+        iteration's, as :func:`learn` chooses).
 
         The iteration's is ``inf`` while its regression's condition number exceeds
         :data:`MAX_SE_CONDITION`, beyond which rounding, not the residual, limits the
@@ -314,7 +316,8 @@ class PhaseLearner:
         if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
             return own
         P_model, se_model = model_cost(est, w.Q, w.R, self.K_apply, shift=self.shift)
-        return min(own, relative_se(P_model, se_model))
+        model = relative_se(P_model, se_model)
+        return model if displaces(model, own) else own
 
     def _refuse(self, what: str, cond: float) -> PhaseStatus:
         return PhaseStatus(

@@ -36,7 +36,14 @@ from scipy.linalg import solve_continuous_are
 from .estimate import integral_least_squares
 from .windows import WindowData, WindowRecorder, reduced_coeffs
 
-__all__ = ["Validation", "ValidateStage", "validate_model"]
+__all__ = [
+    "DETERMINED",
+    "Validation",
+    "ValidateStage",
+    "fresh_regression",
+    "is_determined",
+    "validate_model",
+]
 
 #: Standard errors of a learned ``P_i`` by which the identified model's Riccati solution may
 #: differ from it when that exceeds the tolerance (:func:`validate_model`).
@@ -47,6 +54,12 @@ CONSISTENCY_SE = 3.0
 #: picked estimates 2-6 % off behind a claimed 0.3 % (noisy Harrier, 13-17 rows for 6
 #: regressors).
 ROWS_PER_REGRESSOR = 10
+
+#: Smallest ratio of the smallest to the largest singular value of the column-scaled fresh
+#: regression at which it determines the fresh estimate (:func:`is_determined`): far above
+#: the 1e-16..1e-14 that rounding leaves in a singular regression, so no kernel's rounding
+#: decides it. Clean windows are collected until it holds.
+DETERMINED = 1e-10
 
 
 @dataclass(frozen=True)
@@ -117,38 +130,24 @@ def validate_model(
         iu = np.triu_indices(n)
         W = np.array([np.where(iu[0] == iu[1], 1.0, 2.0) * P[iu] for P in P_list]).T
 
-    def predict(A_, B_):
-        rows = 2.0 * reduced_coeffs(A_ @ data.Ixx + B_ @ data.Iux)
-        return (rows if W is None else rows @ W).ravel()
-
-    # the fresh windows' own least-squares estimate of the unknown matrices
-    basis = []
-    if not known_A:
-        for k in range(n * n):
-            E = np.zeros(n * n)
-            E[k] = 1.0
-            basis.append(predict(E.reshape(n, n), np.zeros((n, m))))
-    for k in range(n * m):
-        E = np.zeros(n * m)
-        E[k] = 1.0
-        basis.append(predict(np.zeros((n, n)), E.reshape(n, m)))
-    H = np.array(basis).T
+    H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
     target = (data.dxx if W is None else data.dxx @ W).ravel()
     if known_A:
         target = target - predict(A, np.zeros((n, m)))
-    theta, _, rank, _ = np.linalg.lstsq(H, target, rcond=None)
+    theta = np.linalg.lstsq(H, target, rcond=None)[0]
+    determined = is_determined(H)
     if not known_A and noisy:
         # noisy samples bias the quadratic regression (errors in variables); the linear one
         # of the same windows, x(t_j) - x(t_j-1) = A int x + B int u, is not
         est = integral_least_squares(data)
         theta = np.concatenate([est.A.ravel(), est.B.ravel()])
-        rank = H.shape[1] if np.all(np.isfinite(theta)) else 0
+        determined = bool(np.all(np.isfinite(theta)))
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
     window_misfit = (
         max(float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300)) for a, b in pairs)
-        if rank == H.shape[1]
+        if determined
         else np.inf
     )
     misfits, allowed = [], []
@@ -177,6 +176,60 @@ def validate_model(
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
 
 
+def fresh_regression(
+    data: WindowData, n: int, m: int, *, known_A: bool = False, W: np.ndarray | None = None
+) -> tuple[np.ndarray, Callable]:
+    """The regression of the fresh windows' ``delta(x x')`` on the unknown matrices.
+
+    Returns ``H`` (a column per entry of ``A`` (unless ``known_A``) and of ``B``, a row per
+    window and basis matrix ``M``) and ``predict(A, B)``, the rows that a model predicts.
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows, as learned from (:meth:`~.windows.WindowData.learning`).
+    n, m : int
+        States and inputs.
+    known_A : bool
+        ``A`` is known: columns for ``B`` only.
+    W : ndarray, optional
+        Weights of the reduced symmetric coefficients (the ``M``), by default every basis
+        matrix.
+    """
+
+    def predict(A_, B_):
+        rows = 2.0 * reduced_coeffs(A_ @ data.Ixx + B_ @ data.Iux)
+        return (rows if W is None else rows @ W).ravel()
+
+    basis = []
+    if not known_A:
+        for k in range(n * n):
+            E = np.zeros(n * n)
+            E[k] = 1.0
+            basis.append(predict(E.reshape(n, n), np.zeros((n, m))))
+    for k in range(n * m):
+        E = np.zeros(n * m)
+        E[k] = 1.0
+        basis.append(predict(np.zeros((n, n)), E.reshape(n, m)))
+    return np.array(basis).T, predict
+
+
+def is_determined(H: np.ndarray) -> bool:
+    """Whether the column-scaled ``H`` has a smallest singular value above
+    :data:`DETERMINED` times its largest (a rank decision that rounding cannot flip).
+
+    Parameters
+    ----------
+    H : ndarray
+        A regression matrix.
+    """
+    norms = np.linalg.norm(H, axis=0)
+    if H.shape[0] < H.shape[1] or not (np.all(np.isfinite(H)) and np.all(norms > 0)):
+        return False
+    s = np.linalg.svd(H / norms, compute_uv=False)
+    return bool(s[-1] > DETERMINED * s[0])
+
+
 class ValidateStage:
     """Collect fresh windows under a stabilizing gain plus exploration, then validate.
 
@@ -191,7 +244,8 @@ class ValidateStage:
         :func:`~intuitive_control.method.conclude.most_informative_phase`).
     tol : float
         Validation tolerance; with noisy samples collection goes on until the relative
-        standard errors of the fresh estimates of ``A`` and of ``B`` are a third of it.
+        standard errors of the fresh estimates of ``A`` and of ``B`` are a third of it, with
+        clean ones until the fresh regression determines them (:func:`is_determined`).
     max_windows : int
         Most windows to collect.
     """
@@ -251,7 +305,13 @@ class ValidateStage:
 
         def solve() -> WindowData | None:
             n, data = recorder.n_windows, recorder.data()
-            if n < self.max_windows and data.noisy:
+            if n < self.max_windows and not data.noisy:
+                # clean samples: collect until the fresh regression determines A and B
+                _, m, n = data.Iux.shape
+                if not is_determined(fresh_regression(data, n, m)[0]):
+                    self._next_check = int(np.ceil(1.25 * n))
+                    return None
+            elif n < self.max_windows:
                 # noisy samples: collect until the fresh estimates of A and of B are each
                 # precise to a third of the tolerance (their standard errors relative to them,
                 # in the Frobenius norm, as validate_model compares them) from enough rows that
