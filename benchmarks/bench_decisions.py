@@ -84,18 +84,23 @@ def _scenario(case: str):
     return parse_scenario(d)
 
 
+_ORIGINAL = {}  # the choosing functions before any wrapping
+
+
 def run_case(case: str) -> dict:
     """One case in this process: outcome, stage sequence, quoted figures, decision ratios."""
     from intuitive_control.experiments import result_to_dict, run_scenario
     from intuitive_control.method import conclude, phase
     from intuitive_control.method.estimate import integral_least_squares
 
+    scenario = _scenario(case)  # before the wrappers: a noisy case first runs a clean one
     estimator, informative = [], []
-    learn = phase.learn
+    learn = _ORIGINAL.setdefault("learn", phase.learn)
 
     def watched_learn(data, weights, K_start, settings, **kw):
         res = learn(data, weights, K_start, settings, **kw)
-        if kw.get("model_based", False) is None:
+        model_possible = kw.get("A") is None and not kw.get("shift")
+        if kw.get("model_based", False) is None and model_possible:
             it = learn(data, weights, K_start, settings, **{**kw, "model_based": False})
             own = phase.relative_se(it.P, it.P_se)
             if not own <= settings.se_tol:
@@ -103,7 +108,7 @@ def run_case(case: str) -> dict:
                 estimator.append(own / phase.relative_se(alt.P, alt.P_se))
         return res
 
-    pick = conclude.most_informative_phase
+    pick = _ORIGINAL.setdefault("pick", conclude.most_informative_phase)
 
     def watched_pick(phase_data, B=None):
         if not any(d.noisy for d in phase_data):
@@ -121,7 +126,7 @@ def run_case(case: str) -> dict:
 
     phase.learn, conclude.learn = watched_learn, watched_learn
     conclude.most_informative_phase = watched_pick
-    out = result_to_dict(run_scenario(_scenario(case)))
+    out = result_to_dict(run_scenario(scenario))
     ident = out.get("identified") or {}
     return {
         "outcome": out["outcome"],
