@@ -126,7 +126,11 @@ def run_case(case: str) -> dict:
 
     phase.learn, conclude.learn = watched_learn, watched_learn
     conclude.most_informative_phase = watched_pick
-    out = result_to_dict(run_scenario(scenario))
+    try:
+        out = result_to_dict(run_scenario(scenario))
+    finally:
+        phase.learn, conclude.learn = learn, learn
+        conclude.most_informative_phase = pick
     ident = out.get("identified") or {}
     return {
         "outcome": out["outcome"],
