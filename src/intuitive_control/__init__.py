@@ -5,6 +5,7 @@ learning of LQR solutions (optimize), Kronecker least-squares identification of 
 matrices (identify), and the LQR of the identified model (identified).
 """
 
+#: The version of the package (also ``icf --version``).
 __version__ = "0.1.0"
 
 from .checks import ConfigError  # noqa: E402

@@ -6,6 +6,8 @@ import numpy as np
 
 __all__ = ["INSTALL_HINT", "linear_dynamics", "require_jax"]
 
+#: How to install what the Hamilton-Jacobi tubes need (JAX, ``hj_reachability``); the
+#: message of the error raised when they are missing names it.
 INSTALL_HINT = "pip install 'intuitive-control[reach]'"
 
 _DYNAMICS_CLASS = None

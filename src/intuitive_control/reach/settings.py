@@ -25,7 +25,7 @@ __all__ = [
 #: Runge-Kutta order (first order + RK1, ENO2 + RK2, WENO3 + RK3, WENO5 + RK3).
 ACCURACIES = ("low", "medium", "high", "very_high")
 
-#: Lax-Friedrichs dissipation: "global" (the library default; the bound on |dH/dp| is taken
+#: Lax-Friedrichs dissipation: "global" (the library default; the bound on ``|dH/dp|`` is taken
 #: over all gradients on the grid), "local" (gradients at the point and its neighbours along
 #: each axis) and "local_local" (only the point's one-sided gradients, the least dissipative).
 DISSIPATIONS = ("global", "local", "local_local")
