@@ -1,9 +1,11 @@
 """Sphinx configuration of the documentation site.
 
-Build it from the repository root (see README.md, "Documentation")::
+Build it from the repository root (README.md, "Documentation"; CI runs the same command)::
 
     .venv/bin/pip install -q '.[docs]'
-    .venv/bin/sphinx-build -W --keep-going -b html docs build/site
+    .venv/bin/sphinx-build -E -W --keep-going -b html docs build/site
+
+``-E`` reads every page afresh, so that ``-W`` sees the warnings of unchanged pages too.
 
 The Markdown pages of ``docs/`` are read by myst-parser (README.md is the landing page, pulled
 in by ``index.md``), the API reference is generated from the numpydoc docstrings (autosummary
@@ -20,6 +22,7 @@ import importlib
 import itertools
 import pkgutil
 import re
+import shutil
 from pathlib import Path
 
 import intuitive_control
@@ -41,7 +44,6 @@ extensions = [
 # ``icf reproduce``; its figures are copied as they are, nothing is recomputed).
 exclude_patterns = ["_build", "**.ipynb_checkpoints"]
 templates_path = ["_templates"]
-suppress_warnings = ["myst.header"]  # pages that start below level 1 headings (none today)
 
 # Markdown (myst-parser).
 myst_enable_extensions = ["colon_fence", "deflist"]
@@ -54,7 +56,9 @@ nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
 
-# API reference: autosummary writes one page per public name from its numpydoc docstring.
+# API reference: autosummary writes one page per public name from its numpydoc docstring, into
+# api/generated/, made afresh on every build (a stub of a name since removed would be an orphan).
+shutil.rmtree(Path(__file__).parent / "api" / "generated", ignore_errors=True)
 autosummary_generate = True
 autodoc_typehints = "none"  # the numpydoc sections carry the types
 numpydoc_show_class_members = False  # the class template lists the members itself

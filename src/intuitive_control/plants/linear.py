@@ -80,7 +80,23 @@ class LinearPlant:
         return self.f is None
 
     def dynamics(self, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """State derivative at time ``t`` for state ``x`` and input ``u``."""
+        """State derivative at time ``t`` for state ``x`` and input ``u``.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds; the plant is time invariant, ``t`` is part of the interface
+            ``dynamics(t, x, u)`` that :func:`~intuitive_control.sim.simulate` integrates.
+        x : ndarray, shape (n,)
+            State.
+        u : ndarray, shape (m,)
+            Input.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            ``A x + B u``, plus ``f(x)`` when the plant has a nonlinearity.
+        """
         xdot = self.A @ x + self.B @ u
         if self.f is not None:
             xdot = xdot + self.f(x)
