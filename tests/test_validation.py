@@ -47,7 +47,7 @@ def test_weights():
 def test_scenario_reference_in_the_docs_is_generated_from_the_schema():
     from pathlib import Path
 
-    from intuitive_control.config.schema import schema_markdown
+    from intuitive_control.config.schema.markdown import schema_markdown
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "scenarios.md").read_text()
     block = doc.split("<!-- schema:begin -->\n", 1)[1].split("<!-- schema:end -->", 1)[0]

@@ -1,13 +1,65 @@
-"""Typed values of configuration tables, each error one sentence that names the key."""
+"""The keys of configuration tables: their declaration (:class:`Field`) and typed values, each
+error one sentence that names the key."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 from ..checks import ConfigError
 
-__all__ = ["check_keys", "value"]
+__all__ = ["Field", "check_keys", "value"]
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a table.
+
+    Parameters
+    ----------
+    kind : str
+        ``"number"``, ``"integer"``, ``"bool"``, ``"string"``, ``"choice"`` (a string from
+        ``choices``), ``"strings"`` (a list of strings), ``"matrix"``, ``"vector"``,
+        ``"weight"`` (number, diagonal list or matrix), ``"function"`` (a built-in name or
+        ``"module:function"``) or ``"table"``.
+    doc : str
+        Meaning, for the reference table.
+    default : str
+        Default as shown in the reference table (``"required"`` for required keys).
+    low, high : float, optional
+        Inclusive bounds of a number (``low`` exclusive with ``low_open``).
+    low_open : bool
+        Require ``value > low``.
+    choices : tuple of str
+        Allowed strings of a ``"choice"``.
+    """
+
+    kind: str
+    doc: str
+    default: str = ""
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def required(self) -> bool:
+        """``True`` when the key has no default."""
+        return self.default == "required"
+
+    def range_text(self) -> str:
+        """The allowed values in words (for the reference table)."""
+        if self.kind == "choice":
+            return " or ".join(f'`"{c}"`' for c in self.choices)
+        if self.low is None and self.high is None:
+            return {"integer": "whole number", "number": "number"}.get(self.kind, self.kind)
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"<= {self.high:g}")
+        return ("whole number " if self.kind == "integer" else "") + ", ".join(parts)
 
 
 def check_keys(table, allowed, where: str) -> None:

@@ -6,13 +6,13 @@ of the tables in ``DIR/results.json``. Per chapter it shows the seed's figures m
 package's runs and a table of every number the seed reports, beside ours, the truth and the
 ratio of the errors, and one line per deliberate difference with a link to the docs.
 
-Modules, one per concept: :mod:`~.seed` (the seed's numbers, each with its line),
-:mod:`~.comparison` (a table row: seed, ours, truth, errors), :mod:`~.document` (Markdown and
-HTML), :mod:`~.differences` (what differs on purpose, and where the docs explain it),
-:mod:`~.provenance` (commit, settings, machine), :mod:`~.figures` (the stage timeline),
-:mod:`~.context` (what the chapters share), :mod:`~.learning` (Chs. 3-6),
-:mod:`~.reachability` (Ch. 7), :mod:`~.helicopter` (Ch. 8), :mod:`~.chapters` (the registry)
-and :mod:`~.build` (the report).
+Modules, one per concept: :mod:`~.seed` (the seed's numbers of Chs. 3-7, each with its line)
+and :mod:`~.seed_helicopter` (those of Ch. 8), :mod:`~.comparison` (a table row: seed, ours,
+truth, errors), :mod:`~.document` (Markdown and HTML), :mod:`~.differences` (what differs on
+purpose, and where the docs explain it), :mod:`~.provenance` (commit, settings, machine),
+:mod:`~.figures` (the stage timeline), :mod:`~.context` (what the chapters share),
+:mod:`~.learning` (Chs. 3-6), :mod:`~.reachability` (Ch. 7), :mod:`~.helicopter` (Ch. 8),
+:mod:`~.chapters` (the registry) and :mod:`~.build` (the report).
 """
 
 from .build import TITLE, build_report, command_line

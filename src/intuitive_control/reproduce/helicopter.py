@@ -17,7 +17,8 @@ from ..sweep import load_spec, run_sweep, shown_run, summarize, write_sweep_plot
 from .comparison import compare
 from .context import MAX_POINTS, ChapterReport, Context
 from .document import Code, Paragraph, Table
-from .seed import CHAPTER_8, Reported
+from .seed import Reported
+from .seed_helicopter import CHAPTER_8
 
 __all__ = ["QUICK_RUNS", "SWEEP", "helicopter_chapter"]
 

@@ -1,0 +1,185 @@
+"""The tables of the controller spec that tune its stages: stabilize, optimize, excitation and
+supervisor."""
+
+from __future__ import annotations
+
+from ..fields import Field
+from ..limits import LIMITS as _L
+
+__all__ = ["TUNING_TABLES"]
+
+#: The tuning tables, in the order of the reference.
+TUNING_TABLES: dict[str, dict[str, Field]] = {
+    "stabilize": {
+        "T": Field("number", "seconds between exit tests", "1", low=0, low_open=True, high=1e6),
+        "sigma": Field(
+            "number", "the seed's test `∫|e|² dt >= sigma`", "none", low=0, low_open=True
+        ),
+        "settle_ratio": Field(
+            "number",
+            "the stage ends when `∫|e|² dt` grew by at most this fraction in the last interval",
+            "0.05",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_time": Field(
+            "number",
+            "seconds after which a still-growing error means failure (>= T)",
+            "60",
+            low=0,
+            low_open=True,
+            high=1e7,
+        ),
+        "replacement_after": Field(
+            "number",
+            "seconds of refused MRAC gains after which the least-squares model's LQR gain is "
+            "offered to the certificate too",
+            "15",
+            low=0,
+            high=1e7,
+        ),
+    },
+    "optimize": {
+        "window": Field(
+            "number",
+            "length of one data window in seconds (at least `hold` samples, at most `t_max`)",
+            "0.01",
+            low=0,
+            low_open=True,
+        ),
+        "oversampling": Field(
+            "number", "collect at least this many windows per unknown", "2", low=1, high=1e6
+        ),
+        "min_windows": Field(
+            "integer", "collect at least this many windows (the seed's N of Ch. 8)", "none", low=1
+        ),
+        "max_condition": Field(
+            "number",
+            "test the end of collection at every window once the column-scaled data matrix is "
+            "this well conditioned (else when the windows grew by a quarter)",
+            "1e4",
+            low=1,
+            low_open=True,
+        ),
+        "max_windows": Field("integer", "then use what there is", "5000", low=1),
+        "se_tol": Field(
+            "number",
+            "collect until the relative standard error of the applied gain's `P` is this small",
+            "1e-7",
+            low=0,
+            low_open=True,
+        ),
+        "se_limit": Field(
+            "number",
+            "noisy samples end collection once the relative standard error of `P` is this small",
+            "3e-4",
+            low=0,
+            low_open=True,
+        ),
+        "tol": Field(
+            "number",
+            "stop iterating when `‖P_k − P_k−1‖_F <= tol ‖P_k‖_F`",
+            "1e-8",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_iterations": Field("integer", "per phase", "50", low=1, high=10_000),
+        "hold": Field(
+            "integer", "samples the learning input is held (1, 2 or 4)", "2", low=1, high=4
+        ),
+    },
+    "excitation": {
+        "amplitude": Field(
+            "number",
+            "amplitude of each sine (the seed's 0.1); when omitted each input's exploration "
+            "gets `relative_amplitude` times the RMS of the input it took while stabilizing",
+            "automatic",
+            low=0,
+            high=1e12,
+        ),
+        "relative_amplitude": Field(
+            "number",
+            "exploration RMS relative to the stabilizing input's (automatic amplitude only)",
+            "0.3",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
+        "n_sines": Field(
+            "integer",
+            f"sines per input channel (all channels together <= {_L.max_sines})",
+            "200",
+            low=1,
+            high=_L.max_sines,
+        ),
+        "max_frequency": Field(
+            "number",
+            "frequencies drawn in `[-max_frequency, max_frequency]` Hz",
+            "25",
+            low=0,
+            low_open=True,
+            high=1e9,
+        ),
+        "seed": Field(
+            "integer", "seed of the `SeedSequence` that draws the frequencies", "0", low=0
+        ),
+    },
+    "supervisor": {
+        "envelope": Field(
+            "number",
+            "after the first hand-off |x| must stay within this factor of its peak while "
+            "stabilizing; beyond it the controller switches at once to the last certified gain",
+            "2",
+            low=1,
+            low_open=True,
+            high=1e6,
+        ),
+        "explore_fraction": Field(
+            "number",
+            "exploration is halved while |x| exceeds this fraction of the envelope",
+            "0.85",
+            low=0,
+            low_open=True,
+            high=0.999999,
+        ),
+        "max_bad_samples": Field(
+            "integer",
+            "unusable samples (NaN, infinite, absurd) in a row before the controller stops",
+            "10",
+            low=1,
+            high=1e9,
+        ),
+        "bad_sample_factor": Field(
+            "number",
+            "a sample beyond this factor times the envelope is a sensor fault",
+            "1000",
+            low=1,
+            low_open=True,
+        ),
+        "validation_tol": Field(
+            "number",
+            "largest relative misfit of the identified model on fresh windows and against "
+            "each learned P for the model to count as verified",
+            "0.01",
+            low=0,
+            low_open=True,
+        ),
+        "certificate_margin": Field(
+            "number",
+            "standard errors of P(K0) its smallest eigenvalue must exceed to certify K0",
+            "2",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
+        "certificate_condition": Field(
+            "number",
+            "largest condition number of the data that certify K0",
+            "1e8",
+            low=1,
+            low_open=True,
+        ),
+    },
+}
