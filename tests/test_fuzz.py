@@ -6,6 +6,10 @@ unknown keys, reshaped matrices, other encodings, truncated or deeply nested tex
 simulated; such a short run ends with the outcome ``incomplete``, exit status 4), mutations
 of their controller specs without a plant (and of the example rig spec) through ``icf check``,
 and mutations of the sweep spec through its parser, each under a 10 s alarm.
+
+Two sweeps are exhaustive rather than sampled: every matrix and vector entry of every built-in
+scenario (and of the example rig spec) is set to a value near the limits of the float range,
+and every function-valued key and plant model is given every kind of name.
 """
 
 from __future__ import annotations
@@ -24,7 +28,10 @@ import tomli_w
 from intuitive_control import sweep
 from intuitive_control.checks import ConfigError
 from intuitive_control.cli import main
-from intuitive_control.config import builtin_names
+from intuitive_control.config import PLANT_MODELS, builtin_names
+from intuitive_control.config.limits import LIMITS
+from intuitive_control.config.schema import SCHEMA
+from intuitive_control.plants import NONLINEARITIES
 
 SCENARIOS = builtin_names()
 SEED = 20261216
@@ -225,6 +232,160 @@ def test_fuzzed_sweep_specs_parse_or_fail_with_one_line(tmp_path):
                 errors += 1
                 assert "\n" not in str(exc)
     assert errors >= N_SPEC_MUTATIONS // 3
+
+
+#: Numbers near the ends of the float range, and at and just beyond ``LIMITS.max_entry``.
+FLOAT_EXTREMES = (
+    1.7976931348623157e308,  # the largest float
+    -1.7976931348623157e308,
+    1e308,
+    -1e308,
+    LIMITS.max_entry * (1 + 1e-9),  # just beyond the limit
+    -LIMITS.max_entry * (1 + 1e-9),
+    LIMITS.max_entry,  # at the limit: accepted
+    -LIMITS.max_entry,
+    5e-324,  # the smallest subnormal
+    -5e-324,
+    2.2250738585072014e-308,  # the smallest normal
+    1e-308,
+    -1e-308,
+)
+
+
+def _array_entries(data: dict):
+    """``(path, key)`` of every matrix and vector entry of a file (a scalar weight counts: it
+    is that times the identity), with the dotted key a message names."""
+    for path, v in _paths(data):
+        if path[0] == "weights" and len(path) == 3:
+            key = f"weights {path[1] + 1}.{path[2]}"
+            if isinstance(v, list) and v and isinstance(v[0], list):
+                continue  # a matrix: its entries come next
+            if isinstance(v, list):
+                yield from (((*path, i), key) for i in range(len(v)))
+            elif isinstance(v, int | float) and not isinstance(v, bool):
+                yield path, key
+        elif isinstance(path[-1], int) and len(path) >= 4 and path[0] == "weights":
+            yield path, f"weights {path[1] + 1}.{path[2]}"
+        elif isinstance(path[-1], int):
+            yield path, ".".join(path[:-2])
+        elif isinstance(v, list) and v and all(isinstance(e, int | float) for e in v):
+            yield from (((*path, i), ".".join(path)) for i in range(len(v)))
+
+
+def _one_line(rc: int, err: str, path: str) -> None:
+    lines = err.strip().splitlines()
+    if rc == 2:
+        assert len(lines) == 1 and lines[0].startswith("icf: error: "), (path, lines)
+    assert "Traceback" not in err, (path, err)
+
+
+def test_float_extremes_in_every_matrix_entry_end_in_a_result_or_a_one_line_error(tmp_path, capsys):
+    """Every matrix and vector entry of every built-in scenario through ``icf run`` (and of the
+    example rig spec through ``icf check``), each set to one of :data:`FLOAT_EXTREMES` in turn:
+    entry ``k`` of the sweep takes value ``k mod 13``, so each matrix meets many of them (all 13
+    on every entry would be about 2800 runs). Beyond ``LIMITS.max_entry`` the answer is one line
+    naming the key; at it and below (subnormals included) a result or one such line."""
+    files = [(name, _builtin("scenarios", name), "run") for name in SCENARIOS]
+    files.append(("my-rig", tomllib.loads(EXAMPLE.read_text(encoding="utf-8")), "check"))
+    counts = {"entries": 0, "refused beyond the limit": 0, "within the limit": 0}
+    outcomes = dict.fromkeys(range(5), 0)
+    k = 0
+    for name, data, command in files:
+        for path, key in _array_entries(data):
+            extreme = FLOAT_EXTREMES[k % len(FLOAT_EXTREMES)]
+            d = copy.deepcopy(data)
+            _set(d, path, extreme)
+            file = _write(tmp_path, k, d)
+            args = [command, file] + (["-q", "--t-final", "0.05"] if command == "run" else [])
+            with alarm(10):
+                rc = main(args)
+            err = capsys.readouterr().err
+            _one_line(rc, err, f"{name} {path} = {extreme!r}")
+            outcomes[rc] += 1
+            counts["entries"] += 1
+            if abs(extreme) > LIMITS.max_entry:
+                assert rc == 2 and f"{key} has an entry of" in err, (name, path, err)
+                counts["refused beyond the limit"] += 1
+            else:
+                counts["within the limit"] += 1
+            k += 1
+    # six built-ins and the rig spec: over 200 entries, each value on more than 15 of them
+    assert counts["entries"] >= 200, counts
+    assert counts["refused beyond the limit"] >= 6 * counts["entries"] // 13, counts
+    assert outcomes[4] + outcomes[0] >= 10, outcomes  # small entries leave runnable files
+
+
+#: Strings a function-valued key may be given: nonexistent modules and attributes, malformed
+#: references, real callables of the wrong shape, non-callables and callables that raise.
+FUNCTION_NAMES = {
+    "wrong shape": ["math:sin", "numpy:sum", "builtins:print", "os:getcwd", "builtins:len"],
+    "not Lipschitz": ["numpy:sin", "builtins:abs", "numpy:exp"],
+    "not callable": ["math:pi", "sys:version", "os:sep"],
+    "raises": ["sys:exit", "operator:not_", "builtins:next"],
+    "missing": [
+        "no_such_module:f",
+        "math:no_such_function",
+        "intuitive_control:nothing",
+        "numpy:linalg.norm",  # an attribute, not a dotted path
+    ],
+    "malformed": ["", ":", "math:", ":sin", "..:x", "sin-x1:", "SIN-X1", " sin-x1", "sin x1"],
+}
+
+
+def _function_keys() -> list[tuple[str, str]]:
+    return [
+        (table, key)
+        for table, fields in SCHEMA.items()
+        for key, field in fields.items()
+        if field.kind == "function"
+    ]
+
+
+def test_every_name_of_a_function_valued_key_ends_in_a_result_or_a_one_line_error(tmp_path, capsys):
+    """``[plant] f`` (the only function-valued key of the schema) takes a registered name or
+    ``"module:function"``; ``[plant] model`` a name of ``PLANT_MODELS``. Every registered
+    name and every string of :data:`FUNCTION_NAMES` goes into every built-in scenario through
+    ``icf check`` and ``icf run``: the registered ones run where they belong, everything else
+    is one line naming the key."""
+    assert _function_keys() == [("plant", "f")]
+    good_f = [*NONLINEARITIES, "numpy:zeros_like"]  # the zero function is Lipschitz too
+    cases = [("f", v, "good") for v in good_f]
+    cases += [("f", v, kind) for kind, names in FUNCTION_NAMES.items() for v in names]
+    cases += [("f", v, "not a string") for v in (1.0, True, ["sin-x1"])]
+    cases += [("model", v, "good") for v in PLANT_MODELS]
+    cases += [("model", v, "unknown") for v in ("", "Linear", "math:sin", "no-such-model")]
+    counts: dict[str, int] = {}
+    lipschitz = "harrier-lipschitz"
+    k = 0
+    for name in SCENARIOS:
+        data = _builtin("scenarios", name)
+        for key, v, kind in cases:
+            d = copy.deepcopy(data)
+            d["plant"][key] = v
+            file = _write(tmp_path, 5000 + k, d)
+            k += 1
+            with alarm(10):
+                checked = main(["check", file])
+                _one_line(checked, capsys.readouterr().err, f"check {name} plant.{key} = {v!r}")
+                rc = main(["run", file, "-q", "--t-final", "0.05"])
+            err = capsys.readouterr().err
+            _one_line(rc, err, f"{name} plant.{key} = {v!r}")
+            assert checked in (0, 2) and (checked == 2) == (rc == 2), (name, key, v, err)
+            belongs = kind == "good" and (
+                (key == "f" and name == lipschitz)
+                or (key == "model" and v == data["plant"].get("model", _default_model(data)))
+            )
+            if belongs:
+                assert rc == 4, (name, key, v, err)
+            else:
+                assert rc == 2 and (f"plant.{key}" in err or "[plant]" in err), (name, key, v, err)
+            counts[f"{key} {kind}"] = counts.get(f"{key} {kind}", 0) + 1
+    assert counts["f good"] == len(good_f) * len(SCENARIOS)
+    assert sum(counts.values()) == len(cases) * len(SCENARIOS)
+
+
+def _default_model(data: dict) -> str:
+    return "rigid-body" if data["case"] == "rigid-body" else "linear"
 
 
 @pytest.mark.parametrize(

@@ -14,6 +14,7 @@ from ..plants.helicopter.loop import RealTimeLoop
 from ..plants.helicopter.model import HelicopterConstants, quanser_constants
 from ..plants.helicopter.rig import FeedforwardPitchRig, RigSettings
 from .fields import check_keys, value
+from .limits import LIMITS
 from .plants import PlantSpec
 
 __all__ = ["parse_plant"]
@@ -101,18 +102,21 @@ def parse_plant(table: Mapping, case: str):
         check_keys(table[sub], mapping, f"plant.{sub}")
         for key, attr in mapping.items():
             if key in table[sub]:
-                changes[attr] = value(table[sub][key], _KINDS[attr], f"plant.{sub}.{key}")
+                changes[attr] = _rig_value(table[sub][key], _KINDS[attr], f"plant.{sub}.{key}")
     settings = replace(base, **changes)
     constants = quanser_constants()
     if "constants" in table:
         check_keys(table["constants"], _CONSTANT_KEYS, "plant.constants")
         constants = replace(
             constants,
-            **{k: value(v, "float", f"plant.constants.{k}") for k, v in table["constants"].items()},
+            **{
+                k: _rig_value(v, "float", f"plant.constants.{k}")
+                for k, v in table["constants"].items()
+            },
         )
     angles = {}
     for key in ("pitch0_deg", "yaw0_deg"):
-        angles[key] = value(
+        angles[key] = _rig_value(
             table.get(key, -40.0 if key == "pitch0_deg" else 0.0), "float", f"plant.{key}"
         )
     if settings.hard_stops and abs(angles["pitch0_deg"]) > settings.pitch_limit_deg:
@@ -127,3 +131,10 @@ def parse_plant(table: Mapping, case: str):
     return PlantSpec(
         plant=plant, truth=constants.pitch_model(), x0=x0, measure=partial(RealTimeLoop, plant)
     )
+
+
+def _rig_value(raw, kind: str, where: str):
+    """A value of the rig's table checked as ``kind``; a float at most ``LIMITS.max_entry`` in
+    magnitude (beyond it the rig's filters and stops overflow)."""
+    bound = LIMITS.max_entry if kind == "float" else None
+    return value(raw, kind, where, low=None if bound is None else -bound, high=bound)

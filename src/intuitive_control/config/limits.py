@@ -6,9 +6,11 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..checks import ConfigError
 
-__all__ = ["LIMITS", "Limits", "check_array"]
+__all__ = ["LIMITS", "Limits", "check_array", "check_magnitude"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,10 @@ class Limits:
         Largest TOML file read.
     max_depth : int
         Deepest nesting of arrays and tables in a file.
+    max_entry : float
+        Largest magnitude of an entry of a matrix or vector (and of a number of a rig's
+        ``[plant]`` table): products of a few dozen such entries stay far inside the float
+        range, so no eigen-decomposition or solve of the controller or the plant overflows.
     """
 
     max_states: int = 64
@@ -41,6 +47,7 @@ class Limits:
     max_sines: int = 100_000
     max_file_bytes: int = 1024**2
     max_depth: int = 8
+    max_entry: float = 1e15
 
 
 #: The limits in force.
@@ -51,7 +58,8 @@ def check_array(raw, where: str) -> None:
     """Raise unless ``raw`` is a number or (nested) list of numbers of a sane size.
 
     Booleans and strings are refused (NumPy would silently take ``true`` as 1.0), nesting
-    deeper than a matrix is refused, and so is any dimension beyond :data:`LIMITS`.
+    deeper than a matrix is refused, and so is any dimension beyond :data:`LIMITS` and any
+    entry beyond ``LIMITS.max_entry`` in magnitude.
 
     Parameters
     ----------
@@ -65,8 +73,7 @@ def check_array(raw, where: str) -> None:
     if isinstance(raw, bool) or isinstance(raw, str):
         raise ConfigError(f"{where} must be numbers, got {raw!r}")
     if isinstance(raw, int | float):
-        if not math.isfinite(raw):
-            raise ConfigError(f"{where} contains NaN or infinite entries")
+        _check_entry(raw, where)
         return
     if not isinstance(raw, list | tuple):
         raise ConfigError(f"{where} must be a number or an array of numbers")
@@ -88,8 +95,33 @@ def check_array(raw, where: str) -> None:
             _check_entry(row, where)
 
 
+def check_magnitude(values, where: str) -> None:
+    """Raise unless every entry of the finite array ``values`` is at most ``LIMITS.max_entry``
+    in magnitude.
+
+    Parameters
+    ----------
+    values : array_like
+        Finite numbers.
+    where : str
+        Dotted key of the values, used in messages.
+    """
+    arr = np.asarray(values, dtype=float).ravel()
+    if arr.size and np.abs(arr).max() > LIMITS.max_entry:
+        raise _too_large(where, f"{arr[np.abs(arr).argmax()]:.4g}")
+
+
+def _too_large(where: str, entry: str) -> ConfigError:
+    return ConfigError(
+        f"{where} has an entry of {entry}; entries of at most {LIMITS.max_entry:g} in "
+        "magnitude are supported (rescale the units)"
+    )
+
+
 def _check_entry(v, where: str) -> None:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise ConfigError(f"{where} must contain numbers only, got {v!r}")
-    if not math.isfinite(v):
+    if isinstance(v, float) and not math.isfinite(v):
         raise ConfigError(f"{where} contains NaN or infinite entries")
+    if abs(v) > LIMITS.max_entry:
+        raise _too_large(where, f"{v:.4g}" if isinstance(v, float) else str(v))

@@ -65,7 +65,7 @@ def _parse_linear_plant(table: dict, case: str) -> PlantSpec:
         if key not in table:
             raise ConfigError(f"case 'lipschitz' needs [plant] '{key}'")
     alpha = table["alpha"]
-    f = resolve_nonlinearity(table["f"], alpha, truth.n_states)
+    f = resolve_nonlinearity(table["f"], alpha, truth.n_states, name="plant.f")
     return PlantSpec(LinearPlant(truth.A, truth.B, f=f), truth, x0)
 
 
@@ -99,7 +99,7 @@ def plant_parser(model: str) -> Callable:
     entry = PLANT_MODELS.get(model)
     if entry is None:
         raise ConfigError(
-            f"unknown plant model '{model}' (known: {', '.join(sorted(PLANT_MODELS))})"
+            f"plant.model: unknown plant model {model!r} (known: {', '.join(sorted(PLANT_MODELS))})"
         )
     if isinstance(entry, str):
         module, func = entry.split(":")

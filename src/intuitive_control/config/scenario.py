@@ -272,7 +272,9 @@ def _parse_simulation(data: dict, top: dict, sim: dict, spec: ControllerSpec) ->
     if not isinstance(model, str):
         raise ConfigError("plant.model must be a string")
     if rigid and model != "rigid-body":
-        raise ConfigError("case 'rigid-body' needs the rigid-body plant model (J, x0)")
+        raise ConfigError(
+            f"plant.model = {model!r}: case 'rigid-body' needs the rigid-body plant model (J, x0)"
+        )
     plant = plant_parser(model)(plant_t, spec.case)
     return Simulation(
         plant=plant.plant,

@@ -22,7 +22,7 @@ from ..checks import ConfigError, as_matrix, as_vector, check_input_limits
 from ..method.reference import ReferenceModel
 from ..method.settings import ControllerSettings, WeightPair
 from ..signals import SignalNames
-from .limits import LIMITS
+from .limits import LIMITS, check_magnitude
 from .schema import CASES
 
 __all__ = ["ControllerSpec", "ReferenceInput", "check_known"]
@@ -172,6 +172,25 @@ class ControllerSpec:
             )
         object.__setattr__(self, "names", names)
         _check_settings(self.settings, m)
+        self._check_magnitudes()
+
+    def _check_magnitudes(self) -> None:
+        """Refuse entries beyond ``LIMITS.max_entry`` before the controller decomposes them."""
+        ref, r = self.reference, self.reference_input
+        for where, values in (
+            ("reference.Am", ref.Am),
+            ("reference.Bm", ref.Bm),
+            ("reference.N", ref.N),
+            ("reference.xm0", ref.xm0),
+            ("known.B", self.known_B),
+            ("inputs.limits", self.input_limits),
+            ("reference.r", None if r is None else r.r),
+            ("reference.r_steps", None if r is None else r.steps),
+            *((f"Q{i}", w.Q) for i, w in enumerate(self.weights, 1)),
+            *((f"R{i}", w.R) for i, w in enumerate(self.weights, 1)),
+        ):
+            if values is not None:
+                check_magnitude(values, where)
 
     @property
     def n_states(self) -> int:

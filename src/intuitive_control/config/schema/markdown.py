@@ -38,6 +38,7 @@ def schema_markdown() -> str:
         f"| excitation sines, all channels | {limits.max_sines} |",
         f"| file size | {limits.max_file_bytes // 1024} KiB |",
         f"| nesting depth | {limits.max_depth} |",
+        f"| magnitude of a matrix or vector entry | {limits.max_entry:g} |",
         "",
     ]
     return "\n".join(lines)
