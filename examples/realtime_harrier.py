@@ -4,9 +4,9 @@ The plant process holds the Harrier's lateral dynamics and answers one message p
 a rig's I/O board would: the state at the time stamp of the message, with the input written
 since the last sample acting from that same instant. Between messages it integrates exactly,
 over the wall-clock time that passed, so its state at a read is the continuous plant's.
-This process runs the hybrid controller in a fixed-rate loop with its heavy solves in a
-background thread and its inputs written at the next sample time, and prints the loop's
-timing and the controller's outcome.
+This process runs the hybrid controller in a fixed-rate loop with the ``[loop]`` table of a
+rig's spec file -- its heavy solves in a background thread, its inputs written at the next
+sample time -- and prints the loop's timing and the controller's outcome.
 
 Usage: ``python examples/realtime_harrier.py [--seconds 10] [--rate 1000]``
 """
@@ -16,11 +16,10 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import time
-from dataclasses import replace
 
 import numpy as np
 
-from intuitive_control.config import load_scenario
+from intuitive_control.config import Scenario, parse_scenario, read_toml
 from intuitive_control.experiments import build_controller
 from intuitive_control.realtime import run_realtime
 
@@ -55,19 +54,21 @@ def plant_process(A, B, x0, conn):
             u = np.array(u_new, dtype=float)
 
 
+def harrier_on_a_rig(rate: float) -> Scenario:
+    """The built-in ``harrier-unknown-ab`` with the ``[loop]`` table a rig's spec file has
+    (``examples/my-rig.toml``), at ``rate`` samples per second."""
+    data, source, _ = read_toml("harrier-unknown-ab", "scenarios", "scenario")
+    data["loop"] = {"sample_rate": rate, "solves": "background", "input_delay": 1}
+    return parse_scenario(data, source=source)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=1000.0)
     args = parser.parse_args()
-    scenario = load_scenario("harrier-unknown-ab")
-    sim = scenario.simulation
-    spec = replace(
-        scenario.spec,
-        settings=replace(
-            scenario.spec.settings, solves="background", input_delay=1, sample_rate=args.rate
-        ),
-    )
+    scenario = harrier_on_a_rig(args.rate)
+    sim, spec = scenario.simulation, scenario.spec
     A, B = sim.truth.A, sim.truth.B
     here, there = mp.Pipe()
     plant = mp.Process(target=plant_process, args=(A, B, sim.x0, there), daemon=True)
@@ -89,7 +90,8 @@ def main():
     controller = build_controller(spec)
     read_state()  # the plant's clock starts now
     try:
-        stats = run_realtime(controller, read_state, write_input, args.rate, duration=args.seconds)
+        rate = spec.settings.sample_rate
+        stats = run_realtime(controller, read_state, write_input, rate, duration=args.seconds)
     finally:
         here.send(None)
         plant.join(timeout=2)

@@ -195,7 +195,9 @@ def test_check_prints_what_the_controller_is_told(tmp_path, capsys):
     text = capsys.readouterr().out
     for needle in (
         "spec user (unknown-ab)",
-        "n = 4 states, m = 2 inputs, 1000 Hz",
+        "n = 4 states, m = 2 inputs",
+        "loop: 1000 Hz; solves inline (on the sampling path); input delay 0 (each input acts "
+        "at once)",
         "states: v [ft/s], p [deg/s], r [deg/s], phi [deg]",
         "inputs: aileron, rudder",
         "known: nothing about the plant (A and B unknown)",
@@ -210,10 +212,28 @@ def test_check_prints_what_the_controller_is_told(tmp_path, capsys):
     assert "simulated plant: LinearPlant" in text and "never told to the controller" in text
 
 
+def test_check_prints_the_loop_settings_of_the_file(tmp_path, capsys):
+    path = tmp_path / "rig.toml"
+    loop = {"sample_rate": 500.0, "solves": "deferred", "solve_delay": 0.05, "input_delay": 1}
+    path.write_text(to_toml(_spec_only(loop=loop)))
+    assert main(["check", str(path)]) == 0
+    assert (
+        "loop: 500 Hz; solves deferred (in a worker thread, each answer applied 0.05 s = 25 "
+        "samples after the request); input delay 1 (each input is written at the next sample "
+        "time)"
+    ) in capsys.readouterr().out
+
+
 def test_check_and_run_the_example_rig_spec(capsys):
     path = str(EXAMPLE)
     assert main(["check", path]) == 0
-    assert "input limits: voltage [V] in [-10, 10]" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "input limits: voltage [V] in [-10, 10]" in text
+    assert (
+        "loop: 500 Hz; solves background (in a worker thread, each answer applied at the first "
+        "sample after it is ready); input delay 1 (each input is written at the next sample "
+        "time)"
+    ) in text
     assert main(["run", path]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "there is nothing to simulate" in err[0]
@@ -257,6 +277,38 @@ BAD_SPECS = {
     "t-max": (lambda d: d.update(simulation={"t_max": 3.0}), "simulation.t_max needs a [plant]"),
     "measurement": (lambda d: d.update(measurement={"noise": 0.1}), "measurement needs a"),
     "rigid-body-size": (lambda d: d.update(case="rigid-body"), "3 angular rates and 3 torques"),
+    "loop-table": (lambda d: d.update(loop=3), "[loop] must be a table"),
+    "loop-key": (lambda d: d.update(loop={"rate": 100.0}), "unknown key(s) in [loop]: rate"),
+    "loop-solves": (
+        lambda d: d.update(loop={"solves": "fast"}),
+        "loop.solves must be one of inline, deferred, background, got 'fast'",
+    ),
+    "loop-delay": (lambda d: d.update(loop={"input_delay": 2}), "loop.input_delay must be <= 1"),
+    "loop-delay-half": (
+        lambda d: d.update(loop={"input_delay": 0.5}),
+        "loop.input_delay must be a whole number",
+    ),
+    "loop-rate": (lambda d: d.update(loop={"sample_rate": 0.0}), "loop.sample_rate must be > 0"),
+    "loop-rate-high": (
+        lambda d: d.update(loop={"sample_rate": 1e9}),
+        "loop.sample_rate must be <= 1e+07",
+    ),
+    "loop-solve-delay-inline": (
+        lambda d: d.update(loop={"solve_delay": 0.05}),
+        "loop.solve_delay belongs to solves = \"deferred\", not 'inline'",
+    ),
+    "loop-solve-delay-short": (
+        lambda d: d.update(loop={"solves": "deferred", "solve_delay": 1e-4}),
+        "loop.solve_delay = 0.0001 s is shorter than one sample (0.001 s at 1000 Hz)",
+    ),
+    "loop-rate-twice": (
+        lambda d: d.update(loop={"sample_rate": 500.0}, simulation={"sample_rate": 250.0}),
+        "loop.sample_rate = 500 and simulation.sample_rate = 250 disagree",
+    ),
+    "entry-too-large": (
+        lambda d: d["reference"]["Bm"][0].__setitem__(1, 1.7976931348623157e308),
+        "reference.Bm has an entry of 1.798e+308; entries of at most 1e+15 in magnitude",
+    ),
 }
 
 

@@ -413,7 +413,8 @@ def test_scenario_rejects_bad_plant_with_source():
 # ----------------------------------------------------------------------------- scenarios
 def test_builtin_scenarios_differ_only_in_the_rig_effects():
     pitch, ideal = scenario_data("helicopter-pitch"), scenario_data("helicopter-ideal")
-    for key in ("reference", "weights", "stabilize", "optimize", "excitation", "simulation"):
+    tables = ("reference", "weights", "stabilize", "optimize", "excitation", "loop", "simulation")
+    for key in tables:
         assert pitch[key] == ideal[key], key
     a = parse_scenario(pitch, source="p").simulation.plant.settings
     b = parse_scenario(ideal, source="i").simulation.plant.settings

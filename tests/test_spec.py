@@ -1,9 +1,11 @@
 """Controller specs: what the controller is told, apart from any simulated plant.
 
 A spec without a plant builds a controller (from a file and from a dict); sizes come from the
-reference model or the known B; input limits and a reference input from a file reach the
-controller; the scenario without a plant has nothing to simulate.
+reference model or the known B; input limits, a reference input and the loop's settings from
+a file reach the controller; the scenario without a plant has nothing to simulate.
 """
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -170,3 +172,44 @@ def test_a_spec_built_in_python_is_checked_like_a_file():
         Scenario(load_scenario("harrier-unknown-ab"))
     with pytest.raises(TypeError, match="weights must be WeightPair"):
         ControllerSpec(name="py", case="unknown-ab", reference=spec.reference, weights=[(1, 1)])
+
+
+#: A rig's ``[loop]`` table with every key.
+LOOP = {"sample_rate": 500.0, "solves": "deferred", "solve_delay": 0.05, "input_delay": 1}
+
+
+def test_the_loop_table_sets_the_rate_the_solves_and_the_input_delay(tmp_path):
+    path = tmp_path / "rig.toml"
+    path.write_text(to_toml(_spec_dict(loop=LOOP)))
+    spec = load_spec(str(path))
+    s = spec.settings
+    assert (s.sample_rate, s.solves, s.solve_delay, s.input_delay) == (500.0, "deferred", 0.05, 1)
+    assert build_controller(spec).settings == s
+    # without the table: the defaults of a simulation
+    plain = parse_scenario(_spec_dict()).spec.settings
+    assert (plain.sample_rate, plain.solves, plain.input_delay) == (1000.0, "inline", 0)
+    # the Python route sets the same fields to the same settings
+    assert replace(plain, **LOOP) == s
+
+
+def test_the_older_simulation_sample_rate_is_read_as_the_loop_rate():
+    d = _spec_dict(simulation={"sample_rate": 250.0})
+    assert parse_scenario(d).spec.settings.sample_rate == 250.0
+    d["loop"] = {"sample_rate": 250.0, "input_delay": 1}  # the same rate twice is no conflict
+    assert parse_scenario(d).spec.settings.sample_rate == 250.0
+    d["loop"]["sample_rate"] = 500.0
+    with pytest.raises(ConfigError, match="give the rate once, in .loop.") as info:
+        parse_scenario(d, source="rig.toml")
+    assert str(info.value).startswith("rig.toml: loop.sample_rate = 500 and simulation.")
+
+
+def test_a_loop_from_a_file_runs_a_simulation_as_the_python_route_does():
+    loop = {"input_delay": 1, "solves": "deferred", "solve_delay": 0.02}
+    data = _spec_dict(loop=loop)
+    data["plant"] = {"A": HARRIER_A.tolist(), "B": HARRIER_B.tolist(), "x0": [0, 0, 0, 2.0]}
+    from_file = parse_scenario(data).with_run(t_final=0.3)
+    plain = parse_scenario({k: v for k, v in data.items() if k != "loop"}).with_run(t_final=0.3)
+    by_hand = plain.with_settings(replace(plain.spec.settings, **loop))
+    u_file, u_hand, u_plain = (run_scenario(sc).simulation.u for sc in (from_file, by_hand, plain))
+    np.testing.assert_array_equal(u_file, u_hand)
+    assert not np.array_equal(u_file, u_plain)  # the delay acts

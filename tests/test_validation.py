@@ -89,6 +89,10 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("excitation", "n_sines"): 100,
         ("excitation", "max_frequency"): 20.0,
         ("excitation", "seed"): 7,
+        ("loop", "sample_rate"): 500.0,
+        ("loop", "input_delay"): 1,
+        ("loop", "solves"): "background",
+        ("loop", "solve_delay"): 0.05,
         ("simulation", "sample_rate"): 500.0,
         ("simulation", "t_max"): 60.0,
         ("simulation", "settle_time"): 1.0,
@@ -96,15 +100,19 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
     }
     assert {
         (t, k)
-        for t in ("stabilize", "optimize", "excitation", "supervisor", "simulation")
+        for t in ("stabilize", "optimize", "excitation", "supervisor", "loop", "simulation")
         for k in SCHEMA[t]
     } == set(values)
     attr = {"T": "check_interval"}
     for (table, key), v in values.items():
         data = _builtin("scenarios", "harrier-unknown-ab")
         data.setdefault(table, {})[key] = v
+        if key == "solve_delay":
+            data[table]["solves"] = "deferred"  # the delay belongs to deferred solves
         sc = parse_scenario(data)
-        if table == "simulation":
+        if table == "loop":
+            got = getattr(sc.spec.settings, key)
+        elif table == "simulation":
             settings = sc.spec.settings
             got = settings.sample_rate if key == "sample_rate" else getattr(sc.simulation, key)
         else:

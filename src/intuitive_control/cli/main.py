@@ -66,8 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
         "check",
         help="validate a controller spec or scenario file; print what the controller is told",
         description="Validate a controller spec (a scenario file, [plant] optional) and print "
-        "what its controller is told: sizes, case, what is known, names and units, input "
-        "limits, reference model and input, weights. Exit status 0, or 2 with a one-line "
+        "what its controller is told: sizes, the loop (sample rate, solves, input delay), "
+        "case, what is known, names and units, input limits, reference model and input, "
+        "weights. Exit status 0, or 2 with a one-line "
         "error. A spec without [plant] is run in a real-time loop: "
         "build_controller(load_spec(FILE)).step(t, x).",
     )

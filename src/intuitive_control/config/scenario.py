@@ -2,7 +2,7 @@
 
 Built-in scenarios ship in ``intuitive_control/config/scenarios/*.toml``; users write their
 own in the same schema (documented in ``docs/scenarios.md``). Everything but ``[plant]``,
-``[measurement]``, ``t_final`` and the run length is the :class:`ControllerSpec` -- what the
+``[measurement]``, ``[simulation]`` and ``t_final`` is the :class:`ControllerSpec` -- what the
 controller may know; a file without ``[plant]`` is a controller spec for a real plant::
 
     name = "my-plant"            # required
@@ -34,11 +34,14 @@ controller may know; a file without ``[plant]`` is a controller spec for a real 
                    se_limit, tol, max_iterations, hold
     [excitation]   amplitude, relative_amplitude, n_sines, max_frequency, seed
     [supervisor]   envelope, explore_fraction, max_bad_samples, bad_sample_factor,
-                   validation_tol, certificate_margin
-    [simulation]   sample_rate; with [plant] also t_max, settle_time, substeps
+                   validation_tol, certificate_margin, certificate_condition
+    [loop]         sample_rate, input_delay, solves, solve_delay   (a rig's loop, or the
+                   simulated one)
 
     # the simulated part (the controller never sees it)
     t_final = 8.0                # optional; default: until identified, plus settle_time
+    [simulation]   t_max, settle_time, substeps   (sample_rate: the older spelling of
+                   [loop] sample_rate)
     [plant]                      # model = "linear" (A, B, x0; lipschitz: alpha, f of the
     model = "linear"             # simulated perturbation), "rigid-body" (J, x0), "helicopter";
     A = [[...]]                  # others register in PLANT_MODELS and define their own keys

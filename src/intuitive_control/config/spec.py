@@ -121,8 +121,8 @@ class ControllerSpec:
         When the case and what is known disagree (``known-b`` without ``known_B``, ``B`` or
         ``alpha`` for a case that is not told them, ``rigid-body`` not 3 x 3), when a size
         disagrees with ``n`` (``reference.Am``) or ``m`` (``known.B`` or ``reference.Bm``), when
-        an input limit does not hold ``u = 0``, or when the settings exceed the limits of
-        :data:`~intuitive_control.config.limits.LIMITS`.
+        an input limit does not hold ``u = 0``, or when the settings or an entry of a matrix
+        exceed the limits of :data:`~intuitive_control.config.limits.LIMITS`.
     TypeError
         When ``reference``, ``weights``, ``settings`` or ``reference_input`` have the wrong type.
     """

@@ -50,7 +50,8 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
     top : dict
         Its top-level keys, read by the schema.
     sim : dict
-        Its ``[simulation]`` table, read by the schema (for the sample rate).
+        Its ``[simulation]`` table, read by the schema (for the older spelling of
+        ``[loop] sample_rate``).
     source : str
         Where the file came from.
 
@@ -122,7 +123,7 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
         inputs=_strings(inputs, "inputs", "names", m),
         input_units=_strings(inputs, "inputs", "units", m),
     )
-    settings_kw = {"sample_rate": sim["sample_rate"]} if "sample_rate" in sim else {}
+    settings_kw = _loop(read_table(data.get("loop", {}), "loop"), sim)
     derived = _strings(states, "states", "derivative_of", n)
     if derived is not None:
         settings_kw["derivatives"] = _derivatives(derived, names.states)
@@ -150,6 +151,29 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
         source=source,
         warnings=tuple(w for w in warnings if w),
     )
+
+
+def _loop(loop: dict, sim: dict) -> dict:
+    """``[loop]`` as keywords of :class:`ControllerSettings` (its keys are theirs), with the
+    older ``[simulation] sample_rate`` read as ``[loop] sample_rate``."""
+    if "sample_rate" in sim:
+        if loop.get("sample_rate", sim["sample_rate"]) != sim["sample_rate"]:
+            raise ConfigError(
+                f"loop.sample_rate = {loop['sample_rate']:g} and simulation.sample_rate = "
+                f"{sim['sample_rate']:g} disagree; give the rate once, in [loop]"
+            )
+        loop = {"sample_rate": sim["sample_rate"], **loop}
+    if "solve_delay" in loop:
+        solves = loop.get("solves", ControllerSettings.solves)
+        if solves != "deferred":
+            raise ConfigError(f'loop.solve_delay belongs to solves = "deferred", not {solves!r}')
+        rate = loop.get("sample_rate", ControllerSettings.sample_rate)
+        if loop["solve_delay"] * rate < 1:
+            raise ConfigError(
+                f"loop.solve_delay = {loop['solve_delay']:g} s is shorter than one sample "
+                f"({1 / rate:g} s at {rate:g} Hz)"
+            )
+    return loop
 
 
 def _derivatives(derived: list[str], names: tuple[str, ...]) -> tuple:

@@ -32,9 +32,29 @@ def _vector(v) -> str:
     return "[" + ", ".join(f"{x:.5g}" for x in np.ravel(v)) + "]"
 
 
+def _loop(s) -> str:
+    """The ``[loop]`` settings in a line: rate, where the solves run, the input delay."""
+    solves = {
+        "inline": "on the sampling path",
+        "deferred": f"in a worker thread, each answer applied {s.solve_delay:g} s = "
+        f"{max(1, round(s.solve_delay * s.sample_rate))} samples after the request",
+        "background": "in a worker thread, each answer applied at the first sample after it "
+        "is ready",
+    }[s.solves]
+    delay = (
+        "each input acts at once"
+        if s.input_delay == 0
+        else "each input is written at the next sample time"
+    )
+    return (
+        f"  loop: {s.sample_rate:g} Hz; solves {s.solves} ({solves}); input delay "
+        f"{s.input_delay} ({delay})"
+    )
+
+
 def spec_summary(scenario: Scenario) -> str:
-    """The controller spec of a scenario as text: sizes, case, what is known, signals, limits,
-    reference model and input, weights, and whether a plant is simulated.
+    """The controller spec of a scenario as text: sizes, the loop, case, what is known, signals,
+    limits, reference model and input, weights, and whether a plant is simulated.
 
     Parameters
     ----------
@@ -47,7 +67,8 @@ def spec_summary(scenario: Scenario) -> str:
     lines = [
         head,
         f"  source: {spec.source}",
-        f"  n = {spec.n_states} states, m = {spec.n_inputs} inputs, {s.sample_rate:g} Hz",
+        f"  n = {spec.n_states} states, m = {spec.n_inputs} inputs",
+        _loop(s),
         "  states: " + ", ".join(names.state_label(i) for i in range(spec.n_states)),
         "  inputs: " + ", ".join(names.input_label(j) for j in range(spec.n_inputs)),
         "  known: " + _KNOWN[spec.case].format(alpha=ref.alpha),

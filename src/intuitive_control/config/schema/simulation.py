@@ -13,8 +13,9 @@ SIMULATION_TABLES: dict[str, dict[str, Field]] = {
     "simulation": {
         "sample_rate": Field(
             "number",
-            "controller samples per second (Hz), also of a controller spec without `[plant]`",
-            "1000",
+            "the older spelling of `[loop] sample_rate`, read for files that predate `[loop]`; "
+            "a file with both must give the same rate",
+            "`[loop] sample_rate`",
             low=0,
             low_open=True,
             high=1e7,

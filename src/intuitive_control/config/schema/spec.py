@@ -35,7 +35,13 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
         "optimize": Field("table", "data collection and iteration", "defaults"),
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
         "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
-        "simulation": Field("table", "sample rate; with `[plant]` also the run length", "defaults"),
+        "loop": Field(
+            "table",
+            "the sampling loop the controller runs in, on a rig or simulated: sample rate, "
+            "input delay, where the heavy solves run",
+            "defaults",
+        ),
+        "simulation": Field("table", "the run length (needs `[plant]`)", "defaults"),
         "measurement": Field(
             "table",
             "noise and quantization the simulation adds to what the controller sees (needs "

@@ -1,14 +1,15 @@
-"""The tables of the controller spec that tune its stages: stabilize, optimize, excitation and
-supervisor."""
+"""The tables of the controller spec that become its settings: the stages (stabilize, optimize,
+excitation, supervisor) and the sampling loop it runs in."""
 
 from __future__ import annotations
 
+from ...method.solver import SOLVE_MODES
 from ..fields import Field
 from ..limits import LIMITS as _L
 
 __all__ = ["TUNING_TABLES"]
 
-#: The tuning tables, in the order of the reference.
+#: The settings tables, in the order of the reference.
 TUNING_TABLES: dict[str, dict[str, Field]] = {
     "stabilize": {
         "T": Field("number", "seconds between exit tests", "1", low=0, low_open=True, high=1e6),
@@ -180,6 +181,45 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             "1e8",
             low=1,
             low_open=True,
+        ),
+    },
+    "loop": {
+        "sample_rate": Field(
+            "number",
+            "controller samples per second (Hz): the rig's loop rate, and the rate a scenario "
+            "is simulated at",
+            "1000",
+            low=0,
+            low_open=True,
+            high=1e7,
+        ),
+        "input_delay": Field(
+            "integer",
+            "samples from the sample an input is computed at to the one it acts from: 0 (at "
+            "once, as in a simulation) or 1 (a rig's loop writes each input at the next sample "
+            "time, so the time the controller takes never lands inside a sample interval)",
+            "0",
+            low=0,
+            high=1,
+        ),
+        "solves": Field(
+            "choice",
+            "where the heavy solves (a phase's iteration, the identification and its error "
+            "bars, the validation, the final LQR) run: `inline` on the sampling path "
+            "(simulations); `deferred` in a worker thread, the answer applied exactly "
+            "`solve_delay` after the request (repeatable); `background` in a worker thread, "
+            "the answer applied at the first sample after it is ready (a rig)",
+            '"inline"',
+            choices=SOLVE_MODES,
+        ),
+        "solve_delay": Field(
+            "number",
+            'seconds from a request to its answer with `solves = "deferred"` (only there), '
+            "at least one sample, rounded to whole samples",
+            "0.1",
+            low=0,
+            low_open=True,
+            high=1e6,
         ),
     },
 }
