@@ -10,7 +10,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from intuitive_control import ConfigError, HybridController, build_controller, load_spec
+from intuitive_control import (
+    ConfigError,
+    HybridController,
+    ReferenceModel,
+    WeightPair,
+    build_controller,
+    load_spec,
+)
 from intuitive_control.config import (
     ControllerSpec,
     ReferenceInput,
@@ -172,6 +179,13 @@ def test_a_spec_built_in_python_is_checked_like_a_file():
         Scenario(load_scenario("harrier-unknown-ab"))
     with pytest.raises(TypeError, match="weights must be WeightPair"):
         ControllerSpec(name="py", case="unknown-ab", reference=spec.reference, weights=[(1, 1)])
+    # entries beyond LIMITS.max_entry are refused before the controller decomposes them
+    big = ReferenceModel(spec.reference.Am, 1e200 * spec.reference.Bm)
+    with pytest.raises(ConfigError, match=r"reference\.Bm has an entry of 2\.954e\+201"):
+        ControllerSpec(name="py", case="unknown-ab", reference=big, weights=spec.weights)
+    heavy = (WeightPair(1e16 * np.eye(4), np.eye(2)),)
+    with pytest.raises(ConfigError, match=r"Q1 has an entry of 1e\+16; entries of at most 1e\+15"):
+        ControllerSpec(name="py", case="unknown-ab", reference=spec.reference, weights=heavy)
 
 
 #: A rig's ``[loop]`` table with every key.
