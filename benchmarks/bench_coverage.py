@@ -44,9 +44,9 @@ from intuitive_control.method.excitation import SumOfSines  # noqa: E402
 from intuitive_control.method.identify import identify  # noqa: E402
 from intuitive_control.method.optimize import OptimizeSettings  # noqa: E402
 from intuitive_control.method.phase import learn  # noqa: E402
+from intuitive_control.method.recorder import WindowRecorder  # noqa: E402
 from intuitive_control.method.reference import zoh_discretize  # noqa: E402
 from intuitive_control.method.settings import WeightPair  # noqa: E402
-from intuitive_control.method.windows import WindowRecorder  # noqa: E402
 from intuitive_control.plants import HARRIER_A, HARRIER_B  # noqa: E402
 
 #: The stabilizing gain MRAC hands on in ``harrier-unknown-ab`` (rounded).

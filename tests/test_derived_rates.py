@@ -9,8 +9,9 @@ import pytest
 
 from intuitive_control.checks import ConfigError
 from intuitive_control.config import parse_scenario
+from intuitive_control.method.rates import local_derivative
+from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.method.settings import ControllerSettings
-from intuitive_control.method.windows import WindowRecorder, local_derivative
 
 from .test_helicopter import scenario_data
 

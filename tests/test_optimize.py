@@ -10,12 +10,10 @@ from intuitive_control.config import load_scenario
 from intuitive_control.experiments import run_scenario
 from intuitive_control.method.excitation import SumOfSines
 from intuitive_control.method.optimize import off_policy_iteration, policy_evaluation
+from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.method.reference import zoh_discretize
-from intuitive_control.method.windows import (
-    WindowRecorder,
-    regression_condition,
-    sym_from_reduced,
-)
+from intuitive_control.method.regression import regression_condition
+from intuitive_control.method.windows import sym_from_reduced
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.report import result_to_dict
 

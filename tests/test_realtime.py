@@ -16,10 +16,10 @@ from intuitive_control.checks import ConfigError
 from intuitive_control.config import load_scenario
 from intuitive_control.evaluation.truth import scenario_true_P
 from intuitive_control.experiments import build_controller
+from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.method.reference import zoh_discretize
 from intuitive_control.method.solver import Solver
 from intuitive_control.method.stabilize import MRAC, StabilizeSettings
-from intuitive_control.method.windows import WindowRecorder
 from intuitive_control.realtime import run_realtime
 from intuitive_control.sim import simulate
 

@@ -8,7 +8,7 @@ import pytest
 from intuitive_control.config import load_scenario, parse_scenario
 from intuitive_control.experiments import result_to_dict, run_scenario
 from intuitive_control.method.certify import certify_gain
-from intuitive_control.method.windows import WindowRecorder
+from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.sim import simulate
 

@@ -59,7 +59,7 @@ from scipy.linalg import eig, solve_continuous_lyapunov
 
 from .estimate import LinearEstimate, integral_least_squares
 from .optimize import off_policy_evaluation, policy_evaluation
-from .windows import WindowRecorder
+from .recorder import WindowRecorder
 
 __all__ = ["Certificate", "certify_from_model", "certify_gain", "worst_abscissa"]
 

@@ -40,6 +40,7 @@ from .excitation import SumOfSines
 from .handoff import StabilizeStage
 from .identify import Identification
 from .phase import CHECK, PhaseLearner
+from .recorder import WindowRecorder, recorder_for
 from .reference import ReferenceModel
 from .settings import ControllerSettings, WeightPair
 from .solver import Solver
@@ -47,7 +48,7 @@ from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
-from .windows import WindowData, WindowRecorder, recorder_for
+from .windows import WindowData
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
 

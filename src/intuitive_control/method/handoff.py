@@ -24,9 +24,10 @@ from .certify import Certificate, certify_from_model, certify_gain
 from .design import lqr_gain
 from .estimate import integral_least_squares
 from .excitation import SumOfSines
+from .recorder import WindowRecorder, recorder_for
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
-from .windows import WindowData, WindowRecorder, recorder_for
+from .windows import WindowData
 
 __all__ = ["HandOff", "StabilizeStage"]
 

@@ -17,7 +17,7 @@ Both variants rest on one identity. For any gain ``K`` with cost matrix ``P`` so
   (:func:`known_b_iteration`), where the seed collects fresh on-policy data for each.
 
 Integrals are computed by the controller from its own samples (see
-:class:`intuitive_control.method.windows.WindowRecorder`).
+:class:`intuitive_control.method.recorder.WindowRecorder`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ import numpy as np
 
 from ..checks import ConfigError
 from .linalg import thin_svd
-from .windows import WindowData, batch_covariance, reduced_coeffs, sym_from_reduced
+from .regression import batch_covariance
+from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
 __all__ = [
     "OptimizeSettings",
@@ -76,7 +77,7 @@ class OptimizeSettings:
         Upper bound on iterations per phase.
     hold : int
         Samples over which the learning input is held (1, 2 or 4); see
-        :class:`~intuitive_control.method.windows.WindowRecorder`.
+        :class:`~intuitive_control.method.recorder.WindowRecorder`.
     """
 
     window: float = 0.01

@@ -21,6 +21,7 @@ import numpy as np
 from .certainty import model_cost, model_iteration
 from .design import is_positive_definite
 from .estimate import integral_least_squares
+from .noise import NOISE_FLOOR
 from .optimize import (
     IterationResult,
     OptimizeSettings,
@@ -29,8 +30,9 @@ from .optimize import (
     off_policy_iteration,
     policy_evaluation,
 )
+from .recorder import WindowRecorder
 from .settings import WeightPair
-from .windows import NOISE_FLOOR, WindowData, WindowRecorder
+from .windows import WindowData
 
 __all__ = ["CHECK", "MAX_SE_CONDITION", "PhaseLearner", "PhaseStatus", "learn", "relative_se"]
 

@@ -174,7 +174,7 @@ class ControllerSettings:
         Pairs ``(i, j)``, 0-based: state ``i`` is the time derivative of state ``j``, e.g. a
         rate that the rig synthesizes from a measured angle through a filter. The feedback
         uses the measured state as it is; learning replaces ``x_i`` by a lag-free derivative
-        of the samples of ``x_j`` (:class:`~intuitive_control.method.windows.WindowRecorder`).
+        of the samples of ``x_j`` (:class:`~intuitive_control.method.recorder.WindowRecorder`).
     derivative_span : float
         Half-width in seconds of the fit behind each derived rate. Windows close this much
         later; a longer span averages more noise and smooths more of the fast motion.

@@ -34,7 +34,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 
 from .estimate import integral_least_squares
-from .windows import WindowData, WindowRecorder, reduced_coeffs
+from .recorder import WindowRecorder
+from .windows import WindowData, reduced_coeffs
 
 __all__ = ["Validation", "ValidateStage", "validate_model"]
 

@@ -1,0 +1,98 @@
+"""Conditioning and error bars of the windows' regressions: the rank test of the seed on the
+column-scaled ``[I_xx, I_xu]``, and the batch covariance of a least-squares solution whose
+rows share end points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .windows import WindowData, reduced_coeffs
+
+__all__ = ["batch_covariance", "gram_condition", "regression_condition", "regressors"]
+
+
+def regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:
+    """Rows of ``[I_xx (reduced), I_xu]`` for the rank test (batch over windows).
+
+    Parameters
+    ----------
+    Ixx : ndarray, shape (l, n, n)
+        ``integral x x' dt`` per window.
+    Iux : ndarray, shape (l, m, n)
+        ``integral u x' dt`` per window.
+    with_input : bool
+        Include the ``I_xu`` columns.
+    """
+    cols = [reduced_coeffs(Ixx)]
+    if with_input:
+        cols.append(Iux.reshape(Iux.shape[0], -1))
+    return np.hstack(cols)
+
+
+def batch_covariance(U: np.ndarray, resid: np.ndarray, W: np.ndarray, dof: int) -> np.ndarray:
+    """Covariance of a least-squares solution ``W U' y`` from its residuals, batch by batch.
+
+    Consecutive windows share an end point, so their noise is correlated and the textbook
+    ``sigma^2 (Z'Z)^-1`` misstates the error. The scores ``U_j r_j`` are summed over contiguous
+    batches of about ``sqrt(l)`` windows, which captures any correlation shorter than a batch,
+    and the covariance is the sum of the outer products of the projected batch sums (a batch
+    sandwich).
+
+    Parameters
+    ----------
+    U : ndarray, shape (l, k)
+        Left singular vectors of the (scaled) regressor.
+    resid : ndarray, shape (l,)
+        Residuals of the regression.
+    W : ndarray, shape (p, k)
+        Map from the SVD basis to the solution (``V S^-1``, with any column scaling).
+    dof : int
+        Rows minus fitted unknowns.
+    """
+    rows = U.shape[0]
+    size = int(np.ceil(np.sqrt(rows)))
+    batches = np.add.reduceat(U * resid[:, None], np.arange(0, rows, size), axis=0)  # g x k
+    g = batches.shape[0]
+    if not (dof > 0 and g > 1):
+        return np.full((W.shape[0], W.shape[0]), np.inf)
+    S = batches @ W.T  # g x p
+    return (S.T @ S) * (g / (g - 1)) * (rows / dof)
+
+
+def gram_condition(G: np.ndarray) -> tuple[int, float]:
+    """Rank and condition number of a data matrix ``M`` from its Gram matrix ``G = M'M``,
+    after scaling every column of ``M`` to unit norm.
+
+    Parameters
+    ----------
+    G : ndarray
+        Gram matrix ``M'M``.
+    """
+    d = np.sqrt(np.diag(G))
+    if np.any(d == 0) or not np.all(np.isfinite(d)):
+        return int(np.sum(d > 0)), np.inf
+    lam = np.linalg.eigvalsh(G / np.outer(d, d))
+    rank = int(np.sum(lam > lam[-1] * len(lam) * np.finfo(float).eps))
+    cond = float(np.sqrt(lam[-1] / lam[0])) if lam[0] > 0 else np.inf
+    return rank, cond
+
+
+def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
+    """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
+
+    Parameters
+    ----------
+    data : WindowData
+        Collected windows.
+    with_input : bool
+        Include the ``I_xu`` columns.
+
+    Notes
+    -----
+    The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
+    columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
+    (enough when B is known). Ranks count singular values above about ``1e-7`` of the largest.
+    """
+    M = regressors(data.Ixx, data.Iux, with_input)
+    return gram_condition(M.T @ M)
