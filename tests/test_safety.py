@@ -143,7 +143,8 @@ def test_a_state_beyond_the_envelope_switches_to_the_certified_gain():
 
     def measure(t, x):
         if ctl.stage.value == "optimize" and "done" not in forced:
-            ctl._learner.K_apply = -ctl.stabilizing_gain  # a gain that destabilizes
+            # a gain that destabilizes
+            ctl._sequence.optimize.learner.K_apply = -ctl.stabilizing_gain
             forced["done"] = t
         return x
 

@@ -1,12 +1,14 @@
 """What follows from an ended phase and from the fresh windows: pure functions of their data.
 
-The controller asks its :class:`~.solver.Solver` for these, on or off the sampling path; they
-read only what they are given (frozen windows, the phases learned so far, what the controller
-was told) and return plain results that the controller applies at a later sample.
+The controller asks its :class:`~.solver.Solver` for these, on or off the sampling path
+(:func:`phase_solve`, :func:`validation_solve`); they read only what they are given (frozen
+windows, the phases learned so far, what the controller was told) and return plain results
+that the controller applies at a later sample.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -16,10 +18,10 @@ from .design import is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
 from .identify import Identification, identify, propagate_errors
 from .optimize import OptimizeSettings
-from .phase import learn
+from .phase import PhaseLearner, PhaseStatus, learn
 from .settings import WeightPair
 from .stages import PhaseRecord
-from .validate import Validation, validate_model
+from .validate import ValidateStage, Validation, validate_model
 from .windows import WindowData
 
 __all__ = [
@@ -27,7 +29,9 @@ __all__ = [
     "Verdict",
     "conclude_phase",
     "most_informative_phase",
+    "phase_solve",
     "validate_identified",
+    "validation_solve",
 ]
 
 
@@ -285,3 +289,143 @@ def validate_identified(
         except (ValueError, np.linalg.LinAlgError) as exc:
             error = f"{val.reason}, but it gives no LQR ({exc})"
     return Verdict(val, model, source, K, error)
+
+
+def phase_solve(
+    learner: PhaseLearner,
+    t_start: float,
+    t_end: float,
+    added: bool,
+    phases: list,
+    phase_data: list,
+    earlier: list,
+    *,
+    last: bool,
+    settings: OptimizeSettings,
+    B: np.ndarray | None = None,
+    A: np.ndarray | None = None,
+    shift: float = 0.0,
+) -> Callable[[], tuple[PhaseStatus, Conclusion | None]]:
+    """The phase's decision and, when it ends, everything that follows from it
+    (:func:`conclude_phase`), as a solve that touches no state of the controller.
+
+    Parameters
+    ----------
+    learner : PhaseLearner
+        The phase asked for its decision.
+    t_start, t_end : float
+        When the phase began, and the sample of the request.
+    added : bool
+        The controller added the phase's weight pair itself.
+    phases, phase_data : list
+        The earlier phases and their windows (copied now).
+    earlier : list of WindowData
+        Windows recorded before the phases (copied now).
+    last : bool
+        ``True`` for the last weight pair: an ended phase is followed by the identification.
+    settings : OptimizeSettings
+        Iteration settings.
+    B, A : ndarray, optional
+        What the controller was told.
+    shift : float
+        The phases learn the LQR of ``(A + shift I, B)``.
+
+    Returns
+    -------
+    callable
+        ``solve() -> (status, conclusion)``; ``conclusion`` is ``None`` while the phase goes on.
+    """
+    decide = learner.decide()
+    phases, phase_data = list(phases), list(phase_data)
+    earlier = list(earlier)
+
+    def solve():
+        status = decide()
+        if status.result is None:
+            return status, None
+        record = PhaseRecord(
+            learner.index,
+            learner.weights,
+            learner.K_start,
+            status.result,
+            t_start,
+            float(t_end),
+            status.n_windows,
+            status.condition,
+            added,
+            sum(d.n_windows for d in earlier + phase_data) + status.data.n_windows,
+        )
+        conclusion = conclude_phase(
+            record,
+            status.data,
+            phases,
+            phase_data,
+            earlier=earlier,
+            last=last,
+            settings=settings,
+            B=B,
+            A=A,
+            shift=shift,
+        )
+        return status, conclusion
+
+    return solve
+
+
+def validation_solve(
+    validating: ValidateStage,
+    ident: Identification,
+    baseline: LinearEstimate | None,
+    phases: list,
+    weights: WeightPair,
+    *,
+    tol: float,
+    shift: float = 0.0,
+    known_A: bool = False,
+) -> Callable[[], Verdict | None]:
+    """The validation of the identified model on the fresh windows and the final LQR
+    (:func:`validate_identified`), as a solve that touches no state of the controller.
+
+    Parameters
+    ----------
+    validating : ValidateStage
+        The stage whose fresh windows are asked for.
+    ident : Identification
+        The model identified from the learned ``P_i``.
+    baseline : LinearEstimate or None
+        The integral least-squares model of the phases' windows.
+    phases : list of PhaseRecord
+        The learned phases (copied now).
+    weights : WeightPair
+        The first weight pair, for the final LQR.
+    tol : float
+        Validation tolerance.
+    shift : float
+        The phases learned the LQR of ``(A + shift I, B)``.
+    known_A : bool
+        ``A`` was told (a rigid body): only ``B`` is checked.
+
+    Returns
+    -------
+    callable
+        ``solve() -> Verdict``, or ``None`` while the fresh windows are not enough.
+    """
+    decide = validating.decide()
+    phases = list(phases)
+
+    def solve():
+        data = decide()
+        if data is None:
+            return None
+        return validate_identified(
+            data,
+            ident,
+            baseline,
+            phases,
+            weights,
+            tol=tol,
+            shift=shift,
+            known_A=known_A,
+        )
+
+    return solve

@@ -22,6 +22,7 @@ __all__ = [
     "StabilizeSettings",
     "SupervisorSettings",
     "WeightPair",
+    "weight_pairs",
 ]
 
 
@@ -45,6 +46,29 @@ class WeightPair:
         R = check_positive_definite(as_matrix(self.R, "R"), "R")
         object.__setattr__(self, "Q", Q)
         object.__setattr__(self, "R", R)
+
+
+def weight_pairs(weights, n: int, m: int) -> list[WeightPair]:
+    """The weights of the optimize phases as :class:`WeightPair`, checked against the plant's
+    dimensions.
+
+    Parameters
+    ----------
+    weights : sequence of WeightPair or (Q, R)
+        One pair per optimize phase, in order (at least one).
+    n, m : int
+        State and input dimensions.
+    """
+    pairs = [w if isinstance(w, WeightPair) else WeightPair(*w) for w in weights]
+    if not pairs:
+        raise ConfigError("at least one weight pair (Q, R) is needed")
+    for i, w in enumerate(pairs, 1):
+        if w.Q.shape != (n, n) or w.R.shape != (m, m):
+            raise ConfigError(
+                f"weights {i}: Q must be {n}x{n} and R {m}x{m}, got "
+                f"{w.Q.shape[0]}x{w.Q.shape[1]} and {w.R.shape[0]}x{w.R.shape[1]}"
+            )
+    return pairs
 
 
 @dataclass(frozen=True)

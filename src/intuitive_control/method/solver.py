@@ -67,6 +67,10 @@ class Job:
 class Solver:
     """Runs the controller's heavy solves in one of :data:`SOLVE_MODES`.
 
+    The controller waits for one solve at a time: :meth:`request` it, :meth:`poll` it at every
+    later sample until its answer is applied, :meth:`cancel` it when the stage it is for is
+    left.
+
     Parameters
     ----------
     mode : str
@@ -87,6 +91,7 @@ class Solver:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="icf-solver")
             self._pool.submit(lambda: None).result()
             weakref.finalize(self, self._pool.shutdown, wait=False)
+        self._job: Job | None = None  # the solve whose answer the controller waits for
 
     def submit(self, solve: Callable, apply: Callable) -> Job:
         """Request ``solve()``; ``apply(t, x, answer)`` is to be called when it is due.
@@ -107,6 +112,52 @@ class Solver:
             return Job(future, apply, 0)
         due = self.delay + 1 if self.mode == "deferred" else None  # the request sample counts
         return Job(self._pool.submit(solve), apply, due)
+
+    @property
+    def waiting(self) -> bool:
+        """``True`` while a requested solve's answer is still to be applied."""
+        return self._job is not None
+
+    def request(self, solve: Callable, apply: Callable, t: float, x, hold: Callable):
+        """Ask for ``solve()``; hold the current law until ``apply`` is due (:meth:`poll`).
+
+        Parameters
+        ----------
+        solve : callable
+            Takes nothing; must read only data frozen at the request.
+        apply : callable
+            ``apply(t, x, answer) -> u`` at the sample the answer is used.
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        hold : callable
+            ``hold(t, x) -> u``, the current law, until the answer is due.
+        """
+        self._job = self.submit(solve, apply)
+        return self.poll(t, x, hold)
+
+    def poll(self, t: float, x, hold: Callable):
+        """``apply(t, x, answer)`` when the pending solve is due, else ``hold(t, x)``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        hold : callable
+            ``hold(t, x) -> u``, the current law, while the answer is not due.
+        """
+        job = self._job
+        if not job.due():
+            return hold(t, x)
+        self._job = None
+        return job.apply(t, x, job.answer())
+
+    def cancel(self) -> None:
+        """Forget the pending solve: its answer is for a stage being left."""
+        self._job = None
 
     def close(self) -> None:
         """Stop the worker (after the solve it is running)."""

@@ -1,0 +1,301 @@
+"""Which stage follows which: the transitions of the hybrid controller's stages.
+
+:class:`~.controller.HybridController` screens every sample and hands the usable ones to its
+:class:`StageSequence`, which runs the stage the controller is in: MRAC until its gain is
+certified (:class:`~.handoff.StabilizeStage`), the optimize phases
+(:class:`~.phases.OptimizeStage`), the fresh windows that validate the identified model
+(:class:`~.validate.ValidateStage`) and the final gain -- the LQR of the verified model
+(``identified``) or the last learned gain (``unverified``). The heavy decisions are solves
+(:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later sample. A
+state beyond the supervisor's envelope drops back to the certified gain; a phase that refuses
+a gain, back to stabilizing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .conclude import Conclusion, Verdict, validation_solve
+from .handoff import StabilizeStage
+from .identify import Identification
+from .phases import OptimizeStage
+from .settings import ControllerSettings, WeightPair
+from .solver import Solver
+from .stages import Stage
+from .supervisor import Supervisor
+from .validate import ValidateStage, Validation
+
+__all__ = ["StageSequence"]
+
+
+class StageSequence:
+    """The stages of one controller from its first sample on, and what they concluded.
+
+    Parameters
+    ----------
+    settings : ControllerSettings
+        The controller's settings.
+    weights : list of WeightPair
+        One pair per optimize phase, in order.
+    stabilize : StabilizeStage
+        The stabilize stage (its exploration signal serves every later stage).
+    supervisor : Supervisor
+        Its envelope bounds every stage after the hand-off; its certified gain is the way back.
+    solver : Solver
+        Runs the heavy solves, one at a time.
+    B : ndarray, optional
+        The known input matrix.
+    A : ndarray, optional
+        The known state matrix.
+    shift : float
+        The phases learn the LQR of ``(A + shift I, B)``.
+    log : callable
+        ``log(t, stage, phase, reason)``: enter ``stage`` (or note an event in it).
+
+    Attributes
+    ----------
+    optimize : OptimizeStage
+        The optimize phases and what they learned.
+    validating : ValidateStage or None
+        The collection of fresh windows, once a model is identified.
+    """
+
+    def __init__(
+        self,
+        settings: ControllerSettings,
+        weights: list[WeightPair],
+        stabilize: StabilizeStage,
+        supervisor: Supervisor,
+        solver: Solver,
+        *,
+        B: np.ndarray | None = None,
+        A: np.ndarray | None = None,
+        shift: float = 0.0,
+        log: Callable,
+    ):
+        self.settings, self.stabilize, self.supervisor = settings, stabilize, supervisor
+        self._solver, self._log = solver, log
+        self.m = stabilize.m
+        self._B, self._A, self._shift = B, A, shift
+        self.optimize = OptimizeStage(
+            settings,
+            weights,
+            stabilize.excitation,
+            solver,
+            stabilize.n,
+            stabilize.m,
+            B=B,
+            A=A,
+            shift=shift,
+            log=log,
+        )
+        self.validating: ValidateStage | None = None
+        self.stabilizing_gain: np.ndarray | None = None
+        self.t_stabilized: float | None = None
+        self.model_source = "riccati"
+        self.identification: Identification | None = None
+        self.validation: Validation | None = None
+        self.K_identified: np.ndarray | None = None
+        self.K_final: np.ndarray | None = None
+        self._restarts = 0
+        self._explore_cut = -np.inf
+
+    def step(
+        self, stage: Stage, t: float, x: np.ndarray, xn: float, u_held: np.ndarray
+    ) -> np.ndarray:
+        """The input at the sample ``(t, x)`` of ``stage``.
+
+        Parameters
+        ----------
+        stage : Stage
+            The controller's stage.
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        xn : float
+            Its norm.
+        u_held : ndarray
+            The input that acted since the last sample.
+        """
+        if stage == Stage.STABILIZE:
+            return self._stabilize_step(t, x, xn, u_held)
+        if stage == Stage.FAILED:
+            return np.zeros(self.m)
+        if stage != Stage.UNVERIFIED:
+            if self.supervisor.breached(xn):
+                return self._breach(stage, t, x, xn)
+            if (
+                xn > self.settings.supervisor.explore_fraction * self.supervisor.envelope
+                and t >= self._explore_cut + self.settings.optimize.window
+            ):
+                # applies from the next input block on
+                self.optimize.explore = 0.5 * self.optimize.explore
+                self._explore_cut = t
+        if stage == Stage.OPTIMIZE:
+            return self.optimize.step(t, x, u_held, self._phase_answer)
+        if stage == Stage.VALIDATE:
+            return self._validate_step(t, x, u_held)
+        return -self.K_final.dot(x)
+
+    def _breach(self, stage, t, x, xn):
+        what = (
+            f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
+            f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
+        )
+        if stage == Stage.OPTIMIZE:
+            what += f" under the gain of phase {self.optimize.learner.index}"
+            if self.optimize.unhold(t, x, self.supervisor.K_safe, what):
+                return self.optimize.input(t, x)
+            return self._restabilize(t, x, what)
+        self._solver.cancel()
+        self.K_final = self.supervisor.K_safe.copy()
+        where = "validating" if stage == Stage.VALIDATE else "the identified model's gain"
+        self._log(t, Stage.UNVERIFIED, None, f"{what} while {where}; back to the certified gain")
+        return -self.K_final @ x
+
+    def _restabilize(self, t, x, reason):
+        self._solver.cancel()  # a pending solve is for the stage being left
+        self._restarts += 1
+        if self._restarts > self.settings.max_restarts:
+            n = self.settings.max_restarts
+            self._log(t, Stage.FAILED, None, f"{reason}; gave up after {n} restarts")
+            return np.zeros(self.m)
+        self.stabilize.restart(t, x)
+        self._log(t, Stage.STABILIZE, None, f"{reason}; back to the certified gain, stabilizing")
+        return self.stabilize.input(t, x)
+
+    # ------------------------------------------------------------------ stabilize
+    def _stabilize_step(self, t, x, xn, u_held):
+        self.supervisor.watch_stabilizing(xn)
+        stab = self.stabilize
+        status = stab.step(t, x, u_held)
+        if status.kind == "failed":
+            self._solver.cancel()
+            self._log(t, Stage.FAILED, None, status.reason)
+            return np.zeros(self.m)
+        if self._solver.waiting:
+            return self._solver.poll(t, x, stab.input)
+        if status.kind == "check":
+            return self._solver.request(stab.check(t), self._checked, t, x, stab.input)
+        return stab.input(t, x)
+
+    def _checked(self, t, x, status):
+        """Act on the certificate check's answer: hand the certified gain on."""
+        stab = self.stabilize
+        if status.kind == "failed":
+            self._log(t, Stage.FAILED, None, status.reason)
+            return np.zeros(self.m)
+        if status.kind == "explore":
+            stab.explore_on()
+            self._log(t, Stage.STABILIZE, None, status.reason)
+        if status.kind != "certified":
+            return stab.input(t, x)
+        K0 = stab.certified_gain.copy()
+        if status.data is not None:
+            self.optimize.early_data.append(status.data)
+        self.stabilizing_gain, self.t_stabilized = K0, float(t)
+        self.supervisor.K_safe = K0
+        self.optimize.explore = (
+            stab.explore if stab.exploring else stab.scale_exploration()
+        ).copy()
+        stab.exploring = False
+        self.optimize.begin(t, x, K0, status.reason)
+        return self.optimize.input(t, x)
+
+    # ------------------------------------------------------------------ optimize
+    def _phase_answer(self, t, x, answer):
+        status, concluded = answer
+        if status.refused:
+            return self._restabilize(t, x, status.refused)
+        if concluded is None:
+            return self.optimize.input(t, x)
+        why = self.optimize.finish(t, x, status, concluded)
+        if why is None:
+            return self.optimize.input(t, x)
+        self.identification = concluded.identification
+        if why:
+            return self._unverified(t, x, why)
+        return self._validate(t, x, concluded)
+
+    # ------------------------------------------------------------------ validate
+    def _validate(self, t, x, concluded: Conclusion):
+        ident, phases = concluded.identification, self.optimize.phases
+        what = (
+            f"identified B from {len(phases)} phase(s) (A known)"
+            if self._A is not None
+            else f"identified A{'' if self._B is not None else ', B'} from "
+            f"{len(phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+        )
+        rec = self.optimize.recorder()
+        rec.start(t, x)
+        # the gain and exploration of the phase whose windows determined the model best: the
+        # fresh estimate rests on the same response to exploration (under the stiff learned
+        # gains of the helicopter rig, with the exploration the supervisor had cut, it was
+        # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
+        chosen = phases[concluded.informative]
+        self.optimize.restore_exploration(chosen.index)
+        self.validating = ValidateStage(
+            rec,
+            max(10, self.optimize.min_windows // 2),
+            chosen.K_start.copy(),
+            tol=self.settings.supervisor.validation_tol,
+            max_windows=self.settings.optimize.max_windows,
+        )
+        self._log(
+            t,
+            Stage.VALIDATE,
+            None,
+            f"{what}; validating on fresh data under the gain of phase {chosen.index}",
+        )
+        return self._validate_input(t, x)
+
+    def _validate_input(self, t, x):
+        if self.validating.recorder.block_start:  # the exploration only where it is used
+            explore = self.optimize.explore * self.stabilize.excitation(t)
+            self._u_block = self.validating.input(t, x, explore)
+        return self._u_block
+
+    def _validate_step(self, t, x, u_held):
+        check = self.validating.add(t, x, u_held)
+        if self._solver.waiting:
+            return self._solver.poll(t, x, self._validate_input)
+        if check:
+            solve = validation_solve(
+                self.validating,
+                self.identification,
+                self.optimize.baseline,
+                self.optimize.phases,
+                self.optimize.weights[0],
+                tol=self.settings.supervisor.validation_tol,
+                shift=self._shift,
+                known_A=self._A is not None,
+            )
+            return self._solver.request(solve, self._validated, t, x, self._validate_input)
+        return self._validate_input(t, x)
+
+    def _validated(self, t, x, verdict: Verdict | None):
+        if verdict is None:
+            return self._validate_input(t, x)
+        val = self.validation = verdict.validation
+        self.identification, self.model_source = verdict.model, verdict.source
+        if not val.passed:
+            # more weights give A more equations; with A known they cannot help
+            if self._A is None and self.optimize.add_weight_pair(t, x, val.reason):
+                return self.optimize.input(t, x)
+            return self._unverified(t, x, val.reason)
+        if verdict.error:
+            return self._unverified(t, x, verdict.error)
+        self.K_identified = self.K_final = verdict.K
+        reason = f"{val.reason}; LQR of the identified model for the first weights"
+        if self._shift:
+            reason += f" (worst case A + {self._shift:g} I)"
+        self._log(t, Stage.IDENTIFIED, None, reason)
+        return -self.K_final @ x
+
+    def _unverified(self, t, x, reason):
+        self.K_final = self.optimize.K_last
+        self._log(t, Stage.UNVERIFIED, None, f"{reason}; keeping the last learned gain")
+        return -self.K_final @ x
