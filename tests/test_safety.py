@@ -8,7 +8,7 @@ import pytest
 from intuitive_control.config import load_scenario, parse_scenario
 from intuitive_control.experiments import result_to_dict, run_scenario
 from intuitive_control.method.certify import certify_gain
-from intuitive_control.method.windows import WindowRecorder
+from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 from intuitive_control.sim import simulate
 
@@ -143,7 +143,8 @@ def test_a_state_beyond_the_envelope_switches_to_the_certified_gain():
 
     def measure(t, x):
         if ctl.stage.value == "optimize" and "done" not in forced:
-            ctl._learner.K_apply = -ctl.stabilizing_gain  # a gain that destabilizes
+            # a gain that destabilizes
+            ctl._sequence.optimize.learner.K_apply = -ctl.stabilizing_gain
             forced["done"] = t
         return x
 
