@@ -69,6 +69,16 @@ def test_recorder_condition_matches_full_svd():
     assert cond == pytest.approx(cond_svd, rel=1e-6)
 
 
+def test_recorder_condition_beyond_the_gram_resolution_comes_from_the_singular_values():
+    """Without exploration ``u = -K0 x`` makes the input columns dependent: the Gram matrix
+    cannot tell that rank from rounding, so the recorder answers from the singular values."""
+    rec = collect(1000.0, windows=40, amplitude=0.0)
+    rank, cond = rec.condition()
+    assert (rank, cond) == regression_condition(rec.data())
+    assert rank < 18 and cond > 1e12  # deficient, far beyond the certificate's 1e8
+    assert rec.condition(with_input=False)[0] == 10  # the quadratic columns alone: full rank
+
+
 def test_off_policy_iteration_learns_the_riccati_solution():
     res = off_policy_iteration(collect(1000.0).data(), Q, R, K0)
     P_star = solve_continuous_are(HARRIER_A, HARRIER_B, Q, R)

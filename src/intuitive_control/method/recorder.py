@@ -12,7 +12,7 @@ from ..checks import ConfigError
 from .noise import covariance_from_moments, noise_to_signal, second_difference_moments
 from .quadrature import window_integrals
 from .rates import derived_states
-from .regression import gram_condition, regressors
+from .regression import GRAM_RESOLVED, gram_condition, regression_condition, regressors
 from .windows import WindowData
 
 __all__ = ["WindowRecorder", "recorder_for"]
@@ -250,7 +250,10 @@ class WindowRecorder:
         return covariance_from_moments(self._s.dd_sum, self._s.dd_count, self.n)
 
     def condition(self, *, with_input: bool = True, upto: int | None = None) -> tuple[int, float]:
-        """:func:`regression_condition` of the first ``upto`` windows (all by default).
+        """Rank and condition number of the column-scaled regression of the first ``upto``
+        windows (all by default): from the running Gram matrix, or, where that cannot resolve
+        them (a condition beyond :data:`~.regression.GRAM_RESOLVED` or a deficient rank),
+        from the data matrix's singular values (:func:`~.regression.regression_condition`).
 
         Parameters
         ----------
@@ -261,7 +264,10 @@ class WindowRecorder:
         """
         self._integrate(upto)
         k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
-        return gram_condition(self._s.gram[:k, :k])
+        rank, cond = gram_condition(self._s.gram[:k, :k])
+        if rank == k and cond <= GRAM_RESOLVED:
+            return rank, cond
+        return regression_condition(self.data(upto), with_input=with_input)
 
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.

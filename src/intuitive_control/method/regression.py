@@ -9,7 +9,13 @@ import numpy as np
 
 from .windows import WindowData, reduced_coeffs
 
-__all__ = ["batch_covariance", "gram_condition", "regression_condition", "regressors"]
+__all__ = [
+    "GRAM_RESOLVED",
+    "batch_covariance",
+    "gram_condition",
+    "regression_condition",
+    "regressors",
+]
 
 
 def regressors(Ixx: np.ndarray, Iux: np.ndarray, with_input: bool) -> np.ndarray:
@@ -60,6 +66,14 @@ def batch_covariance(U: np.ndarray, resid: np.ndarray, W: np.ndarray, dof: int) 
     return (S.T @ S) * (g / (g - 1)) * (rows / dof)
 
 
+#: Largest condition number that :func:`gram_condition` resolves with a margin: an eigenvalue
+#: ratio of ``1e-12`` in the Gram matrix, ``1e4`` above its rounding. Beyond it (or at a
+#: deficient rank) :meth:`~.recorder.WindowRecorder.condition` asks the singular values of the
+#: data matrix (:func:`regression_condition`), so that no decision against a condition limit
+#: (the certificate's ``1e8``) rests on rounding.
+GRAM_RESOLVED = 1e6
+
+
 def gram_condition(G: np.ndarray) -> tuple[int, float]:
     """Rank and condition number of a data matrix ``M`` from its Gram matrix ``G = M'M``,
     after scaling every column of ``M`` to unit norm.
@@ -79,7 +93,8 @@ def gram_condition(G: np.ndarray) -> tuple[int, float]:
 
 
 def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[int, float]:
-    """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test).
+    """Rank and condition number of the column-scaled ``[I_xx, I_xu]`` (seed's rank test),
+    from its singular values.
 
     Parameters
     ----------
@@ -92,7 +107,15 @@ def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[
     -----
     The quadratic columns use the reduced ``n(n+1)/2`` representation (the full ``n^2``
     columns repeat by symmetry). With ``with_input=False`` only the quadratic part is checked
-    (enough when B is known). Ranks count singular values above about ``1e-7`` of the largest.
+    (enough when B is known). Ranks count singular values above ``max(N, p) eps`` of the
+    largest (NumPy's rule). The singular values resolve condition numbers to about ``1e15``,
+    the Gram matrix's eigenvalues (:func:`gram_condition`) only to about ``1e7``.
     """
     M = regressors(data.Ixx, data.Iux, with_input)
-    return gram_condition(M.T @ M)
+    norms = np.linalg.norm(M, axis=0)
+    if np.any(norms == 0) or not np.all(np.isfinite(norms)):
+        return int(np.sum(norms > 0)), np.inf
+    s = np.linalg.svd(M / norms, compute_uv=False)
+    rank = int(np.sum(s > s[0] * max(M.shape) * np.finfo(float).eps))
+    cond = float(s[0] / s[-1]) if len(s) == M.shape[1] and s[-1] > 0 else np.inf
+    return rank, cond
