@@ -136,7 +136,7 @@ def certify_gain(
     margin : float
         Standard errors of ``P`` that its smallest eigenvalue must exceed.
     """
-    rank, cond = recorder.condition(with_input=B is None)
+    rank, cond = recorder.condition(with_input=B is None, limit=max_condition)
     if recorder.n_windows < n_unknowns or rank < n_unknowns:
         return Certificate(
             False,

@@ -243,7 +243,7 @@ class PhaseLearner:
         recorder, opt = self.recorder.frozen(), self.settings
 
         def solve() -> PhaseStatus:
-            rank, cond = recorder.condition(with_input=self.B is None)
+            rank, cond = recorder.condition(with_input=self.B is None, limit=opt.max_condition)
             n_windows = recorder.n_windows
             conditioned = rank == self.n_unknowns and cond <= opt.max_condition
             clean = None  # the noise estimate only once it can matter

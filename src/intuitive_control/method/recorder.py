@@ -249,11 +249,16 @@ class WindowRecorder:
         self._integrate(upto)
         return covariance_from_moments(self._s.dd_sum, self._s.dd_count, self.n)
 
-    def condition(self, *, with_input: bool = True, upto: int | None = None) -> tuple[int, float]:
+    def condition(
+        self, *, with_input: bool = True, upto: int | None = None, limit: float = np.inf
+    ) -> tuple[int, float]:
         """Rank and condition number of the column-scaled regression of the first ``upto``
-        windows (all by default): from the running Gram matrix, or, where that cannot resolve
-        them (a condition beyond :data:`~.regression.GRAM_RESOLVED` or a deficient rank),
-        from the data matrix's singular values (:func:`~.regression.regression_condition`).
+        windows (all by default), resolved as far as a decision against ``limit`` needs.
+
+        From the running Gram matrix, or, where that cannot resolve them (a condition beyond
+        :data:`~.regression.GRAM_RESOLVED` or a deficient rank) and ``limit`` lies beyond
+        that resolution, from the data matrix's singular values
+        (:func:`~.regression.regression_condition`).
 
         Parameters
         ----------
@@ -261,11 +266,14 @@ class WindowRecorder:
             Include the ``I_xu`` columns.
         upto : int, optional
             Number of windows; by default every closed one.
+        limit : float
+            The condition limit the caller decides against: a Gram figure beyond
+            ``GRAM_RESOLVED`` already decides against a smaller one.
         """
         self._integrate(upto)
         k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
         rank, cond = gram_condition(self._s.gram[:k, :k])
-        if rank == k and cond <= GRAM_RESOLVED:
+        if (rank == k and cond <= GRAM_RESOLVED) or limit <= GRAM_RESOLVED:
             return rank, cond
         return regression_condition(self.data(upto), with_input=with_input)
 
