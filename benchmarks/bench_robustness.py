@@ -1,32 +1,44 @@
-"""Robustness benchmark: the hybrid controller on a seeded suite of random plants.
+"""Robustness benchmark: the hybrid controller on a seeded suite of plants of one class.
 
-Every case of ``intuitive_control.experiments.suite.plant_suite(N, S)`` (random plants that
-meet the method's assumptions, every controller setting at its default) is run with
-``run_scenario`` in a process pool, each under a wall-time budget, and sorted by
-``suite.classify``:
+Every case of ``intuitive_control.experiments.suite.plant_suite(N, S, CLASS)`` (every
+controller setting at its default) is run with ``run_scenario`` in a process pool, each under
+a wall-time budget, and sorted by ``suite.classify``:
 
 * identified, accurate -- final stage ``identified``, relative P error <= 1e-4 in every phase,
   relative A (and, when unknown, B) error <= 1e-2;
 * identified but wrong -- final stage ``identified`` and one of those bounds missed;
-* unfinished -- still in ``stabilize`` or ``optimize`` at ``t_max`` (or stopped by the
-  wall-time budget, counted apart);
+* unverified -- the controller refused its own model;
+* unfinished -- still in ``stabilize``, ``optimize`` or ``validate`` at ``t_max`` (or stopped
+  by the wall-time budget, counted apart);
 * failed -- final stage ``failed``, or an exception.
+
+The classes (``--class``, ``experiments/suite.py`` and ``experiments/classes.py``):
+``default`` (random plants that meet the method's assumptions, n = 2..8), ``stiff`` (mode
+magnitudes spanning a ratio of 1e3 to 1e4), ``scaled`` (the default plants in units spread
+over 1e-3..1e3), ``slow`` (time constants 1e2..1e4 s), ``large`` (n = 10..30, m = 1..4), and
+``published`` (the linearized models of ``plants/literature.py``, ``experiments/published.py``;
+``--plants`` and ``--seed`` do not apply).
 
 For each run it also measures ``max |x| / |x0|``, the peak of ``|x|`` after the first hand-off
 (the first stage change away from ``stabilize``) over its peak before, the simulated time to
 identification and the wall time, and prints their medians and maxima, the number of runs
 whose peak after the hand-off exceeds twice the peak while stabilizing, a breakdown by plant
-trait, and the worst cases with their indices (rerun one with ``--only INDEX``). When the
-result dict has an ``outcome`` key, the outcome is cross-tabulated with the class.
+trait, one line per run that is not identified and accurate with its reason (the errors
+beyond their bounds, or the outcome and the last stage change or event of the run's log), and
+the worst cases with their indices (rerun one with ``--only INDEX``). When the result dict
+has an ``outcome`` key, the outcome is cross-tabulated with the class.
 
-Runs that stay unfinished simulate the whole ``t_max`` (120 s by default, 40 to 65 s of wall
-time each); on two shared cores the 200 default plants took about 17 minutes (2000 CPU
-seconds), over half of it in those runs. ``--t-max`` shortens them but also turns the runs
-that identify late (up to 107 s, when the data windows run to ``max_windows``) into
-unfinished ones, so compare only runs made with the same value.
+A run that reaches its wall-time budget stops at the next sample (the record then holds the
+run so far); a solve that does not return within twice the budget is interrupted by a timer
+and the run counts as failed without a record. Runs that stay unfinished simulate the whole
+``t_max`` (120 s by default, 40 to 65 s of wall time each at 1 kHz); on two shared cores the
+200 default plants took about 17 minutes (2000 CPU seconds), over half of it in those runs.
+``--t-max`` shortens them but also turns the runs that identify late (up to 107 s, when the
+data windows run to ``max_windows``) into unfinished ones, so compare only runs made with the
+same value.
 
-Usage: ``python benchmarks/bench_robustness.py [--plants 200] [--seed 0] [--workers 2]
-[--t-max T] [--budget 300] [--json PATH] [--only INDEX ...]``
+Usage: ``python benchmarks/bench_robustness.py [--class default] [--plants 200] [--seed 0]
+[--workers 2] [--t-max T] [--budget 300] [--json PATH] [--only INDEX ...]``
 """
 
 from __future__ import annotations
@@ -47,25 +59,29 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 
-from intuitive_control.experiments.suite import CLASSES, case_seed, random_plant_case  # noqa: E402
+from intuitive_control.experiments.published import published_cases  # noqa: E402
+from intuitive_control.experiments.suite import CLASSES, PLANT_CLASSES, suite_case  # noqa: E402
 
 #: Largest accepted ratio of the peak after the first hand-off to the peak while stabilizing.
 HANDOFF_RULE = 2.0
 
 
 class WallBudgetExceeded(Exception):
-    """Raised in a worker when a run exceeds its wall-time budget."""
+    """Raised in a worker when a solve keeps a run beyond twice its wall-time budget."""
 
 
 def _alarm(signum, frame):
     raise WallBudgetExceeded
 
 
-def run_case(index: int, seed: int, t_max: float | None, budget: float) -> dict:
-    """Run case ``index`` of the suite of ``seed`` and summarize it (in a worker process).
+def run_case(kind: str, index: int, seed: int, t_max: float | None, budget: float) -> dict:
+    """Run case ``index`` of the suite of class ``kind`` and ``seed`` and summarize it (in a
+    worker process).
 
     Parameters
     ----------
+    kind : str
+        Plant class (``suite.PLANT_CLASSES``).
     index : int
         Case number in the suite.
     seed : int
@@ -73,14 +89,15 @@ def run_case(index: int, seed: int, t_max: float | None, budget: float) -> dict:
     t_max : float or None
         Longest simulated run in seconds, or ``None`` for the scenario's default.
     budget : float
-        Wall-time budget of the run in seconds (a ``SIGALRM`` timer stops it).
+        Wall-time budget of the run in seconds: the run stops at the first sample beyond it,
+        and a ``SIGALRM`` timer interrupts a solve that holds it beyond twice the budget.
     """
     from intuitive_control.config import parse_scenario
     from intuitive_control.experiments import run_scenario
-    from intuitive_control.experiments.suite import classify, run_metrics
+    from intuitive_control.experiments.suite import classify, not_identified_reason, run_metrics
     from intuitive_control.report import result_to_dict
 
-    case = random_plant_case(case_seed(seed, index))
+    case = suite_case(kind, seed, index)
     summary = {
         "index": index,
         "name": case["name"],
@@ -93,15 +110,17 @@ def run_case(index: int, seed: int, t_max: float | None, budget: float) -> dict:
         "t_end": None,
         "error": None,
         "timed_out": False,
+        "reason": "",
     }
     start = time.perf_counter()
+    deadline = start + budget
     previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, budget)
+    signal.setitimer(signal.ITIMER_REAL, 2.0 * budget)
     try:
         scenario = parse_scenario(case)
         if t_max is not None:
             scenario = scenario.with_run(t_max=t_max)
-        result = run_scenario(scenario)
+        result = run_scenario(scenario, stop=lambda _: time.perf_counter() > deadline)
         signal.setitimer(signal.ITIMER_REAL, 0)
         d = result_to_dict(result)
         summary.update(run_metrics(result))
@@ -119,10 +138,16 @@ def run_case(index: int, seed: int, t_max: float | None, budget: float) -> dict:
             None if ident.get("B_known", True) else ident.get("B_error_relative")
         )
         summary["last_reason"] = d["stages"][-1]["reason"] if d["stages"] else ""
+        summary["reason"] = not_identified_reason(d)
+        if summary["class"] == "unfinished" and time.perf_counter() > deadline:
+            summary["timed_out"] = True
+            summary["reason"] = f"wall-time budget ({budget:g} s) reached: {summary['reason']}"
     except WallBudgetExceeded:
-        summary.update({"class": "unfinished", "timed_out": True, "error": "wall budget"})
+        summary["error"] = f"a solve held the run beyond {2 * budget:g} s of wall time"
+        summary["reason"] = summary["error"]
     except Exception as exc:  # every exception is a failed run, reported by its message
         summary["error"] = f"{type(exc).__name__}: {exc}"
+        summary["reason"] = summary["error"]
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
@@ -158,7 +183,8 @@ def report(runs: list[dict], wall: float, args) -> str:
     """
     total = len(runs)
     out = [
-        f"robustness suite: {total} plants, seed {args.seed}, {args.workers} workers, "
+        f"robustness suite, class {args.kind}: {total} plants, seed {args.seed}, "
+        f"{args.workers} workers, "
         f"t_max {'default' if args.t_max is None else f'{args.t_max:g} s'}, "
         f"budget {args.budget:g} s per run, wall {wall:.1f} s",
         "",
@@ -183,6 +209,10 @@ def report(runs: list[dict], wall: float, args) -> str:
         out.append(f"unfinished runs with outcome identified: {unfinished}")
 
     out += ["", "by trait (a plant counts in every trait it has):"]
+    present = {t for r in runs for t in r["traits"]}
+    sizes = sorted(
+        (t for t in present if t.startswith(("n=", "m="))), key=lambda t: (t[0], int(t[2:]))
+    )
     traits = [
         "all",
         "unknown-ab",
@@ -191,9 +221,10 @@ def report(runs: list[dict], wall: float, args) -> str:
         "unstable",
         "stiff",
         "lightly-damped",
-        *(f"n={k}" for k in range(2, 9)),
-        *(f"m={k}" for k in range(1, 4)),
+        *sorted(t for t in present if "=" not in t and t not in ("stable", "unstable")),
+        *sizes,
     ]
+    traits = list(dict.fromkeys(traits))
     rows = []
     for trait in traits:
         sel = [r for r in runs if trait == "all" or trait == r["case"] or trait in r["traits"]]
@@ -221,6 +252,10 @@ def report(runs: list[dict], wall: float, args) -> str:
         f"while stabilizing: {len(broke)}"
     )
 
+    missed = [r for r in runs if r["class"] != CLASSES[0]]
+    out += ["", f"runs not identified and accurate ({len(missed)}), each with its reason:"]
+    out += [f"  --only {r['index']:>4}  {r['name']} ({r['class']}): {r['reason']}" for r in missed]
+
     def line(r):
         errs = ", ".join(
             f"{k} {_fmt(r.get(f'{k}_error_relative'), '.1e')}" for k in ("P", "A", "B")
@@ -241,8 +276,8 @@ def report(runs: list[dict], wall: float, args) -> str:
     k = args.worst
     out += [
         "",
-        f"worst cases (rerun: python benchmarks/bench_robustness.py --seed {args.seed} "
-        "--only INDEX):",
+        f"worst cases (rerun: python benchmarks/bench_robustness.py --class {args.kind} "
+        f"--seed {args.seed} --only INDEX):",
     ]
     for title, sel in (
         ("identified but wrong", [r for r in runs if r["class"] == CLASSES[1]]),
@@ -267,7 +302,20 @@ def main(argv=None):
         Command-line arguments (default: ``sys.argv[1:]``).
     """
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--plants", type=int, default=200, help="cases in the suite")
+    parser.add_argument(
+        "--class",
+        dest="kind",
+        choices=PLANT_CLASSES,
+        default="default",
+        help="plant class of the suite",
+    )
+    parser.add_argument(
+        "--plants",
+        type=int,
+        default=None,
+        help="cases in the suite (default: 200 for default, 50 for the other classes, every "
+        "published model)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the suite")
     parser.add_argument("--workers", type=int, default=2, help="worker processes")
     parser.add_argument(
@@ -285,13 +333,17 @@ def main(argv=None):
     )
     parser.add_argument("--worst", type=int, default=8, help="worst cases listed per kind")
     args = parser.parse_args(argv)
+    if args.plants is None:
+        args.plants = {"default": 200, "published": len(published_cases())}.get(args.kind, 50)
     indices = args.only if args.only else list(range(args.plants))
     start = time.perf_counter()
     runs = []
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(["intuitive_control.experiments", "intuitive_control.report"])
     with ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_case, i, args.seed, args.t_max, args.budget) for i in indices]
+        futures = [
+            pool.submit(run_case, args.kind, i, args.seed, args.t_max, args.budget) for i in indices
+        ]
         for done, future in enumerate(as_completed(futures), 1):
             runs.append(future.result())
             if done % 20 == 0 or done == len(futures):
@@ -307,6 +359,7 @@ def main(argv=None):
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(
                 {
+                    "class": args.kind,
                     "plants": len(runs),
                     "seed": args.seed,
                     "workers": args.workers,

@@ -216,6 +216,8 @@ def test_benchmark_report_lists_classes_outcomes_and_rule_breakers():
             "P_error_relative": 1e-9,
             "A_error_relative": 1e-9,
             "B_error_relative": None,
+            "name": f"random-{i}",
+            "reason": "" if cls == CLASSES[0] else f"why {i}",
         }
 
     runs = [
@@ -223,7 +225,7 @@ def test_benchmark_report_lists_classes_outcomes_and_rule_breakers():
         run(1, CLASSES[1], "identified", 3.0),
         run(2, "unfinished", "identified", None),
     ]
-    text = bench.report(runs, 1.0, Namespace(seed=1, workers=2, budget=60.0, worst=4, t_max=None))
+    text = bench.report(runs, 1.0, Namespace(kind="default", seed=1, workers=2, budget=60.0, worst=4, t_max=None))
     assert "| identified but wrong | 1 | 33.3 % |" in text
     assert "wrong answers reported as identified: 1" in text
     assert "unfinished runs with outcome identified: 1" in text

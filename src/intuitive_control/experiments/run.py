@@ -74,13 +74,16 @@ class RunResult:
     wall_seconds: float
 
 
-def run_scenario(scenario: Scenario) -> RunResult:
+def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
     """Simulate a scenario's plant under the controller of its spec.
 
     Parameters
     ----------
     scenario : Scenario
         The scenario to simulate.
+    stop : callable, optional
+        ``stop(controller) -> bool``, asked after every sample, ends the run early when it
+        returns ``True`` (a benchmark's wall-time budget); the result then holds the run so far.
 
     Raises
     ------
@@ -99,5 +102,6 @@ def run_scenario(scenario: Scenario) -> RunResult:
         settle_time=sim.settle_time,
         substeps=sim.substeps,
         measure=None if sim.measure is None else sim.measure(),
+        stop=stop,
     )
     return RunResult(scenario, controller, result, time.perf_counter() - start)

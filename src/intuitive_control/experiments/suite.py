@@ -33,25 +33,33 @@ import math
 
 import numpy as np
 
-from ..checks import pbh_singular_values
-from ..method.design import lqr_gain
-from ..method.settings import WeightPair
+from .classes import CLASS_CASES
+from .draw import (
+    PBH_MARGIN,
+    case_generator,
+    case_name,
+    draw_case,
+    pbh_margin,
+    seed_label,
+)
+from .published import published_cases
 
 __all__ = [
     "AB_TOLERANCE",
     "CLASSES",
     "P_TOLERANCE",
     "PBH_MARGIN",
+    "PLANT_CLASSES",
     "case_seed",
     "classify",
+    "not_identified_reason",
     "pbh_margin",
     "plant_suite",
     "random_plant_case",
     "run_metrics",
+    "suite_case",
 ]
 
-#: Smallest accepted ``min_lambda sigma_min([lambda I - A, B]) / ||[A, B]||_2``.
-PBH_MARGIN = 1e-2
 #: Largest relative ``P`` error of an accurate phase.
 P_TOLERANCE = 1e-4
 #: Largest relative ``A`` (and, when unknown, ``B``) error of an accurate identification.
@@ -64,14 +72,9 @@ CLASSES = (
     "unfinished",
     "failed",
 )
-
-_KNOWN_B_SHARE = 0.15
-_UNSTABLE_SHARE = 0.5
-_STIFF_SHARE = 0.25
-_LIGHT_SHARE = 0.35
-_RE_MIN, _RE_MAX = -3.0, 1.5
-_NORM_MIN, _NORM_MAX = 0.1, 20.0
-_MAX_TRIES = 200
+#: The plant classes of :func:`plant_suite` (``published`` is the fixed set of
+#: :mod:`.published`).
+PLANT_CLASSES = ("default", "stiff", "scaled", "slow", "large", "published")
 
 
 def case_seed(seed: int, index: int) -> np.random.SeedSequence:
@@ -91,107 +94,6 @@ def case_seed(seed: int, index: int) -> np.random.SeedSequence:
     return np.random.SeedSequence(int(seed), spawn_key=(int(index),))
 
 
-def _seed_label(ss: np.random.SeedSequence) -> str:
-    if ss.spawn_key:
-        return f"SeedSequence({ss.entropy}, spawn_key={tuple(ss.spawn_key)})"
-    return f"SeedSequence({ss.entropy})"
-
-
-def pbh_margin(A, B) -> float:
-    """Controllability margin: ``min_lambda sigma_min([lambda I - A, B]) / ||[A, B]||_2``.
-
-    Parameters
-    ----------
-    A : array_like, shape (n, n)
-        State matrix.
-    B : array_like, shape (n, m)
-        Input matrix.
-
-    Notes
-    -----
-    The minimum runs over the eigenvalues of ``A`` (the Popov-Belevitch-Hautus test); zero
-    means an uncontrollable mode. The ratio does not change when ``A`` and ``B`` are scaled
-    together.
-    """
-    scale = float(np.linalg.norm(np.hstack([A, B]), 2))
-    return float(pbh_singular_values(A, B).min()) / scale
-
-
-def _orthogonal(rng: np.random.Generator, n: int) -> np.ndarray:
-    """A Haar-distributed orthogonal matrix (QR of a Gaussian with the signs fixed)."""
-    q, r = np.linalg.qr(rng.standard_normal((n, n)))
-    return q * np.sign(np.diag(r))
-
-
-def _modes(rng, n, unstable, stiff, light):
-    """Real block-diagonal form of the open-loop modes: a list of 1x1 and 2x2 blocks, and the
-    eigenvalues."""
-    slots = n
-    blocks: list[np.ndarray] = []
-    eigs: list[complex] = []
-
-    # which modes are unstable: at least one when the plant is, none otherwise
-    def side(first: bool) -> float:
-        if not unstable:
-            return -1.0
-        return 1.0 if first or rng.random() < 0.25 else -1.0
-
-    def real_mode(sign: float, lo: float, hi: float) -> None:
-        mag = math.exp(rng.uniform(math.log(lo), math.log(hi)))
-        lam = sign * min(mag, _RE_MAX if sign > 0 else -_RE_MIN)
-        blocks.append(np.array([[lam]]))
-        eigs.append(complex(lam))
-
-    def pair(sign: float, zeta_lo: float, zeta_hi: float, w_lo: float, w_hi: float) -> None:
-        w = math.exp(rng.uniform(math.log(w_lo), math.log(w_hi)))
-        zeta = rng.uniform(zeta_lo, zeta_hi)
-        limit = _RE_MAX if sign > 0 else -_RE_MIN
-        zeta = min(zeta, limit / w)
-        re, im = sign * zeta * w, w * math.sqrt(1.0 - zeta**2)
-        blocks.append(np.array([[re, im], [-im, re]]))
-        eigs.extend([complex(re, im), complex(re, -im)])
-
-    first = True
-    if stiff:
-        # a slow mode (|lambda| <= 0.02) and a fast one (|lambda| >= 2.5): spread >= 125
-        real_mode(side(first), 0.003, 0.02)
-        first = False
-        slots -= 1
-        if light and slots >= 2:
-            pair(side(False), 0.005, 0.1, 2.5, 8.0)
-            slots -= 2
-            light = False
-        else:
-            lam = -rng.uniform(2.5, 3.0)
-            blocks.append(np.array([[lam]]))
-            eigs.append(complex(lam))
-            slots -= 1
-    if light and slots >= 2:
-        pair(side(first), 0.005, 0.1, 0.3, 8.0)
-        first = False
-        slots -= 2
-    while slots > 0:
-        if slots >= 2 and rng.random() < 0.4:
-            pair(side(first), 0.1, 0.9, 0.2, 6.0)
-            slots -= 2
-        else:
-            real_mode(side(first), 0.1, 3.0)
-            slots -= 1
-        first = False
-    return blocks, np.array(eigs)
-
-
-def _block_diag(blocks) -> np.ndarray:
-    n = sum(b.shape[0] for b in blocks)
-    D = np.zeros((n, n))
-    i = 0
-    for b in blocks:
-        k = b.shape[0]
-        D[i : i + k, i : i + k] = b
-        i += k
-    return D
-
-
 def random_plant_case(
     seed: int | np.random.SeedSequence,
     *,
@@ -200,7 +102,7 @@ def random_plant_case(
     case: str | None = None,
     name: str | None = None,
 ) -> dict:
-    """One random plant of the suite's class, as a scenario dict for ``parse_scenario``.
+    """One random plant of the default class, as a scenario dict for ``parse_scenario``.
 
     Parameters
     ----------
@@ -226,94 +128,50 @@ def random_plant_case(
 
     Notes
     -----
-    The draws are made in a fixed order and redrawn (with the same generator) until the
-    plant meets the class: ``||A||_2`` in ``[0.1, 20]``, PBH margin at least
-    :data:`PBH_MARGIN`. The reference gain is the LQR gain of ``Q = q I``, ``R = I`` with
-    ``q`` log-uniform in ``[2, 20]``, so it differs from the first weight pair's optimum.
+    The draws are made in a fixed order (:func:`.draw.draw_case`) and redrawn (with the same
+    generator) until the plant meets the class: ``||A||_2`` in ``[0.1, 20]``, PBH margin at
+    least :data:`PBH_MARGIN`.
     """
-    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
-    rng = np.random.default_rng(ss)
-    n_draw = int(rng.integers(2, 9))
-    n = n_draw if n is None else int(n)
-    if not 2 <= n <= 8:
-        raise ValueError(f"n must be 2 to 8, got {n}")
-    m_draw = int(rng.integers(1, min(3, n) + 1))
-    m = m_draw if m is None else int(m)
-    if not 1 <= m <= min(3, n):
-        raise ValueError(f"m must be 1 to min(3, n) = {min(3, n)}, got {m}")
-    known_b = rng.random() < _KNOWN_B_SHARE
-    if case is None:
-        case = "known-b" if known_b else "unknown-ab"
-    if case not in ("known-b", "unknown-ab"):
-        raise ValueError(f"case must be 'known-b' or 'unknown-ab', got {case!r}")
-    unstable = bool(rng.random() < _UNSTABLE_SHARE)
-    stiff = bool(rng.random() < _STIFF_SHARE)
-    light = bool(rng.random() < _LIGHT_SHARE)
-    if n == 2 and stiff:
-        light = False  # two states cannot hold a slow mode, a fast mode and a pair
-
-    for _ in range(_MAX_TRIES):
-        blocks, eigs = _modes(rng, n, unstable, stiff, light)
-        D = _block_diag(blocks)
-        s = np.exp(rng.uniform(-0.5, 0.5, n))
-        T = _orthogonal(rng, n) @ np.diag(s) @ _orthogonal(rng, n)
-        A = T @ D @ np.linalg.inv(T)
-        if not _NORM_MIN <= np.linalg.norm(A, 2) <= _NORM_MAX:
-            continue
-        B = rng.standard_normal((n, m))
-        B *= math.exp(rng.uniform(math.log(0.3), math.log(3.0))) / np.linalg.norm(B, 2)
-        if pbh_margin(A, B) >= PBH_MARGIN:
-            break
-    else:  # pragma: no cover - the class is wide enough that this is not reached
-        raise RuntimeError(f"no plant of the class found for {_seed_label(ss)}")
-
-    q_ref = math.exp(rng.uniform(math.log(2.0), math.log(20.0)))
-    K_ref = lqr_gain(A, B, WeightPair(q_ref * np.eye(n), np.eye(m)))
-    Am = A - B @ K_ref
-
-    q2 = np.exp(rng.uniform(math.log(0.3), math.log(5.0), n))
-    q2[rng.permutation(n)[:2]] = [0.3, 5.0][: min(n, 2)]  # never close to a multiple of I
-    direction = rng.standard_normal(n)
-    x0 = direction / np.linalg.norm(direction) * rng.uniform(0.5, 2.0)
-
-    spread = float(np.abs(eigs).max() / np.abs(eigs).min())
-    min_zeta = min(
-        (-z.real / abs(z) for z in eigs if abs(z.imag) > 0),
-        key=abs,
-        default=None,
-    )
-    traits = [
-        f"n={n}",
-        f"m={m}",
-        "unstable" if eigs.real.max() > 0 else "stable",
-        *(["stiff"] if spread > 100 else []),
-        *(["lightly-damped"] if min_zeta is not None and abs(min_zeta) < 0.1 else []),
-    ]
-    if name is None:
-        name = f"random-{ss.entropy}" + "".join(f"-{k}" for k in ss.spawn_key)
-    known = {"known": {"B": B.tolist()}} if case == "known-b" else {}
-    return {
-        "name": name,
-        "case": case,
-        "description": f"random plant, seed {_seed_label(ss)}: {', '.join(traits)}",
-        **known,
-        "plant": {"A": A.tolist(), "B": B.tolist(), "x0": x0.tolist()},
-        "reference": {"Am": Am.tolist(), "Bm": B.tolist(), "sign_L": 1},
-        "weights": [{"Q": 1.0, "R": 1.0}, {"Q": q2.tolist(), "R": 0.5}],
-    }
+    ss, rng = case_generator(seed)
+    d = draw_case(rng, n=n, m=m, case=case, label=seed_label(ss))
+    description = f"random plant, seed {seed_label(ss)}: {', '.join(d.traits())}"
+    return d.scenario(name or case_name("random", ss), description)
 
 
-def plant_suite(n_plants: int, seed: int) -> list[dict]:
-    """``n_plants`` cases of :func:`random_plant_case`, case ``i`` from ``case_seed(seed, i)``.
+def suite_case(kind: str, seed: int, index: int) -> dict:
+    """Case ``index`` of the suite of class ``kind`` drawn from ``seed``.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`PLANT_CLASSES`.
+    seed : int
+        Seed of the suite (ignored by ``published``, a fixed set).
+    index : int
+        0-based case number.
+    """
+    if kind == "default":
+        return random_plant_case(case_seed(seed, index))
+    if kind == "published":
+        return published_cases()[index]
+    if kind not in CLASS_CASES:
+        raise ValueError(f"plant class must be one of {', '.join(PLANT_CLASSES)}, got {kind!r}")
+    return CLASS_CASES[kind](case_seed(seed, index))
+
+
+def plant_suite(n_plants: int, seed: int, kind: str = "default") -> list[dict]:
+    """``n_plants`` cases of class ``kind``, case ``i`` from ``case_seed(seed, i)``.
 
     Parameters
     ----------
     n_plants : int
-        Number of cases.
+        Number of cases (for ``published``: the first ``n_plants`` models).
     seed : int
         Seed of the suite.
+    kind : str
+        One of :data:`PLANT_CLASSES`; ``default`` is :func:`random_plant_case`.
     """
-    return [random_plant_case(case_seed(seed, i)) for i in range(int(n_plants))]
+    return [suite_case(kind, seed, i) for i in range(int(n_plants))]
 
 
 def classify(result: dict | None) -> str:
@@ -355,6 +213,52 @@ def classify(result: dict | None) -> str:
     if not ident.get("B_known", False):
         ok = ok and within(ident.get("B_error_relative"), AB_TOLERANCE)
     return CLASSES[0] if ok else CLASSES[1]
+
+
+def not_identified_reason(result: dict | None) -> str:
+    """Why a run is not ``identified, accurate``, in one line (``""`` when it is).
+
+    Parameters
+    ----------
+    result : dict or None
+        ``result_to_dict`` of the run, or ``None`` when the run raised.
+
+    Returns
+    -------
+    str
+        For a wrong identification the errors beyond their bounds; otherwise the outcome, the
+        final stage and time, and the last stage change or event of the run's log with its
+        time, stage and reason.
+    """
+    if result is None:
+        return "no result"
+    cls = classify(result)
+    if cls == CLASSES[0]:
+        return ""
+    if cls == CLASSES[1]:
+        ident = result.get("identified") or {}
+        errors = [
+            ("P", p.get("P_error_relative"), P_TOLERANCE, f" (phase {i + 1})")
+            for i, p in enumerate(result.get("optimize") or [])
+        ]
+        errors.append(("A", ident.get("A_error_relative"), AB_TOLERANCE, ""))
+        if not ident.get("B_known", False):
+            errors.append(("B", ident.get("B_error_relative"), AB_TOLERANCE, ""))
+        missed = [
+            f"{k} error {'not computable' if v is None else format(v, '.1e')}{where} > {bound:g}"
+            for k, v, bound, where in errors
+            if v is None or not math.isfinite(v) or v > bound
+        ]
+        return "identified, but " + "; ".join(missed or ["no phase learned"])
+    line = (
+        f"{result.get('outcome')} in {result.get('final_stage')} at t = "
+        f"{result.get('t_end', math.nan):.1f} s"
+    )
+    stages = result.get("stages") or []
+    if stages:
+        e = stages[-1]
+        line += f"; last: {e['stage']} at {e['t']:.1f} s: {e['reason']}"
+    return line
 
 
 def run_metrics(result) -> dict:

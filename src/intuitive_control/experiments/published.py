@@ -1,0 +1,5 @@
+"""Published plant models as scenarios."""
+
+
+def published_cases() -> list[dict]:
+    return []
