@@ -225,7 +225,9 @@ def test_benchmark_report_lists_classes_outcomes_and_rule_breakers():
         run(1, CLASSES[1], "identified", 3.0),
         run(2, "unfinished", "identified", None),
     ]
-    text = bench.report(runs, 1.0, Namespace(kind="default", seed=1, workers=2, budget=60.0, worst=4, t_max=None))
+    text = bench.report(
+        runs, 1.0, Namespace(kind="default", seed=1, workers=2, budget=60.0, worst=4, t_max=None)
+    )
     assert "| identified but wrong | 1 | 33.3 % |" in text
     assert "wrong answers reported as identified: 1" in text
     assert "unfinished runs with outcome identified: 1" in text

@@ -236,11 +236,14 @@ class Draw:
     L: np.ndarray | None = None
 
     def traits(self) -> list[str]:
-        """``n=..``, ``m=..``, ``stable``/``unstable``, and ``stiff`` (spread of the mode
-        magnitudes > 100) and ``lightly-damped`` (a pair with ``|zeta| < 0.1``) when they
-        apply."""
+        """``n=..``, ``m=..``, ``stable``/``unstable``, and ``integrating`` (a zero mode),
+        ``stiff`` (spread of the non-zero mode magnitudes > 100) and ``lightly-damped`` (a
+        pair with ``|zeta| < 0.1``) when they apply; a real part within 1e-9 of the largest
+        magnitude counts as zero."""
         eigs = self.eigs
-        spread = float(np.abs(eigs).max() / np.abs(eigs).min())
+        mags = np.abs(eigs)
+        tol = 1e-9 * float(mags.max())
+        spread = float(mags.max() / mags[mags > tol].min())
         min_zeta = min(
             (-z.real / abs(z) for z in eigs if abs(z.imag) > 0),
             key=abs,
@@ -250,7 +253,8 @@ class Draw:
         return [
             f"n={n}",
             f"m={m}",
-            "unstable" if eigs.real.max() > 0 else "stable",
+            "unstable" if eigs.real.max() > tol else "stable",
+            *(["integrating"] if mags.min() <= tol else []),
             *(["stiff"] if spread > 100 else []),
             *(["lightly-damped"] if min_zeta is not None and abs(min_zeta) < 0.1 else []),
         ]
