@@ -1,8 +1,10 @@
-"""A seeded suite of random linear plants that meet the method's assumptions.
+"""Seeded suites of random linear plants that meet the method's assumptions.
 
-Every plant of the suite is a scenario dict for :func:`~intuitive_control.config.parse_scenario`
+Every plant of a suite is a scenario dict for :func:`~intuitive_control.config.parse_scenario`
 drawn from one :class:`numpy.random.SeedSequence`, so any case can be rebuilt from the seed
-recorded in its ``description``. The class of plants:
+recorded in its ``description``. ``plant_suite(N, S, kind)`` draws the classes of
+:data:`PLANT_CLASSES`: the default class below, the stiff, scaled, slow and large classes of
+:mod:`.classes`, and the fixed set of published models of :mod:`.published`. The default class:
 
 * ``n = 2 .. 8`` states and ``m = 1 .. min(3, n)`` inputs;
 * open-loop eigenvalues with real parts in ``[-3, 1.5]``; about half of the plants have at
@@ -23,7 +25,8 @@ recorded in its ``description``. The class of plants:
 Every other setting (adaptation gain, excitation, windows, run length) is left at its default.
 
 The module also holds what a benchmark over the suite needs and a test can check without
-running the controller: :func:`classify` sorts a run's result dict into an outcome class and
+running the controller: :func:`classify` sorts a run's result dict into an outcome class,
+:func:`not_identified_reason` says in one line why a run is not identified and accurate, and
 :func:`run_metrics` measures its transients.
 """
 
