@@ -102,8 +102,12 @@ def sample_rate_for(A, B, Am, weights) -> float | None:
 
     Parameters
     ----------
-    A, B, Am, weights
-        As for :func:`fastest_mode`.
+    A, B : array_like
+        The plant.
+    Am : array_like
+        The reference model.
+    weights : list of dict
+        The scenario's ``[[weights]]``, as for :func:`fastest_mode`.
 
     Returns
     -------
@@ -116,8 +120,23 @@ def sample_rate_for(A, B, Am, weights) -> float | None:
 
 
 def stiff_modes(rng, n, unstable, stiff, light):
-    """The stiff class's open-loop modes (``stiff`` is ignored: every plant is stiff).
+    """The stiff class's open-loop modes.
 
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The case's generator.
+    n : int
+        Number of states.
+    unstable : bool
+        Whether the plant gets unstable modes.
+    stiff : bool
+        Ignored: every plant of the class is stiff.
+    light : bool
+        Whether the plant gets a lightly damped pair (``|zeta| < 0.1``).
+
+    Notes
+    -----
     The slowest mode is real (the first unstable one when the plant is unstable), the fastest
     stable: real, or a lightly damped pair when the plant has one and room for it. The others
     have magnitudes log-uniform between them; a lightly damped pair among them otherwise.

@@ -44,18 +44,38 @@ _MAX_TRIES = 200
 
 
 def case_generator(seed) -> tuple[np.random.SeedSequence, np.random.Generator]:
-    """The seed sequence of ``seed`` (an int or a ``SeedSequence``) and its generator."""
+    """The seed sequence of ``seed`` and its generator.
+
+    Parameters
+    ----------
+    seed : int or SeedSequence
+        The case's seed.
+    """
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(int(seed))
     return ss, np.random.default_rng(ss)
 
 
 def case_name(prefix: str, ss: np.random.SeedSequence) -> str:
-    """``<prefix>-<entropy>`` with the spawn key appended, the default name of a case."""
+    """``<prefix>-<entropy>`` with the spawn key appended, the default name of a case.
+
+    Parameters
+    ----------
+    prefix : str
+        The class's name (``random`` for the default class).
+    ss : SeedSequence
+        The case's seed.
+    """
     return f"{prefix}-{ss.entropy}" + "".join(f"-{k}" for k in ss.spawn_key)
 
 
 def seed_label(ss: np.random.SeedSequence) -> str:
-    """``SeedSequence(entropy[, spawn_key=...])``, the way a description names a case's seed."""
+    """``SeedSequence(entropy[, spawn_key=...])``, the way a description names a case's seed.
+
+    Parameters
+    ----------
+    ss : SeedSequence
+        The case's seed.
+    """
     if ss.spawn_key:
         return f"SeedSequence({ss.entropy}, spawn_key={tuple(ss.spawn_key)})"
     return f"SeedSequence({ss.entropy})"
@@ -168,6 +188,21 @@ class Modes:
 def default_modes(rng, n, unstable, stiff, light) -> Modes:
     """The default class's open-loop modes.
 
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The case's generator.
+    n : int
+        Number of states.
+    unstable : bool
+        Whether the plant gets unstable modes.
+    stiff : bool
+        Whether it gets a slow and a fast mode.
+    light : bool
+        Whether it gets a lightly damped pair.
+
+    Notes
+    -----
     Real parts in ``[-3, 1.5]``; a stiff plant has a slow mode (``|lambda| <= 0.02``) and a
     fast one (``|lambda| >= 2.5``); a lightly damped one a pair with ``|zeta| < 0.1``; the
     rest are real modes of magnitude 0.1 to 3 and pairs of frequency 0.2 to 6.

@@ -31,7 +31,13 @@ REFERENCE_Q = 10.0
 
 
 def reference_L(m: int) -> np.ndarray:
-    """``L* = I + 11' / (2m)``: symmetric positive definite, eigenvalues 1 and 1.5."""
+    """``L* = I + 11' / (2m)``: symmetric positive definite, eigenvalues 1 and 1.5.
+
+    Parameters
+    ----------
+    m : int
+        Number of inputs.
+    """
     return np.eye(m) + np.ones((m, m)) / (2.0 * m)
 
 

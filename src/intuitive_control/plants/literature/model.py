@@ -63,5 +63,11 @@ class PublishedModel:
 
 
 def matrix(rows) -> np.ndarray:
-    """``rows`` (a nested list) as a float array."""
+    """A matrix written as its rows.
+
+    Parameters
+    ----------
+    rows : list of list of float
+        The matrix, row by row.
+    """
     return np.array(rows, dtype=float)
