@@ -21,11 +21,17 @@ else at its default, case ``i`` of seed ``S`` from ``case_seed(S, i)``. What dif
   gain and the LQR gains are those of the plant in the original time;
 * ``large``: the default construction with n = 10..30 states and m = 1..4 inputs.
 
+**Margin.** The stiff and large classes ask ``sigma_min([lambda I - A, B]) >= 1e-2 ||B||_2``
+at every eigenvalue (:func:`.draw.input_margin`) instead of the default ``1e-2 ||[A, B]||_2``:
+that one is dominated by the fastest modes, 1e3 to 1e4 times the slowest in a stiff plant, and
+30 modes within [0.1, 8] rad/s lie too close together for a single input to meet it.
+
 **Sample rate.** The default 1 kHz is kept unless the case's fastest mode (open loop, the
 reference model, the LQR closed loop of each weight pair) exceeds 50 rad/s: then
 ``[simulation] sample_rate`` is :data:`SAMPLES_PER_RADIAN` (20) times that frequency, rounded
 up to a whole kHz, so that ``omega T <= 0.05`` (1 kHz learns the diesel engine's 85 rad/s mode
-to 1e-10, ``omega T = 0.085``). Only stiff and large cases (and published models) reach it.
+to 1e-10, ``omega T = 0.085``). Of the first 50 cases of seed 0 of each class only stiff ones
+reach it (and four of the published models).
 """
 
 from __future__ import annotations
