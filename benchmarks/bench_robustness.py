@@ -16,7 +16,7 @@ The classes (``--class``, ``experiments/suite.py`` and ``experiments/classes.py`
 ``default`` (random plants that meet the method's assumptions, n = 2..8), ``stiff`` (mode
 magnitudes spanning a ratio of 1e3 to 1e4), ``scaled`` (the default plants in units spread
 over 1e-3..1e3), ``slow`` (time constants 1e2..1e4 s), ``large`` (n = 10..30, m = 1..4), and
-``published`` (the linearized models of ``plants/literature.py``, ``experiments/published.py``;
+``published`` (the linearized models of ``plants/literature/``, ``experiments/published.py``;
 ``--plants`` and ``--seed`` do not apply).
 
 For each run it also measures ``max |x| / |x0|``, the peak of ``|x|`` after the first hand-off
