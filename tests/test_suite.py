@@ -3,7 +3,7 @@ published models (``experiments.published``): every generator meets its class, c
 from their seed, the default class is today's, and the benchmark's classification, reasons
 and transient figures.
 
-Only two tests run the controller, each for about a second of wall time; 50 default plants
+One test runs the controller, twice, for about a second of wall time each; 50 default plants
 and 20 of each other class are generated once for the module.
 """
 
