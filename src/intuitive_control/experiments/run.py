@@ -24,6 +24,11 @@ def build_controller(spec: ControllerSpec) -> HybridController:
         :func:`~intuitive_control.config.load_spec` of a file without a plant. It holds no
         plant, so the controller cannot reach one.
 
+    Returns
+    -------
+    HybridController
+        A controller in its first stage (``stabilize``), ready for ``step(t, x)``.
+
     Raises
     ------
     TypeError

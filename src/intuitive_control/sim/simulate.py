@@ -169,6 +169,12 @@ def simulate(
     stop : callable, optional
         ``stop(controller) -> bool`` ends the run early when it returns ``True``.
 
+    Returns
+    -------
+    SimulationResult
+        The sampled time series: times, true states, inputs, stages, what the controller saw
+        and its gains.
+
     Notes
     -----
     A controller whose ``settings.input_delay`` is 1 has each input act from the sample after

@@ -88,6 +88,11 @@ def identified_statespace(controller, *, verified: bool = True):
         Require the outcome ``identified`` (a model that passed validation on fresh data);
         ``False`` also returns an ``unverified`` model.
 
+    Returns
+    -------
+    control.StateSpace
+        The continuous model ``(A_hat, B_hat, I, 0)``: the full state is the output.
+
     Raises
     ------
     ConfigError
