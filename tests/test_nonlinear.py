@@ -77,7 +77,9 @@ def test_random_inertia_tensors_are_recovered(seed):
     )
     d = result_to_dict(run_scenario(sc))
     assert d["final_stage"] == "identified", d["stages"]
-    assert d["identified"]["J_error_relative"] < 1e-11  # 3e-13 to 1.0e-12 for seeds 1-3
+    # seed 3 is handed on at 6 s, where the certificate's condition number is taken from the
+    # singular values, not the Gram matrix's rounding (it was refused until 7 s: 7.4e-13)
+    assert d["identified"]["J_error_relative"] < 3e-11  # 4.6e-13, 9.0e-13, 1.0e-11 for seeds 1-3
 
 
 def test_weights_that_bias_J_are_flagged_and_do_bias_it():
