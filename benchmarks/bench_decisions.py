@@ -91,7 +91,6 @@ def run_case(case: str) -> dict:
     """One case in this process: outcome, stage sequence, quoted figures, decision ratios."""
     from intuitive_control.experiments import result_to_dict, run_scenario
     from intuitive_control.method import conclude, phase
-    from intuitive_control.method.estimate import integral_least_squares
 
     scenario = _scenario(case)  # before the wrappers: a noisy case first runs a clean one
     estimator, informative = [], []
@@ -114,13 +113,7 @@ def run_case(case: str) -> dict:
         if not any(d.noisy for d in phase_data):
             informative.append("clean")
         else:
-            scores = []
-            for d in phase_data:
-                est = integral_least_squares(d, B)
-                size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
-                se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
-                scores.append(d.n_windows * (se / size) ** 2)
-            s = sorted(scores)
+            s = sorted(conclude.informative_scores(phase_data, B))
             informative.append(s[1] / s[0] if len(s) > 1 and s[0] > 0 else None)
         return pick(phase_data, B)
 

@@ -55,16 +55,12 @@ def test_determined_regressions_and_singular_ones():
 def test_clean_windows_keep_the_first_phase_for_validation():
     """On clean windows the scores are rounding residue (here 1.6e-24, 1.6e-24 and 1.0e-24,
     whose smallest is the third): the first phase is kept however they compare."""
-    from intuitive_control.method.conclude import most_informative_phase
-    from intuitive_control.method.estimate import integral_least_squares
+    from intuitive_control.method.conclude import informative_scores, most_informative_phase
 
     from .test_optimize import collect
 
     data = [collect(1000.0, seed=seed).data() for seed in (1, 2, 3)]
     assert not any(d.noisy for d in data)
-    scores = []
-    for d in data:
-        est = integral_least_squares(d)
-        scores.append(np.linalg.norm(np.hstack([est.se_A, est.se_B])) ** 2 * d.n_windows)
-    assert max(scores) < 1e-20  # rounding residue
+    scores = informative_scores(data)
+    assert max(scores) < 1e-22 and int(np.argmin(scores)) != 0  # rounding residue
     assert most_informative_phase(data) == 0

@@ -29,6 +29,7 @@ __all__ = [
     "Conclusion",
     "Verdict",
     "conclude_phase",
+    "informative_scores",
     "most_informative_phase",
     "phase_solve",
     "validate_identified",
@@ -90,13 +91,28 @@ def most_informative_phase(phase_data: list, B: np.ndarray | None = None) -> int
     """
     if not any(data.noisy for data in phase_data):
         return 0
+    return preferred(informative_scores(phase_data, B))
+
+
+def informative_scores(phase_data: list, B: np.ndarray | None = None) -> list[float]:
+    """Each phase's ``n_i (||se_i|| / ||[A_i B_i]||)^2`` (:func:`most_informative_phase`):
+    the variance per window of the integral least-squares model of its own windows, relative
+    to the model (``inf`` for a zero model).
+
+    Parameters
+    ----------
+    phase_data : list of WindowData
+        Each phase's own windows.
+    B : ndarray, optional
+        The known input matrix.
+    """
     scores = []
     for data in phase_data:
         est = integral_least_squares(data, B)
         size = np.sqrt(np.sum(est.A**2) + np.sum(est.B**2))
         se = np.sqrt(np.sum(est.se_A**2) + np.sum(est.se_B**2))
-        scores.append(data.n_windows * (se / size) ** 2 if size > 0 else np.inf)
-    return preferred(scores)
+        scores.append(float(data.n_windows * (se / size) ** 2) if size > 0 else np.inf)
+    return scores
 
 
 def conclude_phase(

@@ -7,9 +7,8 @@ errors near ``1e-13``), and which candidate is smaller then depends on the BLAS 
 summed them, not on the data. So every such choice has a fixed order of preference, and a
 later candidate displaces an earlier one only when its figure is smaller by
 :data:`TIE_FACTOR`: a factor that the same computation on another kernel does not produce
-(kernels move these figures by a few per cent; the choices they decide differ by factors of
-4 to 10\\ :sup:`7` on the built-in and benchmark plants, docs/method.md, "Decisions and
-rounding").
+(kernels move these figures by 1.5 to 14 %; the choices they decide differ by factors of
+3.5 to 6e7 on the built-in and benchmark plants, docs/method.md, "Decisions and rounding").
 """
 
 from __future__ import annotations

@@ -131,18 +131,19 @@ def validate_model(
         iu = np.triu_indices(n)
         W = np.array([np.where(iu[0] == iu[1], 1.0, 2.0) * P[iu] for P in P_list]).T
 
-    H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
-    target = (data.dxx if W is None else data.dxx @ W).ravel()
-    if known_A:
-        target = target - predict(A, np.zeros((n, m)))
-    theta = np.linalg.lstsq(H, target, rcond=None)[0]
-    determined = is_determined(H)
     if not known_A and noisy:
         # noisy samples bias the quadratic regression (errors in variables); the linear one
         # of the same windows, x(t_j) - x(t_j-1) = A int x + B int u, is not
         est = integral_least_squares(data)
         theta = np.concatenate([est.A.ravel(), est.B.ravel()])
         determined = bool(np.all(np.isfinite(theta)))
+    else:
+        H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
+        target = (data.dxx if W is None else data.dxx @ W).ravel()
+        if known_A:
+            target = target - predict(A, np.zeros((n, m)))
+        theta = np.linalg.lstsq(H, target, rcond=None)[0]
+        determined = is_determined(H)
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
