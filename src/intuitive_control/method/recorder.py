@@ -13,6 +13,7 @@ from .noise import covariance_from_moments, noise_to_signal, second_difference_m
 from .quadrature import window_integrals
 from .rates import derived_states
 from .regression import GRAM_RESOLVED, gram_condition, regression_condition, regressors
+from .samples import GrowingArray
 from .windows import WindowData
 
 __all__ = ["WindowRecorder", "recorder_for"]
@@ -57,6 +58,9 @@ class WindowRecorder:
         only once ``span`` seconds of samples follow it.
     span : float
         Half-width of the fit in seconds (> 0 when ``derivatives`` are given).
+    shared : bool
+        Keep the samples in shared memory, for solves in a worker process
+        (:mod:`~.samples`).
     """
 
     def __init__(
@@ -69,6 +73,7 @@ class WindowRecorder:
         *,
         derivatives=(),
         span: float = 0.0,
+        shared: bool = False,
     ):
         if hold not in (1, 2, 4):
             raise ConfigError("the learning input hold must be 1, 2 or 4 samples")
@@ -79,13 +84,15 @@ class WindowRecorder:
         if self.derivatives and not span > 0:
             raise ConfigError("derived rates need a fit span > 0 seconds")
         self._lag = float(span) if self.derivatives else 0.0
+        self.shared = shared
         self._opening = False
         self._clear()
 
     def _clear(self):
         # a fresh store, never cleared in place: a frozen view in another thread may hold it
-        self._s = _Store(self.n, self.m)
+        self._s = _Store(self.n, self.m, self.shared)
         self._upto: int | None = None  # fixed window count of a frozen view
+        self._samples: int | None = None  # and its sample count
 
     def frozen(self) -> WindowRecorder:
         """A read-only view of the windows closed so far, for a solve in another thread.
@@ -94,7 +101,7 @@ class WindowRecorder:
         later :meth:`start`, do not change what it returns.
         """
         view = copy.copy(self)
-        view._upto = self.n_windows
+        view._upto, view._samples = self.n_windows, self._s.t.size
         return view
 
     def start(self, t: float, x: np.ndarray) -> None:
@@ -121,15 +128,16 @@ class WindowRecorder:
             self._in_block = 0
             return
         self._opening = False
-        self._first = len(self._s.t)
+        s = self._s
+        self._first = s.t.size
         if not continues:  # a new run of samples: windows still waiting for theirs are lost
-            self._s.runs.append(self._first)
-            self._s.pending.clear()
+            s.runs.append(self._first)
+            s.pending.clear()
         self._continues = continues
-        self._s.t.append(float(t))
-        self._s.x.append(np.array(x, dtype=float))
-        self._s.u.append(np.full(self.m, np.nan))  # no interval ends at an opening sample
-        self._t_open = float(t)
+        s.t.append(t)
+        s.x.append(x)
+        s.u.append(np.nan)  # no interval ends at an opening sample
+        self._t_last = self._t_open = float(t)
         self._in_block = 0
 
     @property
@@ -148,12 +156,13 @@ class WindowRecorder:
         if self._opening:
             self._open(t, x, continues=False)
             return False
-        if self._in_block == 0 and t <= self._s.t[-1]:
+        if self._in_block == 0 and t <= self._t_last:
             return False  # the sample that (re)opened the window
         s = self._s
-        s.t.append(float(t))
-        s.x.append(np.array(x, dtype=float))
-        s.u.append(np.array(u_held, dtype=float))
+        s.t.append(t)
+        s.x.append(x)
+        s.u.append(u_held)
+        self._t_last = t
         settled = bool(s.pending) and t >= s.pending[0][3]
         if settled:  # derived rates: windows followed by enough samples for the fit
             while s.pending and t >= s.pending[0][3]:
@@ -164,7 +173,7 @@ class WindowRecorder:
         self._in_block = 0
         if t - self._t_open + 1e-6 * self.window < self.window:
             return settled
-        last = len(s.t) - 1
+        last = s.t.size - 1
         if self._lag:
             settle = float(t) + self._lag * (1 - 1e-9)  # times are sums: allow rounding
             s.pending.append((self._first, last, self._continues, settle))
@@ -177,7 +186,7 @@ class WindowRecorder:
     @property
     def n_windows(self) -> int:
         """Number of completed windows (of a frozen view: when it was made)."""
-        return len(self._s.windows) if self._upto is None else self._upto
+        return self._s.windows.size if self._upto is None else self._upto
 
     def _integrate(self, upto: int | None) -> int:
         """Integrate the windows closed before the first ``upto`` (by default all that this
@@ -186,16 +195,18 @@ class WindowRecorder:
         upto = self.n_windows if upto is None else min(upto, self.n_windows)
         if upto <= s.done:
             return upto
-        todo = s.windows[s.done : upto]
-        lo, hi = todo[0][0], todo[-1][1]
+        todo = s.windows.array[s.done : upto]
+        lo, hi = int(todo[0, 0]), int(todo[-1, 1])
         lo_prev = max(lo - 1, 0)  # hold 1 differences reach one sample back
-        T = np.array(s.t[lo_prev : hi + 1])
-        X = derived_states(s.t, s.x, s.runs, lo_prev, hi, self.derivatives, self._lag)
-        U = np.array(s.u[lo_prev : hi + 1])
+        k = s.t.size if self._samples is None else self._samples  # samples this view sees
+        times = s.t.array[:k]
+        T = times[lo_prev : hi + 1].copy()
+        X = derived_states(times, s.x.array[:k], s.runs, lo_prev, hi, self.derivatives, self._lag)
+        U = s.u.array[lo_prev : hi + 1].copy()
         offset = lo_prev
-        starts = np.array([w[0] for w in todo]) - offset
-        ends = np.array([w[1] for w in todo]) - offset
-        continues = np.array([w[2] for w in todo])
+        starts = todo[:, 0] - offset
+        ends = todo[:, 1] - offset
+        continues = todo[:, 2].astype(bool)
         lengths = ends - starts
         new: list[tuple] = []
         for L in np.unique(lengths):  # windows of equal sample counts, vectorized
@@ -325,20 +336,32 @@ def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:
         settings.input_delay,
         derivatives=settings.derivatives,
         span=settings.derivative_span,
+        shared=settings.solves == "process",
     )
 
 
 class _Store:
-    """What a recorder collects: samples, window bounds, integrated rows and their sums."""
+    """What a recorder collects: samples, window bounds, integrated rows and their sums.
 
-    def __init__(self, n: int, m: int):
-        self.t: list[float] = []
-        self.x: list[np.ndarray] = []
-        self.u: list[np.ndarray] = []  # input held over the interval ending at each sample
-        self.windows: list[tuple[int, int, bool]] = []  # (first, last sample, continues a run)
+    Pickled (a request to a worker process), it carries the samples and the window bounds,
+    by reference when they are in shared memory, and no integrated rows: the worker
+    integrates the windows itself.
+    """
+
+    def __init__(self, n: int, m: int, shared: bool = False):
+        self.n, self.m = n, m
+        self.t = GrowingArray((), shared=shared)
+        self.x = GrowingArray((n,), shared=shared)
+        self.u = GrowingArray((m,), shared=shared)  # input held over the interval ending there
+        # (first, last sample, continues a run) of every closed window
+        self.windows = GrowingArray((3,), np.int64, shared=shared)
         # windows waiting for the samples a derived rate's fit needs, with the time it ends
         self.pending: list[tuple[int, int, bool, float]] = []
         self.runs: list[int] = []  # first sample of every run of samples without a gap
+        self._integrated()
+
+    def _integrated(self) -> None:
+        n, m = self.n, self.m
         self.rows: list[tuple] = []  # integrated windows, in order
         self.done = 0  # windows integrated into rows
         # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
@@ -347,3 +370,11 @@ class _Store:
         self.trace_sum = 0.0
         nr = n * (n + 1) // 2
         self.gram = np.zeros((nr + n * m, nr + n * m))
+
+    def __getstate__(self):
+        keep = ("n", "m", "t", "x", "u", "windows", "pending", "runs")
+        return {key: getattr(self, key) for key in keep}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._integrated()
