@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -358,42 +359,55 @@ def phase_solve(
     -------
     callable
         ``solve() -> (status, conclusion)``; ``conclusion`` is ``None`` while the phase goes on.
+        It touches no state of the controller and pickles (a worker process runs it).
     """
-    decide = learner.decide()
-    phases, phase_data = list(phases), list(phase_data)
-    earlier = list(earlier)
+    return partial(
+        _phase_conclusion,
+        learner.decide(),
+        (learner.index, learner.weights, learner.K_start, t_start, float(t_end), added),
+        list(phases),
+        list(phase_data),
+        list(earlier),
+        last=last,
+        settings=settings,
+        B=B,
+        A=A,
+        shift=shift,
+    )
 
-    def solve():
-        status = decide()
-        if status.result is None:
-            return status, None
-        record = PhaseRecord(
-            learner.index,
-            learner.weights,
-            learner.K_start,
-            status.result,
-            t_start,
-            float(t_end),
-            status.n_windows,
-            status.condition,
-            added,
-            sum(d.n_windows for d in earlier + phase_data) + status.data.n_windows,
-        )
-        conclusion = conclude_phase(
-            record,
-            status.data,
-            phases,
-            phase_data,
-            earlier=earlier,
-            last=last,
-            settings=settings,
-            B=B,
-            A=A,
-            shift=shift,
-        )
-        return status, conclusion
 
-    return solve
+def _phase_conclusion(decide, phase, phases, phase_data, earlier, *, last, settings, B, A, shift):
+    """:func:`phase_solve`'s solve: ``phase`` is ``(index, weights, K_start, t_start, t_end,
+    added)`` of the phase asked."""
+    status = decide()
+    if status.result is None:
+        return status, None
+    index, weights, K_start, t_start, t_end, added = phase
+    record = PhaseRecord(
+        index,
+        weights,
+        K_start,
+        status.result,
+        t_start,
+        t_end,
+        status.n_windows,
+        status.condition,
+        added,
+        sum(d.n_windows for d in earlier + phase_data) + status.data.n_windows,
+    )
+    conclusion = conclude_phase(
+        record,
+        status.data,
+        phases,
+        phase_data,
+        earlier=earlier,
+        last=last,
+        settings=settings,
+        B=B,
+        A=A,
+        shift=shift,
+    )
+    return status, conclusion
 
 
 def validation_solve(
@@ -432,24 +446,30 @@ def validation_solve(
     Returns
     -------
     callable
-        ``solve() -> Verdict``, or ``None`` while the fresh windows are not enough.
+        ``solve() -> (verdict, next_check)``: the :class:`Verdict`, or ``None`` while the
+        fresh windows are not enough, and the window count of the next check
+        (:meth:`~.validate.ValidateStage.decided`). It touches no state of the controller
+        and pickles (a worker process runs it).
     """
-    decide = validating.decide()
-    phases = list(phases)
+    return partial(
+        _validation,
+        validating.decide(),
+        ident,
+        baseline,
+        list(phases),
+        weights,
+        tol=tol,
+        shift=shift,
+        known_A=known_A,
+    )
 
-    def solve():
-        data = decide()
-        if data is None:
-            return None
-        return validate_identified(
-            data,
-            ident,
-            baseline,
-            phases,
-            weights,
-            tol=tol,
-            shift=shift,
-            known_A=known_A,
-        )
 
-    return solve
+def _validation(decide, ident, baseline, phases, weights, *, tol, shift, known_A):
+    """:func:`validation_solve`'s solve."""
+    data, next_check = decide()
+    if data is None:
+        return None, next_check
+    verdict = validate_identified(
+        data, ident, baseline, phases, weights, tol=tol, shift=shift, known_A=known_A
+    )
+    return verdict, next_check

@@ -15,8 +15,10 @@ certificate ends the stage in failure.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -29,7 +31,7 @@ from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
 from .windows import WindowData
 
-__all__ = ["HandOff", "StabilizeStage"]
+__all__ = ["Checked", "HandOff", "StabilizeStage"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,25 @@ class HandOff:
     kind: str
     reason: str = ""
     data: WindowData | None = None
+
+
+@dataclass(frozen=True)
+class Checked:
+    """The answer of a certificate check (:meth:`StabilizeStage.check`).
+
+    Attributes
+    ----------
+    handoff : HandOff
+        What the check decided.
+    certificates : list of Certificate
+        Every certificate it made, in order.
+    certified_gain : ndarray or None
+        The gain it proved stabilizing, if any.
+    """
+
+    handoff: HandOff
+    certificates: list
+    certified_gain: np.ndarray | None
 
 
 _GO_ON = HandOff("go on")
@@ -175,43 +196,63 @@ class StabilizeStage:
         self._next = t + self.settings.stabilize.check_interval
         return _CHECK
 
-    def check(self, t: float) -> Callable[[], HandOff]:
+    def check(self, t: float) -> Callable[[], Checked]:
         """The certificate check at ``t``, on the windows and the gain of now, as a solve.
 
-        The returned function may run in another thread while samples keep arriving: it reads
-        a frozen view of the recorder and a copy of MRAC's gain. Its answer is ``"certified"``
-        (:attr:`certified_gain` is set), ``"failed"`` (no gain within ``max_time``),
-        ``"explore"`` (refused; :meth:`explore_on` starts the exploration) or ``"go on"``.
+        The returned function may run in another thread or, pickled, in another process while
+        samples keep arriving: it is a method of a copy of the stage (without MRAC) that reads
+        a frozen view of the recorder and a copy of MRAC's gain. It answers a
+        :class:`Checked`; :meth:`checked` keeps its certificates and reads its hand-off:
+        ``"certified"`` (:attr:`certified_gain` is set), ``"failed"`` (no gain within
+        ``max_time``), ``"explore"`` (refused; :meth:`explore_on` starts the exploration) or
+        ``"go on"``.
 
         Parameters
         ----------
         t : float
             Sample time of the check.
         """
-        recorder, K = self.recorder.frozen(), self.mrac.K.copy()
-        elapsed, why, exploring = t - self.mrac.t_start, self._reason, self.exploring
-        stab = self.settings.stabilize
+        snapshot = copy.copy(self)
+        snapshot.mrac, snapshot.recorder = None, self.recorder.frozen()
+        snapshot.certificates, snapshot.certified_gain = [], None
+        return partial(snapshot._check, self.mrac.K.copy(), t - self.mrac.t_start, self._reason)
 
-        def solve() -> HandOff:
-            cert = self._certify(recorder, K)
-            if cert.certified:
-                return HandOff("certified", f"{why}; {cert.reason}", _noisy(recorder))
-            late = elapsed >= stab.replacement_after - 1e-9
-            alternative = self._certify_alternatives(recorder, K) if late else cert
-            if alternative.certified:
-                return HandOff(
-                    "certified",
-                    f"{why}; MRAC's gain refused ({cert.reason}), its replacement: "
-                    f"{alternative.reason}",
-                    _noisy(recorder),
-                )
-            if elapsed >= stab.max_time - 1e-9:
-                return HandOff("failed", f"no gain could be certified: {cert.reason}")
-            if exploring:
-                return _GO_ON
-            return HandOff("explore", f"{why}, but {cert.reason}; adapting on with exploration")
+    def checked(self, answer: Checked) -> HandOff:
+        """Keep the certificates of a check's answer (and a certified gain); its hand-off.
 
-        return solve
+        Parameters
+        ----------
+        answer : Checked
+            What the solve of :meth:`check` answered.
+        """
+        self.certificates.extend(answer.certificates)
+        if answer.certified_gain is not None:
+            self.certified_gain = answer.certified_gain
+        return answer.handoff
+
+    def _check(self, K: np.ndarray, elapsed: float, why: str) -> Checked:
+        handoff = self._hand_off(K, elapsed, why)
+        return Checked(handoff, self.certificates, self.certified_gain)
+
+    def _hand_off(self, K: np.ndarray, elapsed: float, why: str) -> HandOff:
+        recorder, stab = self.recorder, self.settings.stabilize
+        cert = self._certify(recorder, K)
+        if cert.certified:
+            return HandOff("certified", f"{why}; {cert.reason}", _noisy(recorder))
+        late = elapsed >= stab.replacement_after - 1e-9
+        alternative = self._certify_alternatives(recorder, K) if late else cert
+        if alternative.certified:
+            return HandOff(
+                "certified",
+                f"{why}; MRAC's gain refused ({cert.reason}), its replacement: "
+                f"{alternative.reason}",
+                _noisy(recorder),
+            )
+        if elapsed >= stab.max_time - 1e-9:
+            return HandOff("failed", f"no gain could be certified: {cert.reason}")
+        if self.exploring:
+            return _GO_ON
+        return HandOff("explore", f"{why}, but {cert.reason}; adapting on with exploration")
 
     def explore_on(self) -> None:
         """Add exploration to MRAC's input from now on (a certificate was refused)."""

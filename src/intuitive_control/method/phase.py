@@ -13,8 +13,9 @@ every later weight pair.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -125,6 +126,9 @@ class PhaseStatus:
         Condition number of the column-scaled data matrix.
     data : WindowData or None
         The windows this phase collected (when done; the learning also used earlier phases').
+    next_se_check : int or None
+        Of a decision (:meth:`PhaseLearner.decide`): the window count from which the
+        standard errors are tried again (:meth:`PhaseLearner.decided` keeps it).
     """
 
     result: IterationResult | None = None
@@ -132,6 +136,7 @@ class PhaseStatus:
     n_windows: int = 0
     condition: float = np.nan
     data: WindowData | None = None
+    next_se_check: int | None = None
 
 
 _GO_ON = PhaseStatus()
@@ -237,58 +242,73 @@ class PhaseLearner:
     def decide(self) -> Callable[[], PhaseStatus]:
         """Whether the windows closed so far end the phase, and what it learned, as a solve.
 
-        The returned function may run in another thread while samples keep arriving: it reads
-        a frozen view of the recorder. Its answer is ``go on``, a refusal or the result.
+        The returned function may run in another thread or, pickled, in another process while
+        samples keep arriving: it is a method of a copy of the learner that reads a frozen view
+        of the recorder. Its answer is ``go on``, a refusal or the result; hand it to
+        :meth:`decided` when it is used.
         """
-        recorder, opt = self.recorder.frozen(), self.settings
+        snapshot = copy.copy(self)
+        snapshot.recorder = self.recorder.frozen()
+        return snapshot._decision
 
-        def solve() -> PhaseStatus:
-            rank, cond = recorder.condition(with_input=self.B is None, limit=opt.max_condition)
-            n_windows = recorder.n_windows
-            conditioned = rank == self.n_unknowns and cond <= opt.max_condition
-            clean = None  # the noise estimate only once it can matter
+    def decided(self, status: PhaseStatus) -> None:
+        """Keep what a decision of :meth:`decide` found out about the collection.
 
-            def is_clean():
-                nonlocal clean
-                if clean is None:
-                    clean = recorder.relative_noise() < NOISE_FLOOR
-                return clean
+        Parameters
+        ----------
+        status : PhaseStatus
+            The decision's answer.
+        """
+        if status.next_se_check is not None:
+            self._next_se_check = status.next_se_check
 
-            ready = conditioned and is_clean()
-            if not ready and n_windows < opt.max_windows:
-                if n_windows < self._next_se_check:
-                    return _GO_ON
-                self._next_se_check = int(np.ceil(1.25 * n_windows))
-                tolerance = opt.se_tol if is_clean() else opt.se_limit
-                data = self._data(recorder)
-                if self._relative_standard_error(data) > tolerance:
-                    return _GO_ON
-            else:
-                data = self._data(recorder)
-            res = learn(
-                data,
-                self.weights,
-                self.K_start,
-                opt,
-                B=self.B,
-                A=self.A,
-                shift=self.shift,
-                model_based=None,
-            )
-            if not is_positive_definite(res.P_history[0]):
-                return self._refuse("the starting gain", cond)
-            if not is_positive_definite(res.P):
-                # noisy data can lead the iteration to a non-stabilizing Riccati solution
-                return PhaseStatus(
-                    refused=f"the iteration of phase {self.index} ended at a P that is not "
-                    "positive definite (not the stabilizing solution)",
-                    condition=cond,
-                )
+    def _decision(self) -> PhaseStatus:
+        return replace(self._decide(), next_se_check=self._next_se_check)
+
+    def _decide(self) -> PhaseStatus:
+        recorder, opt = self.recorder, self.settings
+        rank, cond = recorder.condition(with_input=self.B is None, limit=opt.max_condition)
+        n_windows = recorder.n_windows
+        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
+        clean = None  # the noise estimate only once it can matter
+
+        def is_clean():
+            nonlocal clean
+            if clean is None:
+                clean = recorder.relative_noise() < NOISE_FLOOR
+            return clean
+
+        ready = conditioned and is_clean()
+        if not ready and n_windows < opt.max_windows:
+            if n_windows < self._next_se_check:
+                return _GO_ON
+            self._next_se_check = int(np.ceil(1.25 * n_windows))
+            tolerance = opt.se_tol if is_clean() else opt.se_limit
+            data = self._data(recorder)
+            if self._relative_standard_error(data) > tolerance:
+                return _GO_ON
+        else:
+            data = self._data(recorder)
+        res = learn(
+            data,
+            self.weights,
+            self.K_start,
+            opt,
+            B=self.B,
+            A=self.A,
+            shift=self.shift,
+            model_based=None,
+        )
+        if not is_positive_definite(res.P_history[0]):
+            return self._refuse("the starting gain", cond)
+        if not is_positive_definite(res.P):
+            # noisy data can lead the iteration to a non-stabilizing Riccati solution
             return PhaseStatus(
-                result=res, n_windows=n_windows, condition=cond, data=recorder.data()
+                refused=f"the iteration of phase {self.index} ended at a P that is not "
+                "positive definite (not the stabilizing solution)",
+                condition=cond,
             )
-
-        return solve
+        return PhaseStatus(result=res, n_windows=n_windows, condition=cond, data=recorder.data())
 
     def _data(self, recorder: WindowRecorder) -> WindowData:
         """``recorder``'s windows, after those of earlier phases."""

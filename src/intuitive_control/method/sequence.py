@@ -182,9 +182,10 @@ class StageSequence:
             return self._solver.request(stab.check(t), self._checked, t, x, stab.input)
         return stab.input(t, x)
 
-    def _checked(self, t, x, status):
+    def _checked(self, t, x, answer):
         """Act on the certificate check's answer: hand the certified gain on."""
         stab = self.stabilize
+        status = stab.checked(answer)
         if status.kind == "failed":
             self._log(t, Stage.FAILED, None, status.reason)
             return np.zeros(self.m)
@@ -208,6 +209,7 @@ class StageSequence:
     # ------------------------------------------------------------------ optimize
     def _phase_answer(self, t, x, answer):
         status, concluded = answer
+        self.optimize.learner.decided(status)
         if status.refused:
             return self._restabilize(t, x, status.refused)
         if concluded is None:
@@ -276,7 +278,9 @@ class StageSequence:
             return self._solver.request(solve, self._validated, t, x, self._validate_input)
         return self._validate_input(t, x)
 
-    def _validated(self, t, x, verdict: Verdict | None):
+    def _validated(self, t, x, answer: tuple[Verdict | None, int]):
+        verdict, next_check = answer
+        self.validating.decided(next_check)
         if verdict is None:
             return self._validate_input(t, x)
         val = self.validation = verdict.validation

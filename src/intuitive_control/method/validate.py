@@ -27,6 +27,7 @@ Two tests, both needing only measurements:
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -297,36 +298,47 @@ class ValidateStage:
         closed = self.recorder.add(t, x, u_held)
         return closed and self.recorder.n_windows >= self._next_check
 
-    def decide(self) -> Callable[[], WindowData | None]:
+    def decide(self) -> Callable[[], tuple[WindowData | None, int]]:
         """The windows closed so far once they are enough (else ``None``), as a solve.
 
-        The returned function may run in another thread while samples keep arriving: it reads
-        a frozen view of the recorder.
+        The returned function may run in another thread or, pickled, in another process while
+        samples keep arriving: it is a method of a copy of the stage that reads a frozen view
+        of the recorder. It answers ``(data, next_check)``; hand ``next_check`` to
+        :meth:`decided` when the answer is used.
         """
-        recorder = self.recorder.frozen()
+        snapshot = copy.copy(self)
+        snapshot.recorder = self.recorder.frozen()
+        return snapshot._decide
 
-        def solve() -> WindowData | None:
-            n, data = recorder.n_windows, recorder.data()
-            if n < self.max_windows and not data.noisy:
-                # clean samples: collect until the fresh regression determines A and B
-                _, m, n = data.Iux.shape
-                if not is_determined(fresh_regression(data, n, m)[0]):
-                    self._next_check = int(np.ceil(1.25 * n))
-                    return None
-            elif n < self.max_windows:
-                # noisy samples: collect until the fresh estimates of A and of B are each
-                # precise to a third of the tolerance (their standard errors relative to them,
-                # in the Frobenius norm, as validate_model compares them) from enough rows that
-                # the residual variance behind those errors is itself reliable
-                est = integral_least_squares(data)
-                relative = max(
-                    np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
-                    np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
-                )
-                rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
-                if not (relative <= self.tol / 3.0 and est.n_windows >= rows):
-                    self._next_check = int(np.ceil(1.25 * n))
-                    return None
-            return data
+    def decided(self, next_check: int) -> None:
+        """Check again once ``next_check`` windows are closed (from :meth:`decide`'s answer).
 
-        return solve
+        Parameters
+        ----------
+        next_check : int
+            Window count.
+        """
+        self._next_check = next_check
+
+    def _decide(self) -> tuple[WindowData | None, int]:
+        recorder = self.recorder
+        n, data = recorder.n_windows, recorder.data()
+        if n < self.max_windows and not data.noisy:
+            # clean samples: collect until the fresh regression determines A and B
+            _, m, n = data.Iux.shape
+            if not is_determined(fresh_regression(data, n, m)[0]):
+                return None, int(np.ceil(1.25 * n))
+        elif n < self.max_windows:
+            # noisy samples: collect until the fresh estimates of A and of B are each
+            # precise to a third of the tolerance (their standard errors relative to them,
+            # in the Frobenius norm, as validate_model compares them) from enough rows that
+            # the residual variance behind those errors is itself reliable
+            est = integral_least_squares(data)
+            relative = max(
+                np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
+                np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
+            )
+            rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
+            if not (relative <= self.tol / 3.0 and est.n_windows >= rows):
+                return None, int(np.ceil(1.25 * n))
+        return data, self._next_check
