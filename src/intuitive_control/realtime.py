@@ -3,9 +3,11 @@
 :func:`run_realtime` reads the state, calls ``controller.step(t, x)``, writes the input, and
 waits for the next sample time, at a fixed rate. A sample whose work ends after the next
 sample time is an *overrun*: the loop counts it and skips to the next sample time still ahead
-(it never runs late samples back to back). Use a controller whose heavy solves run off the
-sampling path (``ControllerSettings(solves="background")``) so that no ``step`` takes longer
-than a sample period.
+(it never runs late samples back to back). The heavy solves must run off the sampling path so
+that no ``step`` takes longer than a sample period: by default the loop moves a
+:class:`~intuitive_control.method.controller.HybridController` that has taken no sample yet to
+``solves="process"`` (a worker process, whose solves never hold the sampling thread's
+interpreter) and closes that worker when it ends.
 
 The learning rests on the input switching exactly at the sample times: an input written a
 few microseconds after its state was read acts partly over the wrong interval, and on the
@@ -32,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import ConfigError
+from .method.solver import SOLVE_MODES
 
 __all__ = ["LoopStats", "run_realtime"]
 
@@ -88,6 +91,7 @@ def run_realtime(
     spin: float = 2e-4,
     switch_interval: float | None = 5e-5,
     collect_in_slack: bool = True,
+    solves: str | None = "process",
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
 ) -> LoopStats:
@@ -124,6 +128,12 @@ def run_realtime(
         collection is due. The objects that exist when the loop starts are frozen out of these
         collections (``gc.freeze``, unless some already are), and full collections wait until
         the loop ends. Nothing changes when the collector is already off.
+    solves : str or None
+        Where a controller with a ``use_solves`` method (a
+        :class:`~intuitive_control.method.controller.HybridController`) that has taken no
+        sample yet runs its heavy solves during the loop (:data:`~.method.solver.SOLVE_MODES`);
+        a worker this starts is closed when the loop ends. ``None`` keeps the controller's
+        own ``solves``, as does a controller that has taken samples.
     clock, sleep : callable
         Time source and sleep; replaceable for tests.
 
@@ -136,6 +146,9 @@ def run_realtime(
         raise ConfigError("rate must be > 0")
     if duration is None and stop is None:
         raise ConfigError("give a duration or a stop condition")
+    if solves is not None and solves not in SOLVE_MODES:
+        raise ConfigError(f"solves must be one of {', '.join(SOLVE_MODES)}, got {solves!r}")
+    switched = _use_solves(controller, solves)
     period = 1.0 / rate
     delayed = getattr(getattr(controller, "settings", None), "input_delay", 0) == 1
     n_max = None if duration is None else int(round(duration * rate))
@@ -189,6 +202,8 @@ def run_realtime(
             elif collect and end < t0 + (k - 0.5) * period:
                 _collect_young()
     finally:
+        if switched:
+            controller.close()
         sys.setswitchinterval(old_interval)
         if freeze:
             gc.unfreeze()
@@ -202,6 +217,14 @@ def run_realtime(
         np.array(steps) * 1e6,
         np.array(late) * 1e6,
     )
+
+
+def _use_solves(controller, solves: str | None) -> bool:
+    """Move a fresh controller's solves to ``solves``; ``True`` when its mode changed."""
+    use = getattr(controller, "use_solves", None)
+    if solves is None or use is None or getattr(controller, "events", None):
+        return False  # not a HybridController, or one that has taken samples: left as it is
+    return use(solves) != solves
 
 
 def _collect_young() -> None:

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from operator import attrgetter
 
 import numpy as np
@@ -192,6 +193,38 @@ class HybridController:
         self._solver.close()
         self.__init__(**self._arguments)
         self._listeners = listeners
+
+    def use_solves(self, mode: str) -> str:
+        """Run the heavy solves in ``mode`` from now on (before the first sample only);
+        return the mode they ran in.
+
+        Parameters
+        ----------
+        mode : str
+            One of :data:`~intuitive_control.method.solver.SOLVE_MODES`.
+        """
+        before = self.settings.solves
+        if mode == before:
+            return before
+        if self._t is not None:
+            raise ConfigError("the solves' mode can change only before the first sample")
+        settings = replace(self.settings, solves=mode)  # checks the mode
+        listeners = self._listeners
+        self._solver.close()
+        self.__init__(**{**self._arguments, "settings": settings})
+        self._listeners = listeners
+        return before
+
+    def close(self) -> None:
+        """Stop the solver's worker thread or process (a controller is also a context
+        manager that closes itself). A later solve starts a fresh worker process."""
+        self._solver.close()
+
+    def __enter__(self) -> HybridController:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def subscribe(self, callback: Callable) -> None:
         """Call ``callback(event)`` with every :class:`StageEvent` logged from now on.

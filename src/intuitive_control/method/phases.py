@@ -156,6 +156,22 @@ class OptimizeStage:
         self._t_phase, self._added = float(t), added
         self._log(t, Stage.OPTIMIZE, index, reason)
 
+    def again(self, t, x, K_start, reason: str) -> None:
+        """Begin the current phase again from ``K_start``; its windows so far are dropped.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        K_start : ndarray, shape (m, n)
+            The gain applied from now on.
+        reason : str
+            Why, for the stage log.
+        """
+        self.begin(t, x, K_start, reason, added=self._added)
+
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """The phase's gain plus exploration, updated at the start of each input block.
 

@@ -27,7 +27,12 @@ from .stages import Stage
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
 
-__all__ = ["StageSequence"]
+__all__ = ["MAX_SOLVE_FAILURES", "StageSequence"]
+
+#: Failed solves in a row (a worker process that died, raised or took too long) after which
+#: the controller stops learning: ``unverified`` under the last certified gain (``failed``
+#: before any).
+MAX_SOLVE_FAILURES = 3
 
 
 class StageSequence:
@@ -101,6 +106,9 @@ class StageSequence:
         self.K_final: np.ndarray | None = None
         self._restarts = 0
         self._explore_cut = -np.inf
+        self._stage = Stage.STABILIZE
+        self._failures = 0  # failed solves in a row
+        solver.on_failure = self._solve_failed
 
     def step(
         self, stage: Stage, t: float, x: np.ndarray, xn: float, u_held: np.ndarray
@@ -120,6 +128,7 @@ class StageSequence:
         u_held : ndarray
             The input that acted since the last sample.
         """
+        self._stage = stage
         if stage == Stage.STABILIZE:
             return self._stabilize_step(t, x, xn, u_held)
         if stage == Stage.FAILED:
@@ -167,6 +176,33 @@ class StageSequence:
         self._log(t, Stage.STABILIZE, None, f"{reason}; back to the certified gain, stabilizing")
         return self.stabilize.input(t, x)
 
+    def _solve_failed(self, t, x, why, hold):
+        """A solve gave no answer (its worker process died, raised or took too long): an
+        event; the stage asks again when its next decision is due, a phase from the last
+        certified gain, until :data:`MAX_SOLVE_FAILURES` in a row end the learning."""
+        self._failures += 1
+        K_safe = self.supervisor.K_safe
+        if self._failures >= MAX_SOLVE_FAILURES:
+            what = f"{why}; {self._failures} solves in a row gave no answer"
+            if K_safe is None:
+                self._log(t, Stage.FAILED, None, f"{what} before any gain was certified")
+                return np.zeros(self.m)
+            self.K_final = K_safe.copy()
+            self._log(t, Stage.UNVERIFIED, None, f"{what}; holding the last certified gain")
+            return -self.K_final @ x
+        if self._stage == Stage.OPTIMIZE:
+            index = self.optimize.learner.index
+            self.optimize.again(
+                t,
+                x,
+                K_safe,
+                f"a solve of phase {index} gave no answer ({why}); the phase again from the "
+                "last certified gain",
+            )
+            return self.optimize.input(t, x)
+        self._log(t, self._stage, None, f"a solve gave no answer ({why}); asking again")
+        return hold(t, x)
+
     # ------------------------------------------------------------------ stabilize
     def _stabilize_step(self, t, x, xn, u_held):
         self.supervisor.watch_stabilizing(xn)
@@ -184,7 +220,7 @@ class StageSequence:
 
     def _checked(self, t, x, answer):
         """Act on the certificate check's answer: hand the certified gain on."""
-        stab = self.stabilize
+        stab, self._failures = self.stabilize, 0
         status = stab.checked(answer)
         if status.kind == "failed":
             self._log(t, Stage.FAILED, None, status.reason)
@@ -208,7 +244,7 @@ class StageSequence:
 
     # ------------------------------------------------------------------ optimize
     def _phase_answer(self, t, x, answer):
-        status, concluded = answer
+        (status, concluded), self._failures = answer, 0
         self.optimize.learner.decided(status)
         if status.refused:
             return self._restabilize(t, x, status.refused)
@@ -279,7 +315,7 @@ class StageSequence:
         return self._validate_input(t, x)
 
     def _validated(self, t, x, answer: tuple[Verdict | None, int]):
-        verdict, next_check = answer
+        (verdict, next_check), self._failures = answer, 0
         self.validating.decided(next_check)
         if verdict is None:
             return self._validate_input(t, x)

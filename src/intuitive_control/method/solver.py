@@ -1,4 +1,4 @@
-"""Where the heavy solves run: on the sampling path, or off it in a worker thread.
+"""Where the heavy solves run: on the sampling path, or off it in a worker thread or process.
 
 A phase's policy iteration, the identification with its error bars, the validation and the
 final LQR take milliseconds to a tenth of a second; a sample period at 1 kHz is one
@@ -18,6 +18,13 @@ Modes (``ControllerSettings.solves``):
     Solve in a worker thread; the answer is due at the first sample after the worker finished.
     For a real-time loop: nothing ever waits, but when the switch happens depends on the
     machine.
+``"process"``
+    Solve in a worker process (:mod:`~.worker`); the answer is due at the first sample after
+    it came back. Like ``"background"``, but the solves never hold the sampling thread's
+    interpreter; the samples reach the worker through shared memory. A worker that dies,
+    raises or takes longer than ``timeout`` gives :class:`~.worker.SolveFailed`, which
+    :meth:`Solver.poll` hands to ``on_failure`` (an event of the controller), never a hang.
+    Close the solver (or the controller) to stop the worker.
 """
 
 from __future__ import annotations
@@ -27,11 +34,15 @@ from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 
 from ..checks import ConfigError
+from .worker import SolveFailed, SolveProcess
 
-__all__ = ["SOLVE_MODES", "Job", "Solver"]
+__all__ = ["SOLVE_MODES", "SOLVE_TIMEOUT", "Job", "Solver"]
 
 #: The modes of :class:`Solver`.
-SOLVE_MODES = ("inline", "deferred", "background")
+SOLVE_MODES = ("inline", "deferred", "background", "process")
+
+#: Seconds a solve in a worker process may take before it fails (``"process"`` mode).
+SOLVE_TIMEOUT = 60.0
 
 
 class Job:
@@ -40,7 +51,8 @@ class Job:
     Parameters
     ----------
     future : Future
-        The solve (already done in ``inline`` mode).
+        The solve (already done in ``inline`` mode; a worker process's request in
+        ``"process"`` mode, with the same ``done`` and ``result``).
     apply : callable
         ``apply(t, x, answer) -> u``, called at the sample the answer is due.
     due_after : int or None
@@ -74,19 +86,31 @@ class Solver:
     Parameters
     ----------
     mode : str
-        ``"inline"``, ``"deferred"`` or ``"background"``.
+        One of :data:`SOLVE_MODES`.
     delay : int
         Samples between a request and its answer in ``deferred`` mode (>= 1).
+    timeout : float
+        Seconds a solve in the worker process may take (``"process"`` mode).
+
+    Attributes
+    ----------
+    on_failure : callable or None
+        ``on_failure(t, x, why, hold) -> u``, called instead of the answer's ``apply`` when a
+        worker process gave none (:class:`~.worker.SolveFailed`); without it the failure is
+        raised.
     """
 
-    def __init__(self, mode: str = "inline", delay: int = 1):
+    def __init__(self, mode: str = "inline", delay: int = 1, timeout: float = SOLVE_TIMEOUT):
         if mode not in SOLVE_MODES:
             raise ConfigError(f"solves must be one of {', '.join(SOLVE_MODES)}, got {mode!r}")
         if int(delay) < 1:
             raise ConfigError("the solve delay must be at least one sample")
         self.mode, self.delay = mode, int(delay)
-        self._pool = None
-        if mode != "inline":
+        self._pool = self._process = None
+        self.on_failure: Callable | None = None
+        if mode == "process":
+            self._process = SolveProcess(timeout)
+        elif mode != "inline":
             # one worker, started now so that no request pays for starting a thread
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="icf-solver")
             self._pool.submit(lambda: None).result()
@@ -103,6 +127,8 @@ class Solver:
         apply : callable
             ``apply(t, x, answer) -> u`` at the sample the answer is used.
         """
+        if self._process is not None:
+            return Job(self._process.submit(solve), apply, None)
         if self._pool is None:
             future: Future = Future()
             try:
@@ -153,13 +179,27 @@ class Solver:
         if not job.due():
             return hold(t, x)
         self._job = None
-        return job.apply(t, x, job.answer())
+        try:
+            answer = job.answer()
+        except SolveFailed as exc:
+            if self.on_failure is None:
+                raise
+            return self.on_failure(t, x, str(exc), hold)
+        return job.apply(t, x, answer)
 
     def cancel(self) -> None:
         """Forget the pending solve: its answer is for a stage being left."""
         self._job = None
 
     def close(self) -> None:
-        """Stop the worker (after the solve it is running)."""
+        """Stop the worker (after the solve it is running; a worker process gets a second)."""
         if self._pool is not None:
             self._pool.shutdown(wait=False)
+        if self._process is not None:
+            self._process.close()
+
+    def __enter__(self) -> Solver:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

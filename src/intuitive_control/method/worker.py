@@ -1,0 +1,201 @@
+"""A worker process for the controller's heavy solves (``solves = "process"``).
+
+A solve run in a thread of the sampling process shares its interpreter: whenever the solver
+thread holds it, the sampling thread waits (in a 1 kHz loop that made the overruns four times
+those of a fixed gain). :class:`SolveProcess` runs the solves in a process of their own,
+started when it is made. A request is pickled and sent down a pipe: the solve is a function of
+plain data (:mod:`~.conclude`), and the samples it reads travel as the names of their
+shared-memory segments (:mod:`~.samples`), so the sampling thread writes a few hundred bytes.
+The answer comes back pickled and is read, without waiting, at a later sample.
+
+A worker that dies, raises or outlives the request's timeout gives a :class:`SolveFailed`
+answer instead of a hang; the worker is then replaced by a fresh one.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import socket
+import subprocess
+import sys
+import time
+import weakref
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+
+__all__ = ["SolveFailed", "SolveProcess"]
+
+
+class SolveFailed(RuntimeError):
+    """A solve that gave no answer: its worker process died, raised or took too long."""
+
+
+class SolveProcess:
+    """One worker process that runs pickled solves one at a time, in order.
+
+    Parameters
+    ----------
+    timeout : float
+        Seconds a request may take (queued behind earlier ones included) before it fails and
+        the worker is replaced.
+    """
+
+    def __init__(self, timeout: float = 60.0):
+        self.timeout = float(timeout)
+        self._process = self._finalizer = None
+        self._sent = 0  # requests sent, the key of the last
+        self._failed: dict[int, str] = {}  # requests that could not be sent
+        self._start()
+
+    def _start(self) -> None:
+        # a fresh interpreter running this module (not multiprocessing's spawn, which would
+        # import the caller's main script again), on this process's import path
+        here, there = socket.socketpair()
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        self._process = subprocess.Popen(
+            [sys.executable, "-c", _ENTRY, str(there.fileno())],
+            pass_fds=(there.fileno(),),
+            env=env,
+            stdin=subprocess.DEVNULL,
+        )
+        there.close()
+        self._connection = Connection(here.detach())
+        if self._finalizer is not None:
+            self._finalizer.detach()
+        self._finalizer = weakref.finalize(self, _stop, self._process, self._connection)
+
+    @property
+    def pid(self) -> int | None:
+        """Process id of the current worker (``None`` once closed)."""
+        return None if self._process is None else self._process.pid
+
+    def submit(self, solve: Callable) -> _Request:
+        """Send ``solve`` to the worker; return the request, whose ``done()`` looks for the
+        answer without waiting and whose ``result()`` gives it (or raises
+        :class:`SolveFailed`).
+
+        Parameters
+        ----------
+        solve : callable
+            Takes nothing; picklable (a module function or a bound method of plain data).
+        """
+        if self._process is None:
+            self._start()
+        self._sent += 1
+        deadline = time.monotonic() + self.timeout
+        message = self._sent.to_bytes(8, "little") + pickle.dumps(solve, -1)
+        try:
+            self._connection.send_bytes(message)
+        except OSError:  # the worker had ended
+            self._restart()
+            self._failed[self._sent] = "the solver process had ended"
+        return _Request(self, self._sent, deadline)
+
+    def _read(self, key: int, deadline: float):
+        """The answer to request ``key`` if it has come, else ``None`` (never waits)."""
+        if key in self._failed:
+            return False, self._failed.pop(key)
+        try:
+            while self._connection.poll():
+                got, ok, value = pickle.loads(self._connection.recv_bytes())
+                if got == key:
+                    return ok, value
+                # the answer to a request given up (cancelled): dropped
+        except (EOFError, OSError):
+            code = _wait(self._process, 0.1)
+            self._restart()
+            return False, f"the solver process died (exit code {code})"
+        if time.monotonic() > deadline:
+            self._restart()
+            return False, f"no answer within {self.timeout:g} s (the solver process was stopped)"
+        return None
+
+    def _restart(self) -> None:
+        """Replace the worker: answers still owed by the old one are lost."""
+        _stop(self._process, self._connection, wait=0.0)
+        self._start()
+
+    def close(self) -> None:
+        """Stop the worker (it finishes the solve it runs, for up to a second)."""
+        if self._process is not None:
+            self._finalizer.detach()
+            _stop(self._process, self._connection)
+            self._process = None
+
+    def __enter__(self) -> SolveProcess:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class _Request:
+    """A request sent to a :class:`SolveProcess`, with a non-blocking look at its answer."""
+
+    def __init__(self, worker: SolveProcess, key: int, deadline: float):
+        self._worker, self._key, self._deadline = worker, key, deadline
+        self._answer = None
+
+    def done(self) -> bool:
+        """``True`` once the answer (or the failure) is in."""
+        if self._answer is None:
+            self._answer = self._worker._read(self._key, self._deadline)
+        return self._answer is not None
+
+    def result(self):
+        """The solve's result; raises :class:`SolveFailed` when it gave none (waits, polling,
+        until it has come or failed)."""
+        while not self.done():
+            time.sleep(1e-4)
+        ok, value = self._answer
+        if not ok:
+            raise SolveFailed(value)
+        return value
+
+
+def _stop(process, connection, wait: float = 1.0) -> None:
+    try:
+        connection.send_bytes(b"")
+    except OSError:
+        pass
+    if process is not None and _wait(process, wait) is None:
+        process.kill()
+        _wait(process, 1.0)
+    connection.close()
+
+
+def _wait(process, seconds: float) -> int | None:
+    """The exit code of ``process`` after waiting up to ``seconds`` (``None``: still runs)."""
+    try:
+        return process.wait(seconds)
+    except subprocess.TimeoutExpired:
+        return None
+
+
+def _serve(connection) -> None:
+    """The worker's loop: answer each request ``(key, solve)`` with ``(key, ok, value)``."""
+    from . import conclude  # noqa: F401  (the solves' modules, imported before the first)
+
+    while True:
+        try:
+            message = connection.recv_bytes()
+        except EOFError:
+            return
+        if len(message) < 8:  # the request to stop
+            return
+        key = int.from_bytes(message[:8], "little")
+        try:
+            solve = pickle.loads(message[8:])
+            payload = pickle.dumps((key, True, solve()), -1)
+        except Exception as exc:  # the solve raised, or its request or answer does not pickle
+            payload = pickle.dumps((key, False, f"the solve raised {type(exc).__name__}: {exc}"))
+        connection.send_bytes(payload)
+
+
+
+#: What the worker's interpreter runs: serve the connection whose descriptor it is given.
+_ENTRY = (
+    "import sys; from multiprocessing.connection import Connection; "
+    f"from {__name__} import _serve; _serve(Connection(int(sys.argv[1])))"
+)
