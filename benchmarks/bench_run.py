@@ -7,9 +7,15 @@ Four measurements, each beside a baseline from the same run:
 2. ``step()`` latency per stage with the solves inline (on the sampling path);
 3. ``step()`` latency per stage with the solves deferred (in a worker thread, their answers
    used a fixed number of samples later: the same run every time, the solves off the path);
-4. ``step()`` latency per stage with the solves in the background, in a real-time loop at the
-   scenario's sample rate (``run_realtime``; the plant advanced exactly over the wall time
-   between reads), with the loop's overrun count; and the fixed-gain step in the same loop.
+4. ``step()`` latency per stage in a real-time loop at the scenario's sample rate
+   (``run_realtime``; the plant advanced exactly over the wall time between reads), the
+   solves in a worker process (``run_realtime``'s default) and in a worker thread, with the
+   loop's overrun count; and the fixed-gain step in the same loop.
+
+It ends with the issue's targets beside the figures reached: tight-loop ``step()`` p50 <= 6 us
+and p99 <= 15 us over all stages with the solves off the sampling path (deferred); in the
+paced loop with process solves, overruns <= 1.25 x the fixed gain's + 5 and p99 <= 40 us, and
+the run identified.
 
 Usage: ``python benchmarks/bench_run.py [--repeat N] [--seconds S]``
 """
@@ -140,22 +146,44 @@ def main():
         print(f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves}")
         table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
 
-    background = replace(spec, settings=replace(spec.settings, solves="background", input_delay=1))
-    ctl = build_controller(background)
-    timed = Timed(ctl)
-    stats = realtime(timed, sim.truth, sim.x0, rate, args.seconds)
-    fixed = Timed(FixedGain(K, spec.settings))
-    fixed_stats = realtime(fixed, sim.truth, sim.x0, rate, args.seconds)
+        if solves == "deferred":
+            tight = [s for v in timed.samples.values() for s in v]
+
+    paced = {}
+    for part, solves in (("4a", "process"), ("4b", "background")):
+        settings = replace(spec.settings, solves=solves, input_delay=1)
+        with build_controller(replace(spec, settings=settings)) as ctl:
+            time.sleep(2.0 if solves == "process" else 0.0)  # the worker's interpreter starts
+            timed = Timed(ctl)
+            stats = realtime(timed, sim.truth, sim.x0, rate, args.seconds)
+        fixed = Timed(FixedGain(K, spec.settings))
+        fixed_stats = realtime(fixed, sim.truth, sim.x0, rate, args.seconds)
+        paced[solves] = (stats, fixed_stats, ctl.outcome)
+        print(
+            f"\n{part}. step() latency per stage [microseconds], real-time loop at {rate:g} Hz "
+            f"for {args.seconds:g} s, solves in a worker {solves} (outcome: {ctl.outcome})"
+        )
+        table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+        print(
+            f"\noverruns: {stats.overruns} of {stats.samples} samples (fixed gain in the same "
+            f"loop: {fixed_stats.overruns}); read late by p99 "
+            f"{np.percentile(stats.late_us, 99):.0f} us, max {stats.late_us.max():.0f} us"
+        )
+
+    stats, fixed_stats, outcome = paced["process"]
+    tight = np.array(tight) / 1e3
+    allowed = 1.25 * fixed_stats.overruns + 5
+    print("\n5. targets (issue 23)\n| figure | reached | target |\n| --- | --- | --- |")
+    print(f"| tight loop, solves deferred: step() p50 [us] | {np.median(tight):.1f} | <= 6 |")
     print(
-        f"\n4. step() latency per stage [microseconds], real-time loop at {rate:g} Hz for "
-        f"{args.seconds:g} s, solves in the background (outcome: {ctl.outcome})"
+        f"| tight loop, solves deferred: step() p99 [us] | {np.percentile(tight, 99):.1f} | <= 15 |"
     )
-    table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
+    print(f"| paced loop, process solves: overruns | {stats.overruns} | <= {allowed:g} |")
     print(
-        f"\noverruns: {stats.overruns} of {stats.samples} samples (fixed gain: "
-        f"{fixed_stats.overruns}); read late by p99 {np.percentile(stats.late_us, 99):.0f} us, "
-        f"max {stats.late_us.max():.0f} us"
+        f"| paced loop, process solves: step() p99 [us] | {np.percentile(stats.step_us, 99):.1f} "
+        "| <= 40 |"
     )
+    print(f"| paced loop, process solves: outcome | {outcome} | identified |")
 
 
 if __name__ == "__main__":

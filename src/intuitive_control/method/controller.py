@@ -39,7 +39,7 @@ from operator import attrgetter
 import numpy as np
 
 from ..checks import ConfigError, as_matrix, check_input_limits
-from .excitation import SumOfSines
+from .excitation import SampledSines, SumOfSines
 from .handoff import StabilizeStage
 from .recorder import WindowRecorder
 from .reference import ReferenceModel
@@ -157,7 +157,13 @@ class HybridController:
             seed=ex.seed,
         )
         self._stab = StabilizeStage(
-            mrac, self.excitation, s, pairs[0], self.n_unknowns, B=self.known_B, shift=self.alpha
+            mrac,
+            SampledSines(self.excitation, s.sample_rate),
+            s,
+            pairs[0],
+            self.n_unknowns,
+            B=self.known_B,
+            shift=self.alpha,
         )
         self.certificates = self._stab.certificates
         self.supervisor = Supervisor(s.supervisor, m)

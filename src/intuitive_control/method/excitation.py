@@ -8,7 +8,7 @@ import numpy as np
 
 from ..checks import ConfigError
 
-__all__ = ["SumOfSines"]
+__all__ = ["SampledSines", "SumOfSines"]
 
 
 @dataclass(frozen=True)
@@ -71,3 +71,65 @@ class SumOfSines:
     def rms(self) -> float:
         """Root mean square of one channel over a long time (``amplitude * sqrt(n_sines/2)``)."""
         return float(self.amplitude * np.sqrt(self.n_sines / 2))
+
+
+class SampledSines:
+    """A :class:`SumOfSines` evaluated at the samples of a fixed-rate loop, cheaply.
+
+    Two hundred sines per channel cost 400 evaluations of ``sin`` (10 us) at every input
+    block. Here each sine is a phasor ``exp(i (omega t + phase))`` turned on by
+    ``exp(i omega j h)`` when the time advanced ``j`` = 1 to 4 sample periods ``h`` (a
+    complex product and one dot product, 2-3 us), and evaluated afresh at any other step, at
+    the first call and every :data:`RESYNC` periods, so that rounding never accumulates
+    beyond about 1e-13 of the signal. Between those the signal is that of the nominal sample
+    times (a real-time loop's microseconds of jitter do not enter it; the windows record the
+    input applied, whatever it is).
+
+    Parameters
+    ----------
+    sines : SumOfSines
+        The signal.
+    sample_rate : float
+        Samples per second of the loop.
+    """
+
+    #: Sample periods between two evaluations afresh.
+    RESYNC = 1024
+
+    def __init__(self, sines: SumOfSines, sample_rate: float):
+        self.sines = sines
+        self.rms = sines.rms
+        self._rate, self._h = float(sample_rate), 1.0 / float(sample_rate)
+        turn = np.exp(1j * sines.omega * self._h)
+        self._turns = [turn]
+        for _ in range(3):
+            self._turns.append(self._turns[-1] * turn)
+        self._t = None  # the sample time of the phasors
+        self._value = None
+        shape = sines.omega.shape
+        self._z = np.zeros(shape, complex)
+        self._parts = self._z.view(np.float64)  # real and imaginary parts side by side
+        self._imag = np.tile([0.0, sines.amplitude], shape[1])  # picks and scales sin
+        self._steps = 0
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Signal value at the sample time ``t`` (shape ``(n_channels,)``)."""
+        if self.sines.amplitude == 0:
+            return np.zeros(self.sines.n_channels)
+        if self._t is not None:
+            j = round((t - self._t) * self._rate)
+            if j == 0:
+                return self._value.copy()
+            if 0 < j <= 4 and self._steps + j < self.RESYNC:
+                self._steps += j
+                self._t += j * self._h
+                np.multiply(self._z, self._turns[j - 1], out=self._z)
+                self._value = self._parts.dot(self._imag)
+                return self._value.copy()
+        angle = self.sines.omega * t
+        if self.sines.random_phase:
+            angle += self.sines.phase
+        self._z.real, self._z.imag = np.cos(angle), np.sin(angle)
+        self._t, self._steps = float(t), 0
+        self._value = self.sines(t)
+        return self._value.copy()

@@ -25,7 +25,8 @@ for ::
 again with ``V' = -e'N e``. Only ``Bm`` and ``s`` are used, never ``B``.
 
 The sampled controller integrates these laws with the trapezoidal rule over each sample
-interval; :meth:`MRAC.gain_rates` exposes the continuous-time right-hand side for checks.
+interval (both ends' rates in one product); :meth:`MRAC.gain_rates` exposes the
+continuous-time right-hand side for checks.
 
 Exit test
 ---------
@@ -199,7 +200,11 @@ class MRAC:
         self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
         if self.settings.gamma is None:
             self.gamma = self.automatic_gamma(self._e)
-        self._rates = self.gain_rates(self._e, self._x, None if self._r is None else self._rv)
+        # the trapezoid's two ends: rows (previous, current) of G e, x and r, written in turn
+        m, n = self._GP.shape
+        self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
+        self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
+        self._end = 1
 
     def automatic_gamma(self, e: np.ndarray) -> float:
         """The adaptation gain chosen for the error ``e`` when ``settings.gamma`` is ``None``."""
@@ -271,17 +276,26 @@ class MRAC:
         """
         dt = t - self._t
         self._propagate_reference(dt, self._rv)
-        r = self._ref_input(t)
+        r = self._zero if self._r is None else self._ref_input(t)
         e = x - self.xm
-        dK0, dL0 = self._rates  # the previous sample's rates
-        dK1, dL1 = self._rates = self.gain_rates(e, x, None if self._r is None else r)
-        # The trapezoid over a gap (a real-time loop's missed samples) would step the gains
-        # far along rates known only at its ends, and a few such steps made MRAC diverge
-        # within 0.2 s; adapting over at most two nominal periods under-adapts instead.
-        da = min(dt, self._max_adapt_dt)
-        self.K += 0.5 * da * (dK0 + dK1)
+        # The trapezoid of gain_rates: the rates at both ends of the interval are
+        # gamma (G e) x' and -gamma (G e) r', so one product of the two ends' rows sums them.
+        # Over a gap (a real-time loop's missed samples) it would step the gains far along
+        # rates known only at its ends, and a few such steps made MRAC diverge within 0.2 s;
+        # adapting over at most two nominal periods under-adapts instead.
+        end, Ge = self._end, self._Ge
+        np.dot(self._GP, e, out=Ge[end])
+        self._xs[end] = x
+        self._end = 1 - end
+        scale = 0.5 * min(dt, self._max_adapt_dt) * self.gamma
+        step = Ge.T.dot(self._xs)
+        step *= scale
+        self.K += step
         if self._r is not None:  # without a reference input L stays zero
-            self.L += 0.5 * da * (dL0 + dL1)
+            self._rs[end] = r
+            step = Ge.T.dot(self._rs)
+            step *= scale
+            self.L -= step
         ee = float(e.dot(e))
         self._J += 0.5 * dt * (self._ee + ee)
         self._t, self._x, self._e, self._rv, self._ee = t, x, e, r, ee

@@ -29,21 +29,25 @@ class Supervisor:
         Envelope factor and bad-sample limits.
     m : int
         Number of inputs.
+
+    Attributes
+    ----------
+    peak : float
+        Largest ``|x|`` seen while stabilizing.
+    envelope : float
+        Largest ``|x|`` allowed after the first hand-off (infinite before any sample).
     """
 
     def __init__(self, settings: SupervisorSettings, m: int):
         self.settings = settings
         self.m = m
         self.peak = 0.0
+        self.envelope = math.inf  # recomputed when the peak grows
+        self._limit = math.inf  # |x| beyond which a sample is absurd
         self.bad_in_a_row = 0
         self.bad_total = 0
         self.x_good: np.ndarray | None = None
         self.K_safe: np.ndarray | None = None
-
-    @property
-    def envelope(self) -> float:
-        """Largest ``|x|`` allowed after the first hand-off (infinite before any sample)."""
-        return self.settings.envelope * self.peak if self.peak > 0 else np.inf
 
     def screen(self, x: np.ndarray, xn: float) -> str:
         """Why the sample ``x`` is unusable, or ``""`` when it is fine.
@@ -55,9 +59,11 @@ class Supervisor:
         xn : float
             Its norm (computed once per sample by the caller).
         """
+        if xn < self._limit:  # nearly every usable sample: one comparison (False for NaN)
+            return ""
         if not math.isfinite(xn):
             return "the sample is not finite" if not np.all(np.isfinite(x)) else "|x| overflows"
-        limit = self.settings.bad_sample_factor * self.envelope
+        limit = self._limit
         if xn > limit:
             return f"|x| = {xn:.3g} jumped beyond {limit:.3g}, taken as a sensor fault"
         return ""
@@ -93,7 +99,10 @@ class Supervisor:
         xn : float
             Norm of the sample.
         """
-        self.peak = max(self.peak, xn)
+        if xn > self.peak:
+            self.peak = xn
+            self.envelope = self.settings.envelope * xn if xn > 0 else math.inf
+            self._limit = self.settings.bad_sample_factor * self.envelope
 
     def breached(self, xn: float) -> bool:
         """``True`` when ``|x| = xn`` lies beyond the envelope.
