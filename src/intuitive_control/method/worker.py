@@ -14,6 +14,7 @@ answer instead of a hang; the worker is then replaced by a fresh one.
 
 from __future__ import annotations
 
+import math
 import os
 import pickle
 import socket
@@ -37,9 +38,12 @@ class SolveProcess:
     Parameters
     ----------
     timeout : float
-        Seconds a request may take (queued behind earlier ones included) before it fails and
-        the worker is replaced.
+        Seconds a request may take (queued behind earlier ones included, the worker's start
+        not) before it fails and the worker is replaced.
     """
+
+    #: Seconds a worker may take to start (import its modules) before its requests fail.
+    STARTUP = 60.0
 
     def __init__(self, timeout: float = 60.0):
         self.timeout = float(timeout)
@@ -61,6 +65,7 @@ class SolveProcess:
         )
         there.close()
         self._connection = Connection(here.detach())
+        self._started, self._ready = time.monotonic(), math.inf  # until it says it is ready
         if self._finalizer is not None:
             self._finalizer.detach()
         self._finalizer = weakref.finalize(self, _stop, self._process, self._connection)
@@ -101,14 +106,20 @@ class SolveProcess:
                 got, ok, value = pickle.loads(self._connection.recv_bytes())
                 if got == key:
                     return ok, value
-                # the answer to a request given up (cancelled): dropped
+                if got == 0:  # the worker has started
+                    self._ready = time.monotonic()
+                # else the answer to a request given up (cancelled): dropped
         except (EOFError, OSError):
             code = _wait(self._process, 0.1)
             self._restart()
             return False, f"the solver process died (exit code {code})"
-        if time.monotonic() > deadline:
+        now = time.monotonic()
+        if now > max(deadline, self._ready + self.timeout):
             self._restart()
             return False, f"no answer within {self.timeout:g} s (the solver process was stopped)"
+        if now > self._started + self.STARTUP and self._ready == math.inf:
+            self._restart()
+            return False, f"the solver process did not start within {self.STARTUP:g} s"
         return None
 
     def _restart(self) -> None:
@@ -177,6 +188,8 @@ def _serve(connection) -> None:
     """The worker's loop: answer each request ``(key, solve)`` with ``(key, ok, value)``."""
     from . import conclude  # noqa: F401  (the solves' modules, imported before the first)
 
+    connection.send_bytes(pickle.dumps((0, True, None)))  # ready
+
     while True:
         try:
             message = connection.recv_bytes()
@@ -191,7 +204,6 @@ def _serve(connection) -> None:
         except Exception as exc:  # the solve raised, or its request or answer does not pickle
             payload = pickle.dumps((key, False, f"the solve raised {type(exc).__name__}: {exc}"))
         connection.send_bytes(payload)
-
 
 
 #: What the worker's interpreter runs: serve the connection whose descriptor it is given.
