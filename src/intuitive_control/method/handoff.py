@@ -200,7 +200,8 @@ class StabilizeStage:
         """The certificate check at ``t``, on the windows and the gain of now, as a solve.
 
         The returned function may run in another thread or, pickled, in another process while
-        samples keep arriving: it is a method of a copy of the stage (without MRAC) that reads
+        samples keep arriving: it is a method of a copy of the stage (without MRAC and the
+        exploration signal) that reads
         a frozen view of the recorder and a copy of MRAC's gain. It answers a
         :class:`Checked`; :meth:`checked` keeps its certificates and reads its hand-off:
         ``"certified"`` (:attr:`certified_gain` is set), ``"failed"`` (no gain within
@@ -213,7 +214,8 @@ class StabilizeStage:
             Sample time of the check.
         """
         snapshot = copy.copy(self)
-        snapshot.mrac, snapshot.recorder = None, self.recorder.frozen()
+        snapshot.mrac, snapshot.excitation = None, None  # not needed, and not sent along
+        snapshot.recorder = self.recorder.frozen()
         snapshot.certificates, snapshot.certified_gain = [], None
         return partial(snapshot._check, self.mrac.K.copy(), t - self.mrac.t_start, self._reason)
 

@@ -186,7 +186,9 @@ class ControllerSettings:
         Where the heavy solves run (:mod:`~intuitive_control.method.solver`): ``"inline"``
         on the sampling path (simulations), ``"deferred"`` in a worker thread with the switch
         exactly ``solve_delay`` seconds of samples later (repeatable), ``"background"`` in a
-        worker thread with the switch at the first sample after it finished (real time).
+        worker thread with the switch at the first sample after it finished, ``"process"`` in
+        a worker process with the switch at the first sample after its answer is back (real
+        time: the solves never hold the sampling thread's interpreter).
     solve_delay : float
         Seconds between a request and its answer in ``"deferred"`` mode (at least one sample).
     input_delay : int

@@ -40,6 +40,7 @@ def _loop(s) -> str:
         f"{max(1, round(s.solve_delay * s.sample_rate))} samples after the request",
         "background": "in a worker thread, each answer applied at the first sample after it "
         "is ready",
+        "process": "in a worker process, each answer applied at the first sample after it is back",
     }[s.solves]
     delay = (
         "each input acts at once"

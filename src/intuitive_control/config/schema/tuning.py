@@ -208,7 +208,9 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             "bars, the validation, the final LQR) run: `inline` on the sampling path "
             "(simulations); `deferred` in a worker thread, the answer applied exactly "
             "`solve_delay` after the request (repeatable); `background` in a worker thread, "
-            "the answer applied at the first sample after it is ready (a rig)",
+            "the answer applied at the first sample after it is ready; `process` in a worker "
+            "process, the samples shared with it, the answer applied at the first sample after "
+            "it is back (a rig: the solves never hold the sampling thread)",
             '"inline"',
             choices=SOLVE_MODES,
         ),
