@@ -5,7 +5,7 @@ a rig's I/O board would: the state at the time stamp of the message, with the in
 since the last sample acting from that same instant. Between messages it integrates exactly,
 over the wall-clock time that passed, so its state at a read is the continuous plant's.
 This process runs the hybrid controller in a fixed-rate loop with the ``[loop]`` table of a
-rig's spec file -- its heavy solves in a background thread, its inputs written at the next
+rig's spec file -- its heavy solves in a worker process, its inputs written at the next
 sample time -- and prints the loop's timing and the controller's outcome.
 
 Usage: ``python examples/realtime_harrier.py [--seconds 10] [--rate 1000]``
@@ -58,7 +58,7 @@ def harrier_on_a_rig(rate: float) -> Scenario:
     """The built-in ``harrier-unknown-ab`` with the ``[loop]`` table a rig's spec file has
     (``examples/my-rig.toml``), at ``rate`` samples per second."""
     data, source, _ = read_toml("harrier-unknown-ab", "scenarios", "scenario")
-    data["loop"] = {"sample_rate": rate, "solves": "background", "input_delay": 1}
+    data["loop"] = {"sample_rate": rate, "solves": "process", "input_delay": 1}
     return parse_scenario(data, source=source)
 
 

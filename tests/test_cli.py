@@ -230,8 +230,8 @@ def test_check_and_run_the_example_rig_spec(capsys):
     text = capsys.readouterr().out
     assert "input limits: voltage [V] in [-10, 10]" in text
     assert (
-        "loop: 500 Hz; solves background (in a worker thread, each answer applied at the first "
-        "sample after it is ready); input delay 1 (each input is written at the next sample "
+        "loop: 500 Hz; solves process (in a worker process, each answer applied at the first "
+        "sample after it is back); input delay 1 (each input is written at the next sample "
         "time)"
     ) in text
     assert main(["run", path]) == 2
@@ -281,7 +281,7 @@ BAD_SPECS = {
     "loop-key": (lambda d: d.update(loop={"rate": 100.0}), "unknown key(s) in [loop]: rate"),
     "loop-solves": (
         lambda d: d.update(loop={"solves": "fast"}),
-        "loop.solves must be one of inline, deferred, background, got 'fast'",
+        "loop.solves must be one of inline, deferred, background, process, got 'fast'",
     ),
     "loop-delay": (lambda d: d.update(loop={"input_delay": 2}), "loop.input_delay must be <= 1"),
     "loop-delay-half": (

@@ -201,9 +201,9 @@ class StabilizeStage:
 
         The returned function may run in another thread or, pickled, in another process while
         samples keep arriving: it is a method of a copy of the stage (without MRAC and the
-        exploration signal) that reads
-        a frozen view of the recorder and a copy of MRAC's gain. It answers a
-        :class:`Checked`; :meth:`checked` keeps its certificates and reads its hand-off:
+        exploration signal) that reads a frozen view of the recorder and a copy of MRAC's
+        gain. It answers a :class:`Checked`; :meth:`checked` keeps its certificates and reads
+        its hand-off:
         ``"certified"`` (:attr:`certified_gain` is set), ``"failed"`` (no gain within
         ``max_time``), ``"explore"`` (refused; :meth:`explore_on` starts the exploration) or
         ``"go on"``.

@@ -137,7 +137,7 @@ class StageSequence:
             if self.supervisor.breached(xn):
                 return self._breach(stage, t, x, xn)
             if (
-                xn > self.settings.supervisor.explore_fraction * self.supervisor.envelope
+                xn > self.supervisor.explore_limit
                 and t >= self._explore_cut + self.settings.optimize.window
             ):
                 # applies from the next input block on

@@ -36,6 +36,8 @@ class Supervisor:
         Largest ``|x|`` seen while stabilizing.
     envelope : float
         Largest ``|x|`` allowed after the first hand-off (infinite before any sample).
+    explore_limit : float
+        ``explore_fraction`` of it, beyond which the exploration is halved.
     """
 
     def __init__(self, settings: SupervisorSettings, m: int):
@@ -43,6 +45,7 @@ class Supervisor:
         self.m = m
         self.peak = 0.0
         self.envelope = math.inf  # recomputed when the peak grows
+        self.explore_limit = math.inf
         self._limit = math.inf  # |x| beyond which a sample is absurd
         self.bad_in_a_row = 0
         self.bad_total = 0
@@ -102,6 +105,7 @@ class Supervisor:
         if xn > self.peak:
             self.peak = xn
             self.envelope = self.settings.envelope * xn if xn > 0 else math.inf
+            self.explore_limit = self.settings.explore_fraction * self.envelope
             self._limit = self.settings.bad_sample_factor * self.envelope
 
     def breached(self, xn: float) -> bool:
