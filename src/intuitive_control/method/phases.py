@@ -325,12 +325,11 @@ class OptimizeStage:
         if not self._hold > 1:
             return False
         hold, self._hold = self._hold, 1
-        self.begin(
+        self.again(
             t,
             x,
             K_safe,
             f"{what} with the learning input held over {hold} samples; back to the "
             "certified gain, learning again with the input updated every sample",
-            added=self._added,
         )
         return True
