@@ -171,8 +171,10 @@ class MRAC:
         self._disc_dt = None
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
-        A2 = self._A_run @ self._A_run
-        self._A_powers = np.vstack([self._A_run, A2, A2 @ self._A_run])  # 3n x n
+        powers = [self._A_run]
+        for _ in range(4):
+            powers.append(powers[-1] @ self._A_run)
+        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^5 stacked: 5n x n
         self.t_start = None
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
@@ -224,10 +226,10 @@ class MRAC:
         A real-time loop's sample intervals jitter by microseconds, and a matrix exponential
         per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
         ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
-        corrections are Taylor series applied to vectors, summed until a term falls below
-        1e-17 of the sum (for ``|A d| <= 1e-4`` the cubic, with ``A, A^2, A^3`` stacked in one
-        product: its first term left out is below 5e-18). An interval more than 1e-3 / |A|
-        away from ``h`` discretizes anew.
+        corrections are Taylor series applied to vectors: ``e^{A d} xm`` the polynomial of
+        degree 5, with ``A, ..., A^5`` stacked in one product (for ``|A d| <= 1e-3`` its first
+        term left out is below 1.4e-21), the input's integral summed until a term falls below
+        1e-17 of the sum. An interval more than 1e-3 / |A| away from ``h`` discretizes anew.
         """
         ref = self.reference
         if self._disc_dt is None:
@@ -239,17 +241,17 @@ class MRAC:
         jitter = abs(delta) > 1e-9 * self._disc_dt  # else the intervals differ by rounding
         if not jitter:
             xm = self.xm
-        elif self._A_norm * abs(delta) <= 1e-4:  # a microsecond jitter: a cubic is exact
+        else:  # |A d| <= 1e-3: the polynomial is exact
             d = delta
-            powers = self._A_powers.dot(self.xm).reshape(3, -1)  # A xm, A^2 xm, A^3 xm
-            xm = self.xm + np.array([d, d * d / 2.0, d**3 / 6.0]).dot(powers)
-        else:
-            xm = self._exp_series(delta, self.xm, integral=False)
+            powers = self._A_powers.dot(self.xm).reshape(5, -1)  # A xm, ..., A^5 xm
+            d2 = d * d
+            terms = np.array([d, d2 / 2.0, d2 * d / 6.0, d2 * d2 / 24.0, d2 * d2 * d / 120.0])
+            xm = self.xm + terms.dot(powers)
         self.xm = self._Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
             self.xm = self.xm + self._Gam.dot(r)
             if jitter:
-                self.xm = self.xm + self._Phi @ self._exp_series(delta, ref.Bm @ r, integral=True)
+                self.xm = self.xm + self._Phi @ self._exp_integral(delta, ref.Bm @ r)
 
     def _discretize(self, dt: float) -> None:
         ref = self.reference
@@ -257,11 +259,11 @@ class MRAC:
         self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
         self._disc_dt = dt
 
-    def _exp_series(self, d: float, v: np.ndarray, *, integral: bool) -> np.ndarray:
-        """``e^{A d} v``, or ``integral_0^d e^{A s} ds v`` with ``integral``, by Taylor series."""
-        term = d * v if integral else v
+    def _exp_integral(self, d: float, v: np.ndarray) -> np.ndarray:
+        """``integral_0^d e^{A s} ds v`` by its Taylor series."""
+        term = d * v
         total = term.copy()
-        k = 2 if integral else 1
+        k = 2
         while True:
             term = (d / k) * (self._A_run @ term)
             total += term
