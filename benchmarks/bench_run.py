@@ -6,16 +6,18 @@ Four measurements, each beside a baseline from the same run:
    fixed-gain controller ``u = -K x``;
 2. ``step()`` latency per stage with the solves inline (on the sampling path);
 3. ``step()`` latency per stage with the solves deferred (in a worker thread, their answers
-   used a fixed number of samples later: the same run every time, the solves off the path);
+   used a fixed number of samples later: the same run every time, the solves off the path),
+   and in a worker process (answers used when they are back: a flat-out simulation gets
+   them later in simulated time than a real-time loop does);
 4. ``step()`` latency per stage in a real-time loop at the scenario's sample rate
    (``run_realtime``; the plant advanced exactly over the wall time between reads), the
    solves in a worker process (``run_realtime``'s default) and in a worker thread, with the
    loop's overrun count; and the fixed-gain step in the same loop.
 
 It ends with the issue's targets beside the figures reached: tight-loop ``step()`` p50 <= 6 us
-and p99 <= 15 us over all stages with the solves off the sampling path (deferred); in the
-paced loop with process solves, overruns <= 1.25 x the fixed gain's + 5 and p99 <= 40 us, and
-the run identified.
+and p99 <= 15 us over all stages with the solves off the sampling path (deferred, process); in
+the paced loop with process solves, overruns <= 1.25 x the fixed gain's + 5 and p99 <= 40 us,
+and the run identified.
 
 Usage: ``python benchmarks/bench_run.py [--repeat N] [--seconds S]``
 """
@@ -136,18 +138,20 @@ def main():
     wall = statistics.median(walls)
     print(f"| full framework run | {wall:.3f} | {wall / statistics.median(base):.2f} |")
 
-    for part, solves in ((2, "inline"), (3, "deferred")):
-        timed = Timed(
-            build_controller(replace(spec, settings=replace(spec.settings, solves=solves)))
-        )
-        simulate(sim.plant, timed, sim.x0)
+    tight = {}
+    for part, solves in (("2", "inline"), ("3a", "deferred"), ("3b", "process")):
+        with build_controller(replace(spec, settings=replace(spec.settings, solves=solves))) as c:
+            time.sleep(2.0 if solves == "process" else 0.0)  # the worker's interpreter starts
+            timed = Timed(c)
+            simulate(sim.plant, timed, sim.x0)
         fixed = Timed(FixedGain(K, spec.settings))
         simulate(sim.plant, fixed, sim.x0, t_final=t_end)
-        print(f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves}")
+        print(
+            f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves} "
+            f"(outcome: {c.outcome})"
+        )
         table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
-
-        if solves == "deferred":
-            tight = [s for v in timed.samples.values() for s in v]
+        tight[solves] = np.array([s for v in timed.samples.values() for s in v]) / 1e3
 
     paced = {}
     for part, solves in (("4a", "process"), ("4b", "background")):
@@ -171,13 +175,14 @@ def main():
         )
 
     stats, fixed_stats, outcome = paced["process"]
-    tight = np.array(tight) / 1e3
     allowed = 1.25 * fixed_stats.overruns + 5
     print("\n5. targets (issue 23)\n| figure | reached | target |\n| --- | --- | --- |")
-    print(f"| tight loop, solves deferred: step() p50 [us] | {np.median(tight):.1f} | <= 6 |")
-    print(
-        f"| tight loop, solves deferred: step() p99 [us] | {np.percentile(tight, 99):.1f} | <= 15 |"
-    )
+    for solves in ("deferred", "process"):
+        v = tight[solves]
+        print(f"| tight loop, solves {solves}: step() p50 [us] | {np.median(v):.1f} | <= 6 |")
+        print(
+            f"| tight loop, solves {solves}: step() p99 [us] | {np.percentile(v, 99):.1f} | <= 15 |"
+        )
     print(f"| paced loop, process solves: overruns | {stats.overruns} | <= {allowed:g} |")
     print(
         f"| paced loop, process solves: step() p99 [us] | {np.percentile(stats.step_us, 99):.1f} "
