@@ -18,6 +18,7 @@ from intuitive_control.experiments import build_controller
 from intuitive_control.method.recorder import WindowRecorder
 from intuitive_control.method.solver import Solver
 from intuitive_control.method.worker import SolveFailed, SolveProcess
+from intuitive_control.realtime import run_realtime
 from intuitive_control.sim import simulate
 
 HARRIER = load_scenario("harrier-unknown-ab")
@@ -142,3 +143,19 @@ def test_a_frozen_view_pickles_as_shared_segments_whatever_it_holds():
         copy = pickle.loads(pickle.dumps(view))
         np.testing.assert_array_equal(copy.data().Ixx, view.data().Ixx)
     assert max(sizes) < 3000 and max(sizes) - min(sizes) < 100  # names and counts, no samples
+
+
+def test_the_real_time_loop_moves_a_fresh_controller_to_a_worker_process_and_stops_it():
+    ctl = build_controller(HARRIER.spec)
+    assert ctl.settings.solves == "inline"
+    seen = []
+
+    def read_state():
+        seen.append((ctl.settings.solves, ctl._solver._process.pid))
+        return np.array(HARRIER.simulation.x0, dtype=float)
+
+    run_realtime(ctl, read_state, lambda u: None, 1000.0, duration=0.05)
+    ((mode, pid),) = set(seen)
+    assert mode == "process"
+    with pytest.raises(ProcessLookupError):  # stopped when the loop ended
+        os.kill(pid, 0)

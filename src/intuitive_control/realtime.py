@@ -129,11 +129,10 @@ def run_realtime(
         collections (``gc.freeze``, unless some already are), and full collections wait until
         the loop ends. Nothing changes when the collector is already off.
     solves : str or None
-        Where a controller with a ``use_solves`` method (a
-        :class:`~intuitive_control.method.controller.HybridController`) that has taken no
-        sample yet runs its heavy solves during the loop (:data:`~.method.solver.SOLVE_MODES`);
-        a worker this starts is closed when the loop ends. ``None`` keeps the controller's
-        own ``solves``, as does a controller that has taken samples.
+        Where a :class:`~intuitive_control.method.controller.HybridController` that has taken
+        no sample yet runs its heavy solves from now on (:data:`~.method.solver.SOLVE_MODES`;
+        it is reset to them), its worker closed when the loop ends. ``None`` keeps the
+        controller's own ``solves``, as does a controller that has taken samples.
     clock, sleep : callable
         Time source and sleep; replaceable for tests.
 
@@ -221,10 +220,13 @@ def run_realtime(
 
 def _use_solves(controller, solves: str | None) -> bool:
     """Move a fresh controller's solves to ``solves``; ``True`` when its mode changed."""
-    use = getattr(controller, "use_solves", None)
-    if solves is None or use is None or getattr(controller, "events", None):
+    settings = getattr(controller, "settings", None)
+    if solves is None or getattr(settings, "solves", solves) == solves:
+        return False
+    if getattr(controller, "events", True) or not hasattr(controller, "reset"):
         return False  # not a HybridController, or one that has taken samples: left as it is
-    return use(solves) != solves
+    controller.reset(solves=solves)
+    return True
 
 
 def _collect_young() -> None:

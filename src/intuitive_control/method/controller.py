@@ -189,41 +189,27 @@ class HybridController:
         )
 
     # ------------------------------------------------------------------ interface
-    def reset(self) -> None:
+    def reset(self, *, solves: str | None = None) -> None:
         """Forget every sample: back to the state right after construction.
 
         The settings, the weights as given (not those added since) and the listeners are kept;
         the excitation starts its seeded sequence again, so a reset controller repeats a run.
+
+        Parameters
+        ----------
+        solves : str, optional
+            Run the heavy solves in this mode from now on
+            (:data:`~intuitive_control.method.solver.SOLVE_MODES`).
         """
+        if solves is not None:
+            self._arguments["settings"] = replace(self.settings, solves=solves)
         listeners = self._listeners
         self._solver.close()
         self.__init__(**self._arguments)
         self._listeners = listeners
 
-    def use_solves(self, mode: str) -> str:
-        """Run the heavy solves in ``mode`` from now on (before the first sample only);
-        return the mode they ran in.
-
-        Parameters
-        ----------
-        mode : str
-            One of :data:`~intuitive_control.method.solver.SOLVE_MODES`.
-        """
-        before = self.settings.solves
-        if mode == before:
-            return before
-        if self._t is not None:
-            raise ConfigError("the solves' mode can change only before the first sample")
-        settings = replace(self.settings, solves=mode)  # checks the mode
-        listeners = self._listeners
-        self._solver.close()
-        self.__init__(**{**self._arguments, "settings": settings})
-        self._listeners = listeners
-        return before
-
     def close(self) -> None:
-        """Stop the solver's worker thread or process (a controller is also a context
-        manager that closes itself). A later solve starts a fresh worker process."""
+        """Stop the solver's worker (also on leaving ``with controller:``)."""
         self._solver.close()
 
     def __enter__(self) -> HybridController:

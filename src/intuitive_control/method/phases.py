@@ -157,19 +157,8 @@ class OptimizeStage:
         self._log(t, Stage.OPTIMIZE, index, reason)
 
     def again(self, t, x, K_start, reason: str) -> None:
-        """Begin the current phase again from ``K_start``; its windows so far are dropped.
-
-        Parameters
-        ----------
-        t : float
-            Sample time.
-        x : ndarray
-            Measured state.
-        K_start : ndarray, shape (m, n)
-            The gain applied from now on.
-        reason : str
-            Why, for the stage log.
-        """
+        """Begin the current phase again at the sample ``(t, x)`` from the gain ``K_start``
+        (``reason`` for the stage log); its windows so far are dropped."""
         self.begin(t, x, K_start, reason, added=self._added)
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:

@@ -191,14 +191,8 @@ class StageSequence:
             self._log(t, Stage.UNVERIFIED, None, f"{what}; holding the last certified gain")
             return -self.K_final @ x
         if self._stage == Stage.OPTIMIZE:
-            index = self.optimize.learner.index
-            self.optimize.again(
-                t,
-                x,
-                K_safe,
-                f"a solve of phase {index} gave no answer ({why}); the phase again from the "
-                "last certified gain",
-            )
+            why = f"a solve of phase {self.optimize.learner.index} gave no answer ({why})"
+            self.optimize.again(t, x, K_safe, f"{why}; the phase again from the certified gain")
             return self.optimize.input(t, x)
         self._log(t, self._stage, None, f"a solve gave no answer ({why}); asking again")
         return hold(t, x)

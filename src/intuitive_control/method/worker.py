@@ -25,7 +25,14 @@ import weakref
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
-__all__ = ["SolveFailed", "SolveProcess"]
+__all__ = ["WORKER_NICENESS", "SolveFailed", "SolveProcess"]
+
+#: Niceness the worker adds to its own (POSIX): on a busy machine the scheduler runs the
+#: sampling process first.
+WORKER_NICENESS = 5
+
+#: Environment variables that set BLAS threads; the worker gets 1 where they are not set.
+_BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class SolveFailed(RuntimeError):
@@ -54,9 +61,11 @@ class SolveProcess:
 
     def _start(self) -> None:
         # a fresh interpreter running this module (not multiprocessing's spawn, which would
-        # import the caller's main script again), on this process's import path
+        # import the caller's main script again), on this process's import path, with one
+        # BLAS thread unless told otherwise: the sampling thread keeps a core
         here, there = socket.socketpair()
-        env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        env = {**{v: "1" for v in _BLAS_THREADS}, **os.environ}
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
         self._process = subprocess.Popen(
             [sys.executable, "-c", _ENTRY, str(there.fileno())],
             pass_fds=(there.fileno(),),
@@ -187,6 +196,9 @@ def _wait(process, seconds: float) -> int | None:
 def _serve(connection) -> None:
     """The worker's loop: answer each request ``(key, solve)`` with ``(key, ok, value)``."""
     from . import conclude  # noqa: F401  (the solves' modules, imported before the first)
+
+    if hasattr(os, "nice"):
+        os.nice(WORKER_NICENESS)  # the scheduler prefers the sampling process
 
     connection.send_bytes(pickle.dumps((0, True, None)))  # ready
 
