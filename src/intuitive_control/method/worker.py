@@ -5,7 +5,8 @@ thread holds it, the sampling thread waits (in a 1 kHz loop that made the overru
 those of a fixed gain). :class:`SolveProcess` runs the solves in a process of their own,
 started when it is made. A request is pickled and sent down a pipe: the solve is a function of
 plain data (:mod:`~.conclude`), and the samples it reads travel as the names of their
-shared-memory segments (:mod:`~.samples`), so the sampling thread writes a few hundred bytes.
+shared-memory segments (:mod:`~.samples`), so the sampling thread writes a few kilobytes
+whatever the number of samples (the Harrier's requests: 1.7 to 52 KB).
 The answer comes back pickled and is read, without waiting, at a later sample.
 
 A worker that dies, raises or outlives the request's timeout gives a :class:`SolveFailed`
