@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 import pickle
+import select
 import socket
 import subprocess
 import sys
@@ -75,6 +76,9 @@ class SolveProcess:
         )
         there.close()
         self._connection = Connection(here.detach())
+        # one poll object kept: Connection.poll() builds a selector per call (12 us against 2)
+        self._poll = select.poll()
+        self._poll.register(self._connection.fileno(), select.POLLIN)
         self._started, self._ready = time.monotonic(), math.inf  # until it says it is ready
         if self._finalizer is not None:
             self._finalizer.detach()
@@ -112,7 +116,7 @@ class SolveProcess:
         if key in self._failed:
             return False, self._failed.pop(key)
         try:
-            while self._connection.poll():
+            while self._poll.poll(0):
                 got, ok, value = pickle.loads(self._connection.recv_bytes())
                 if got == key:
                     return ok, value
