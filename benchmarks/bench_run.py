@@ -55,8 +55,11 @@ class Timed:
 
     def __init__(self, inner):
         self.inner = inner
-        self.settings = inner.settings
         self.samples: dict[str, list[int]] = {}
+
+    @property
+    def settings(self):
+        return self.inner.settings
 
     @property
     def stage(self):
@@ -140,15 +143,19 @@ def main():
 
     tight = {}
     for part, solves in (("2", "inline"), ("3a", "deferred"), ("3b", "process")):
-        with build_controller(replace(spec, settings=replace(spec.settings, solves=solves))) as c:
-            time.sleep(2.0 if solves == "process" else 0.0)  # the worker's interpreter starts
-            timed = Timed(c)
-            simulate(sim.plant, timed, sim.x0)
-        fixed = Timed(FixedGain(K, spec.settings))
-        simulate(sim.plant, fixed, sim.x0, t_final=t_end)
+        timed, fixed, outcomes = Timed(None), Timed(FixedGain(K, spec.settings)), []
+        for _ in range(args.repeat):  # the samples of every repeat pooled per stage
+            with build_controller(
+                replace(spec, settings=replace(spec.settings, solves=solves))
+            ) as c:
+                time.sleep(2.0 if solves == "process" else 0.0)  # the worker's interpreter starts
+                timed.inner = c
+                simulate(sim.plant, timed, sim.x0)
+            simulate(sim.plant, fixed, sim.x0, t_final=t_end)
+            outcomes.append(c.outcome)
         print(
-            f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves} "
-            f"(outcome: {c.outcome})"
+            f"\n{part}. step() latency per stage [microseconds], simulated run, solves {solves}, "
+            f"{args.repeat} runs pooled (outcomes: {', '.join(sorted(set(outcomes)))})"
         )
         table(per_stage(timed, fixed), float(np.median(fixed.samples["fixed gain"])) / 1e3)
         tight[solves] = np.array([s for v in timed.samples.values() for s in v]) / 1e3
