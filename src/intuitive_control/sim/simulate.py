@@ -163,7 +163,9 @@ def simulate(
     sample_rate : float, optional
         Samples per second; by default ``controller.settings.sample_rate``.
     substeps : int
-        Runge-Kutta steps per sample interval for a nonlinear plant.
+        Runge-Kutta steps per sample interval for a nonlinear plant. A plant with
+        ``advance(t, x, u, h, substeps) -> x`` integrates the interval itself (the helicopter
+        rig: the same steps on floats).
     measure : callable, optional
         ``measure(t, x) -> y`` turns the true state into what the controller sees.
     stop : callable, optional
@@ -191,6 +193,7 @@ def simulate(
     h = 1.0 / sample_rate
     if plant.is_linear:
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
+    advance = getattr(plant, "advance", None)  # a plant's own integration of one interval
     T = np.empty(n_max + 1)
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
@@ -223,6 +226,8 @@ def simulate(
             break
         if plant.is_linear:
             x = Phi @ x + Gam @ u
+        elif advance is not None:
+            x = advance(t, x, u, h, substeps)
         else:
             hs = h / substeps
             for j in range(substeps):

@@ -215,9 +215,11 @@ class Helicopter2DOF:
             c.J_eq_y,
         )
 
-    def _derivative(self, x, Vp: float, Vy: float) -> np.ndarray:
+    def _accelerations(
+        self, th: float, thd: float, psd: float, Vp: float, Vy: float
+    ) -> tuple[float, float]:
+        """``(theta'', psi'')`` of Eq. 8.2 (floats) for voltages saturated at the limits."""
         K_pp, K_py, K_yp, K_yy, B_p, B_y, ml2, mgl, J_p, J_y = self._k
-        th, _, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
         if self.voltage_limits is not None:
             lp, ly = self.voltage_limits
             Vp = -lp if Vp < -lp else (lp if Vp > lp else Vp)
@@ -231,7 +233,40 @@ class Helicopter2DOF:
             elif th < -lim:
                 tau_p += max(0.0, -self._stop_k * (th + lim) - self._stop_c * thd)
         tau_y = K_yp * Vp + K_yy * Vy - B_y * psd + ml2 * thd * psd * s * co
-        return np.array([thd, psd, tau_p / J_p, tau_y / (J_y + ml2 * co * co)])
+        return tau_p / J_p, tau_y / (J_y + ml2 * co * co)
+
+    def _derivative(self, x, Vp: float, Vy: float) -> np.ndarray:
+        th, _, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
+        thdd, psdd = self._accelerations(th, thd, psd, Vp, Vy)
+        return np.array([thd, psd, thdd, psdd])
+
+    def _flow(self, x, voltages, h: float, substeps: int) -> np.ndarray:
+        """The state after ``h`` seconds by ``substeps`` Runge-Kutta steps of Eq. 8.2.
+
+        The arithmetic of :func:`~intuitive_control.sim.simulate.simulate`'s fourth-order
+        Runge-Kutta step, operation for operation, on floats instead of arrays (a step of four
+        states costs a few microseconds, not tens); ``voltages(theta, theta_dot, psi_dot)``
+        gives the voltages before saturation.
+        """
+        th, ps, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
+        acc = self._accelerations
+        hs = h / substeps
+        half, sixth = hs / 2, hs / 6
+        for _ in range(substeps):
+            a1, b1 = acc(th, thd, psd, *voltages(th, thd, psd))
+            th2, thd2, psd2 = th + half * thd, thd + half * a1, psd + half * b1
+            a2, b2 = acc(th2, thd2, psd2, *voltages(th2, thd2, psd2))
+            th3, thd3, psd3 = th + half * thd2, thd + half * a2, psd + half * b2
+            a3, b3 = acc(th3, thd3, psd3, *voltages(th3, thd3, psd3))
+            th4, thd4, psd4 = th + hs * thd3, thd + hs * a3, psd + hs * b3
+            a4, b4 = acc(th4, thd4, psd4, *voltages(th4, thd4, psd4))
+            th, ps, thd, psd = (
+                th + sixth * (thd + 2 * thd2 + 2 * thd3 + thd4),
+                ps + sixth * (psd + 2 * psd2 + 2 * psd3 + psd4),
+                thd + sixth * (a1 + 2 * a2 + 2 * a3 + a4),
+                psd + sixth * (b1 + 2 * b2 + 2 * b3 + b4),
+            )
+        return np.array([th, ps, thd, psd])
 
     def dynamics(self, t: float, x, u) -> np.ndarray:
         """State derivative for the motor voltages ``u = [V_p, V_y]``.
@@ -246,3 +281,22 @@ class Helicopter2DOF:
             Motor voltages ``[V_p, V_y]`` (V), saturated at the voltage limits.
         """
         return self._derivative(x, float(u[0]), float(u[1]))
+
+    def advance(self, t: float, x, u, h: float, substeps: int) -> np.ndarray:
+        """The state ``h`` seconds after ``t`` under the voltages ``u`` held constant.
+
+        Parameters
+        ----------
+        t : float
+            Time (s) of ``x``; the body is time-invariant.
+        x : array_like
+            State ``[theta, psi, theta_dot, psi_dot]``.
+        u : array_like
+            Motor voltages ``[V_p, V_y]`` (V), held over the interval.
+        h : float
+            Length of the interval (s).
+        substeps : int
+            Fourth-order Runge-Kutta steps over the interval.
+        """
+        held = (float(u[0]), float(u[1]))
+        return self._flow(x, lambda *_: held, h, substeps)

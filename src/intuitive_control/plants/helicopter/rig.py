@@ -246,3 +246,35 @@ class FeedforwardPitchRig(Helicopter2DOF):
         """
         Vp, Vy = self.voltages(t, x, float(u[0]))
         return self._derivative(x, Vp, Vy)
+
+    def advance(self, t: float, x, u, h: float, substeps: int) -> np.ndarray:
+        """The state ``h`` seconds after the sample at ``t`` under the input ``u = [v1]``.
+
+        The same Runge-Kutta steps as :func:`~intuitive_control.sim.simulate.simulate` takes
+        with :meth:`dynamics`, on floats, with the held voltages read once.
+
+        Parameters
+        ----------
+        t : float
+            Sample time (s) of ``x``.
+        x : array_like
+            State ``[theta, psi, theta_dot, psi_dot]``.
+        u : array_like
+            ``[v1]`` (V), held over the interval.
+        h : float
+            Length of the interval (s).
+        substeps : int
+            Fourth-order Runge-Kutta steps over the interval.
+        """
+        v1 = float(u[0])
+        o1, o2 = self._offset(t)
+        if not self._true_ff:
+            held = (v1 + o1, o2)
+            return self._flow(x, lambda *_: held, h, substeps)
+        c = self.constants
+
+        def exact(th, thd, psd):
+            f1, f2 = feedforward_voltages(c, th, thd, psd)
+            return v1 + (o1 + f1), o2 + f2
+
+        return self._flow(x, exact, h, substeps)

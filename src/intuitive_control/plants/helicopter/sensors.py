@@ -47,9 +47,13 @@ class Encoders:
             True pitch and yaw (rad).
         """
         q_p, q_y = self.resolution
-        # np.round (half to even, like round) passes a NaN or infinite state on to the
-        # controller's supervisor instead of raising
-        return float(q_p * np.round(theta / q_p)), float(q_y * np.round(psi / q_y))
+        return q_p * _nearest(theta / q_p), q_y * _nearest(psi / q_y)
+
+
+def _nearest(counts: float) -> float:
+    """``counts`` rounded half to even (``np.round``'s rule), on floats; a NaN or infinite
+    state passes on to the controller's supervisor instead of raising."""
+    return float(round(counts)) if math.isfinite(counts) else counts
 
 
 class RateFilter:
@@ -126,11 +130,14 @@ class RateFilter:
                 self.check_sample_rate(1.0 / h)  # a longer interval is the less stable one
                 self._h_checked = h
             w2, c = self._w * self._w, 2 * self.damping * self._w
-            f = self._states
-            for i, angle in ((0, self._inputs[0]), (2, self._inputs[1])):
-                pos, rate = f[i], f[i + 1]
-                f[i] = pos + h * rate
-                f[i + 1] = rate + h * (w2 * (angle - pos) - c * rate)
+            th_in, ps_in = self._inputs
+            pos, rate, pos_y, rate_y = self._states
+            self._states = [
+                pos + h * rate,
+                rate + h * (w2 * (th_in - pos) - c * rate),
+                pos_y + h * rate_y,
+                rate_y + h * (w2 * (ps_in - pos_y) - c * rate_y),
+            ]
         self._inputs = (theta, psi)
         self._t = t
         f = self._states
@@ -184,7 +191,7 @@ class RigSensors:
         x : array_like
             True state ``[theta, psi, theta_dot, psi_dot]`` of the rigid body.
         """
-        th, ps, thd, psd = np.asarray(x, dtype=float).tolist()
+        th, ps, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
         if self.encoders is not None:
             th, ps = self.encoders.read(th, ps)
         if self.rate_filter is None:
@@ -209,7 +216,7 @@ class VoltageNoise:
     def __init__(self, std: float, seed: int):
         self.std = std
         self._rng = np.random.default_rng(np.random.SeedSequence(seed))
-        self._block = np.empty((0, 2))
+        self._block: list = []
         self._k = 0
 
     def draw(self) -> tuple[float, float]:
@@ -217,8 +224,8 @@ class VoltageNoise:
         if self.std == 0:
             return (0.0, 0.0)
         if self._k >= len(self._block):
-            self._block = self._rng.normal(0.0, self.std, (self._BLOCK, 2))
+            self._block = self._rng.normal(0.0, self.std, (self._BLOCK, 2)).tolist()
             self._k = 0
-        n = self._block[self._k]
+        n_p, n_y = self._block[self._k]
         self._k += 1
-        return float(n[0]), float(n[1])
+        return n_p, n_y
