@@ -6,6 +6,7 @@ the angle around each sample, which has no lag.
 from __future__ import annotations
 
 import bisect
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -64,6 +65,12 @@ def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float)
     smoothing of the signal's higher derivatives over the span and the noise of ``y``
     averaged over the fit. Near the ends of a run the fit is one-sided.
 
+    A sample whose fit reaches ``M`` samples to each side on an even grid (every interval
+    within :data:`EVEN_GRID` of the others) has the fixed weights of its ``M``
+    (:func:`_even_weights`, a Savitzky-Golay filter: the fit does not change when its abscissa
+    is scaled), applied to its window and divided by the window's mean interval; the others
+    (run ends, jittered times) are fitted one by one. The two agree to rounding.
+
     Parameters
     ----------
     t : ndarray, shape (N,)
@@ -75,13 +82,57 @@ def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float)
     span : float
         Half-width of the fit in seconds.
     """
+    t, y, run = np.asarray(t, dtype=float), np.asarray(y, dtype=float), np.asarray(run)
     lo = np.searchsorted(t, t - span * (1 + 1e-9), side="left")
     hi = np.searchsorted(t, t + span * (1 + 1e-9), side="right")
-    width = int((hi - lo).max())
     out = np.empty(len(t))
+    rows = np.arange(len(t))
+    half = rows - lo
+    done = np.zeros(len(t), dtype=bool)
+    symmetric = (half >= 2) & (hi - 1 - rows == half)
+    for M in np.unique(half[symmetric]).tolist():
+        at = np.flatnonzero(symmetric & (half == M))
+        d = np.diff(t[at[0] - M : at[-1] + M + 1])
+        gaps = np.lib.stride_tricks.sliding_window_view(d, 2 * M)[at - at[0]]
+        dmin, dmax = gaps.min(axis=1), gaps.max(axis=1)
+        at = at[(dmin > 0) & (dmax - dmin <= EVEN_GRID * dmin) & (run[at - M] == run[at + M])]
+        # a sum in a fixed order, term by term: a row's value does not depend on which rows
+        # are computed with it (a matrix product's blocking would)
+        slope = np.zeros(len(at))
+        for j, w in enumerate(_even_weights(M).tolist()):
+            slope += w * y[at + (j - M)]
+        out[at] = slope / ((t[at + M] - t[at - M]) / (2 * M))
+        done[at] = True
+    rest = np.flatnonzero(~done)
+    if rest.size:
+        out[rest] = _fitted(t, y, run, span, lo, hi, rest)
+    return out
+
+
+#: Largest spread of the intervals, relative to the shortest, of a window fitted with the
+#: fixed weights of an even grid (rounding of the sample times is 1e-11 of a 1 ms interval
+#: after 100 s; a real-time loop's jitter is far above it).
+EVEN_GRID = 1e-9
+
+
+@functools.lru_cache(maxsize=16)
+def _even_weights(M: int) -> np.ndarray:
+    """Weights of the slope at the centre of a cubic fitted to ``2 M + 1`` samples one unit
+    apart (multiply by the samples, divide by the interval)."""
+    tau = np.arange(-M, M + 1, dtype=float)
+    V = tau[:, None] ** np.arange(4)
+    weights = np.linalg.pinv(V.T @ V, hermitian=True)[1] @ V.T
+    weights.setflags(write=False)
+    return weights
+
+
+def _fitted(t, y, run, span, lo, hi, which) -> np.ndarray:
+    """The fits of the samples ``which``, one by one (:func:`local_derivative`)."""
+    width = int((hi[which] - lo[which]).max())
+    out = np.empty(len(which))
     step = max(1, 2_000_000 // width)  # rows per batch: a few tens of MB at most
-    for a in range(0, len(t), step):
-        rows = slice(a, a + step)
+    for a in range(0, len(which), step):
+        rows = which[a : a + step]
         idx = lo[rows, None] + np.arange(width)
         inside = idx < hi[rows, None]
         idx = np.minimum(idx, len(t) - 1)
@@ -90,5 +141,7 @@ def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float)
         V = tau[..., None] ** np.arange(4) * inside[..., None]  # rows x width x 4
         G = np.einsum("nwi,nwj->nij", V, V)
         b = np.einsum("nwi,nw->ni", V, np.where(inside, y[idx], 0.0))
-        out[rows] = np.einsum("nj,nj->n", np.linalg.pinv(G, hermitian=True)[:, 1], b) / span
+        out[a : a + step] = (
+            np.einsum("nj,nj->n", np.linalg.pinv(G, hermitian=True)[:, 1], b) / span
+        )
     return out
