@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import os
 import signal
 import sqlite3
 import subprocess
@@ -274,6 +275,16 @@ def test_pool_workers_are_spawned_not_forked(monkeypatch):
     with pytest.raises(ConfigError, match="workers must be >= 1"):
         with sweep.make_executor(workers=0):
             pass
+
+
+def test_pool_workers_run_single_threaded_numerics(monkeypatch):
+    # a BLAS thread per core in every worker spins on the cores the other workers hold
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's choice is kept
+    with sweep.make_executor(workers=1) as pool:
+        assert pool.submit(os.getenv, "OPENBLAS_NUM_THREADS").result() == "1"
+        assert pool.submit(os.getenv, "OMP_NUM_THREADS").result() == "3"
+    assert "OPENBLAS_NUM_THREADS" not in os.environ  # the parent's environment is restored
 
 
 # Runs the sweep on one thread and kills its own process (SIGKILL, no cleanup) in the middle of

@@ -30,10 +30,17 @@ from .progress import Progress
 from .spec import SweepSpec
 from .store import ResultStore, pack_series
 
-__all__ = ["START_METHOD", "SweepResult", "make_executor", "run_sweep", "run_task"]
+__all__ = ["START_METHOD", "WORKER_THREADS", "SweepResult", "make_executor", "run_sweep", "run_task"]
 
 #: How the local pool starts its worker processes.
 START_METHOD = "spawn"
+
+#: Threads of the numerical libraries in each worker of the local pool: the pool already runs
+#: a process per core, and a BLAS that starts a thread per core in every worker spins on cores
+#: the other workers hold (two workers on two cores: the bootstrap of a helicopter run took
+#: 13-15 s instead of 1 s). A variable the user has set is left as it is. Dask's nanny sets
+#: the same variables in its workers (``distributed.nanny.pre-spawn-environ``).
+WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 def run_task(payload: Mapping) -> dict:
@@ -121,6 +128,25 @@ def make_executor(
         return
     if workers is not None and (isinstance(workers, bool) or workers < 1):
         raise ConfigError("workers must be >= 1")
+    with _worker_environment(), _local_pool(workers) as pool:
+        yield pool
+
+
+@contextlib.contextmanager
+def _worker_environment() -> Iterator[None]:
+    """:data:`WORKER_THREADS` in the environment the pool's workers are spawned with (the
+    pool spawns them as runs are submitted), as long as the pool is open."""
+    added = [name for name in WORKER_THREADS if name not in os.environ]
+    os.environ.update({name: WORKER_THREADS[name] for name in added})
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+@contextlib.contextmanager
+def _local_pool(workers: int | None) -> Iterator[Executor]:
     pool = ProcessPoolExecutor(
         max_workers=workers or os.cpu_count() or 1,
         mp_context=multiprocessing.get_context(START_METHOD),
@@ -210,7 +236,11 @@ def run_sweep(
     start = time.perf_counter()
     with ResultStore(out) as store:
         stored = store.run_ids() & {t.run_id for t in tasks}
-        pending = [t for t in tasks if t.run_id not in stored]
+        # longest phases first (N windows of Ts seconds), so that no long run starts last
+        # while the other workers idle; the records keep the plan's order
+        pending = sorted(
+            (t for t in tasks if t.run_id not in stored), key=lambda t: -t.N * t.Ts
+        )
         if stored:
             say(
                 f"{spec.name}: {len(stored)} of {len(tasks)} runs already in {store.path}; "
