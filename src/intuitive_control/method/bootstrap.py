@@ -143,10 +143,22 @@ def bootstrap_errors(
     for _ in range(replicates):
         starts = rng.integers(0, max(rows - L + 1, 1), blocks)
         sub = _rows(eq, np.minimum(starts[:, None] + np.arange(L), rows - 1).ravel()[:rows])
+        base = integral_least_squares(sub, B)  # also the model of every model-based phase
         learned = []
         for i, (w, K0, mb) in enumerate(zip(weights, K_starts, how, strict=True)):
             try:
-                res = learn(sub, w, K0, settings, B=B, A=A, shift=shift, model_based=mb)
+                res = learn(
+                    sub,
+                    w,
+                    K0,
+                    settings,
+                    B=B,
+                    A=A,
+                    shift=shift,
+                    model_based=mb,
+                    estimate=base,
+                    errors=False,
+                )
             except (ValueError, np.linalg.LinAlgError):
                 res = None
             learned.append(res)
@@ -171,7 +183,6 @@ def bootstrap_errors(
         draws["B"].append(ident.B if complete else None)
         square = complete and ident.B.shape[0] == ident.B.shape[1]
         draws["J"].append(_sym_inverse(ident.B) if square else None)
-        base = integral_least_squares(sub, B)
         draws["bA"].append(base.A)
         draws["bB"].append(base.B)
     return BootstrapErrors(

@@ -64,11 +64,17 @@ def model_cost(
     """
     n = K.shape[1]
     Ac = est.A + shift * np.eye(n) - est.B @ K
-    P = solve_continuous_lyapunov(Ac.T, -(Q + K.T @ R @ K))
-    P = 0.5 * (P + P.T)
+    P = _cost(est, Q, R, K, shift)
     known_B = est.unit_covariance.shape[0] == n
     se_P, _ = _propagated(est, Ac, P, K, R, known_B=known_B, with_gain=False)
     return P, se_P
+
+
+def _cost(est, Q, R, K, shift) -> np.ndarray:
+    """Cost matrix of ``K`` on the model (:func:`model_cost` without its errors)."""
+    Ac = est.A + shift * np.eye(K.shape[1]) - est.B @ K
+    P = solve_continuous_lyapunov(Ac.T, -(Q + K.T @ R @ K))
+    return 0.5 * (P + P.T)
 
 
 def model_iteration(
@@ -79,6 +85,8 @@ def model_iteration(
     *,
     B: np.ndarray | None = None,
     shift: float = 0.0,
+    estimate: LinearEstimate | None = None,
+    errors: bool = True,
 ) -> IterationResult:
     """The LQR of the integral least-squares model of ``data``, as a phase's result.
 
@@ -94,15 +102,21 @@ def model_iteration(
         The known input matrix.
     shift : float
         Learn the LQR of ``(A + shift I, B)``.
+    estimate : LinearEstimate, optional
+        ``integral_least_squares(data, B)`` when the caller has it already (a bootstrap
+        resample learns every phase and the baseline from one model).
+    errors : bool
+        Propagate the model's standard errors to ``P`` and ``K`` (a resample that keeps only
+        ``P`` and ``K`` leaves them out: ``P_se``, ``K_se`` are then ``None``).
     """
     rows = data.learning()
-    est = integral_least_squares(rows, B)
+    est = integral_least_squares(rows, B) if estimate is None else estimate
     n = K0.shape[1]
     K0 = np.asarray(K0, dtype=float)
     if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
         nan = np.full((n, n), np.nan)
         return IterationResult(nan, K0.copy(), [nan], [K0.copy()], condition=est.condition)
-    P0, _ = model_cost(est, Q, R, K0, shift=shift)
+    P0 = _cost(est, Q, R, K0, shift)
     A = est.A + shift * np.eye(n)
     try:
         P = solve_continuous_are(A, est.B, Q, R)
@@ -111,7 +125,9 @@ def model_iteration(
         return IterationResult(nan, K0.copy(), [P0], [K0.copy()], condition=est.condition)
     P = 0.5 * (P + P.T)
     K = np.linalg.solve(R, est.B.T @ P)
-    se_P, se_K = _propagated(est, A - est.B @ K, P, K, R, known_B=B is not None)
+    se_P = se_K = None
+    if errors:
+        se_P, se_K = _propagated(est, A - est.B @ K, P, K, R, known_B=B is not None)
     return IterationResult(
         P,
         K,

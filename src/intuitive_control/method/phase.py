@@ -20,7 +20,7 @@ import numpy as np
 
 from .certainty import model_cost, model_iteration
 from .design import is_positive_definite
-from .estimate import integral_least_squares
+from .estimate import LinearEstimate, integral_least_squares
 from .noise import NOISE_FLOOR
 from .optimize import (
     IterationResult,
@@ -48,6 +48,8 @@ def learn(
     A: np.ndarray | None = None,
     shift: float = 0.0,
     model_based: bool | None = False,
+    estimate: LinearEstimate | None = None,
+    errors: bool = True,
 ) -> IterationResult:
     """One phase learned from ``data``: off-policy iteration, policy iteration with the known B,
     or the LQR of the windows' least-squares model (:mod:`~intuitive_control.method.certainty`).
@@ -77,10 +79,16 @@ def learn(
         standard error smaller by :data:`~intuitive_control.method.ties.TIE_FACTOR` (noisy
         windows, or clean ones too poorly conditioned for the iteration to be exact), else
         the iteration.
+    estimate, errors : optional
+        For the model's LQR (``model_based=True``): the model of ``data`` when the caller has
+        it, and whether to propagate its errors
+        (:func:`~intuitive_control.method.certainty.model_iteration`).
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
     if model_based and A is None and not shift:
-        return model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
+        return model_iteration(
+            data, weights.Q, weights.R, K_start, B=B, shift=shift, estimate=estimate, errors=errors
+        )
     if B is None:
         res = off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
     else:

@@ -141,7 +141,5 @@ def _fitted(t, y, run, span, lo, hi, which) -> np.ndarray:
         V = tau[..., None] ** np.arange(4) * inside[..., None]  # rows x width x 4
         G = np.einsum("nwi,nwj->nij", V, V)
         b = np.einsum("nwi,nw->ni", V, np.where(inside, y[idx], 0.0))
-        out[a : a + step] = (
-            np.einsum("nj,nj->n", np.linalg.pinv(G, hermitian=True)[:, 1], b) / span
-        )
+        out[a : a + step] = np.einsum("nj,nj->n", np.linalg.pinv(G, hermitian=True)[:, 1], b) / span
     return out

@@ -30,7 +30,14 @@ from .progress import Progress
 from .spec import SweepSpec
 from .store import ResultStore, pack_series
 
-__all__ = ["START_METHOD", "WORKER_THREADS", "SweepResult", "make_executor", "run_sweep", "run_task"]
+__all__ = [
+    "START_METHOD",
+    "WORKER_THREADS",
+    "SweepResult",
+    "make_executor",
+    "run_sweep",
+    "run_task",
+]
 
 #: How the local pool starts its worker processes.
 START_METHOD = "spawn"
@@ -238,9 +245,7 @@ def run_sweep(
         stored = store.run_ids() & {t.run_id for t in tasks}
         # longest phases first (N windows of Ts seconds), so that no long run starts last
         # while the other workers idle; the records keep the plan's order
-        pending = sorted(
-            (t for t in tasks if t.run_id not in stored), key=lambda t: -t.N * t.Ts
-        )
+        pending = sorted((t for t in tasks if t.run_id not in stored), key=lambda t: -t.N * t.Ts)
         if stored:
             say(
                 f"{spec.name}: {len(stored)} of {len(tasks)} runs already in {store.path}; "
