@@ -206,6 +206,30 @@ def test_hard_stop_holds_the_resting_rig(stops):
         assert sim.x[-1, 0] < -limit - math.radians(5.0)
 
 
+def test_advance_is_the_simulators_runge_kutta_step_on_floats():
+    """A sample interval integrated on floats is the simulator's generic RK4 of ``dynamics``,
+    bit for bit: with voltages held or the exact feedforward, on the stops and off them, in
+    and beyond the voltage limits."""
+    from intuitive_control.sim.simulate import _rk4_step
+
+    rng = np.random.default_rng(np.random.SeedSequence(23))
+    limit = math.radians(40.0)
+    for feedforward in ("measured", "true"):
+        rig = FeedforwardPitchRig(settings=RigSettings(feedforward=feedforward))
+        body = Helicopter2DOF(voltage_limits=(24.0, 15.0), pitch_limit=limit)
+        for trial in range(40):
+            x = np.array(
+                [rng.uniform(-1.1, 1.1) * limit, rng.uniform(-3, 3), *rng.normal(0, 2, 2)]
+            )
+            t, h, substeps = 0.01 * trial, 1e-3, 1 + trial % 3
+            rig.hold(t, tuple(rng.normal(0, 10, 2)))
+            for plant, u in ((rig, rng.normal(0, 20, 1)), (body, rng.normal(0, 20, 2))):
+                ref, hs = x, h / substeps
+                for j in range(substeps):
+                    ref = _rk4_step(plant.dynamics, t + j * hs, ref, u, hs)
+                assert np.array_equal(plant.advance(t, x, u, h, substeps), ref)
+
+
 # ----------------------------------------------------------------------------- sensors, loop
 def _drive(measure, thetas, dt=1e-3, psi_dot=0.0):
     out = []

@@ -33,7 +33,16 @@ from .phase import learn
 from .settings import WeightPair
 from .windows import WindowData
 
-__all__ = ["BLOCK", "BOOTSTRAP_REPLICATES", "BootstrapErrors", "bootstrap_errors"]
+__all__ = [
+    "BLOCK",
+    "BOOTSTRAP_BATCH",
+    "BOOTSTRAP_FIRST",
+    "BOOTSTRAP_PRECISION",
+    "BOOTSTRAP_REPLICATES",
+    "BootstrapErrors",
+    "bootstrap_errors",
+    "spread_precision",
+]
 
 #: Rows per resampled block: a test function overlaps its neighbours by half, and the noise of
 #: neighbouring rows is a differenced white noise (correlation -1/2) that a block boundary
@@ -43,9 +52,18 @@ __all__ = ["BLOCK", "BOOTSTRAP_REPLICATES", "BootstrapErrors", "bootstrap_errors
 #: of 8 keep every quantity within 91.9-98.8 %.
 BLOCK = 8
 
-#: Resamples of :func:`bootstrap_errors`: the standard errors themselves are then known to
+#: Most resamples of :func:`bootstrap_errors`: normal draws give standard errors known to
 #: about 7 % (``1 / sqrt(2 * 100)``).
 BOOTSTRAP_REPLICATES = 100
+
+#: The stopping rule: after :data:`BOOTSTRAP_FIRST` resamples and every
+#: :data:`BOOTSTRAP_BATCH` after them, the resampling stops once every standard error is known
+#: to :data:`BOOTSTRAP_PRECISION` (relative standard error of a standard deviation from ``k``
+#: draws of kurtosis ``kappa``: ``sqrt((kappa - (k - 3)/(k - 1)) / (4 k))``; normal draws
+#: reach 12.5 % at 32). Heavy-tailed draws go on up to :data:`BOOTSTRAP_REPLICATES`.
+BOOTSTRAP_FIRST = 40
+BOOTSTRAP_BATCH = 20
+BOOTSTRAP_PRECISION = 0.125
 
 
 @dataclass(frozen=True)
@@ -64,7 +82,7 @@ class BootstrapErrors:
     baseline_se_A, baseline_se_B : ndarray or None
         Of the integral least-squares baseline.
     replicates : int
-        Resamples drawn.
+        Resamples drawn (the stopping rule's count, at most the ``replicates`` asked for).
     """
 
     P_se: tuple
@@ -82,13 +100,53 @@ def _rows(data: WindowData, idx: np.ndarray) -> WindowData:
     return replace(data, **{f: getattr(data, f)[idx] for f in fields})
 
 
-def _spread(samples: list) -> np.ndarray | None:
-    """Standard deviation over the finite samples, if at least half of the resamples gave
-    one."""
+def _finite(samples: list) -> np.ndarray | None:
+    """The finite samples stacked, if at least half of the resamples (and two) gave one."""
     good = [s for s in samples if s is not None and np.all(np.isfinite(s))]
     if len(good) < 2 or 2 * len(good) < len(samples):
         return None
-    return np.std(np.array(good), axis=0, ddof=1)
+    return np.array(good)
+
+
+def _spread(samples: list) -> np.ndarray | None:
+    """Standard deviation over the finite samples (see :func:`_finite`)."""
+    good = _finite(samples)
+    return None if good is None else np.std(good, axis=0, ddof=1)
+
+
+def spread_precision(draws: np.ndarray) -> float:
+    """Largest relative standard error of the standard deviations of ``draws`` along axis 0,
+    from their kurtosis (entries that do not vary are left out; ``inf`` for fewer than 4
+    draws).
+
+    Parameters
+    ----------
+    draws : ndarray, shape (k, ...)
+        ``k`` draws of a quantity.
+    """
+    k = len(draws)
+    if k < 4:
+        return np.inf
+    dev = draws.reshape(k, -1) - draws.reshape(k, -1).mean(axis=0)
+    m2 = np.mean(dev * dev, axis=0)
+    varies = m2 > 0
+    if not varies.any():
+        return 0.0
+    kurtosis = np.mean(dev[:, varies] ** 4, axis=0) / m2[varies] ** 2
+    return float(np.sqrt(np.maximum(kurtosis - (k - 3) / (k - 1), 0.0) / (4 * k)).max())
+
+
+def _converged(draws: dict) -> bool:
+    """Whether every standard error of the draws so far is known to
+    :data:`BOOTSTRAP_PRECISION` (a quantity without enough finite draws is not)."""
+    series = [draws[k] for k in ("A", "B", "J", "bA", "bB")] + draws["P"] + draws["K"]
+    for samples in series:
+        if all(s is None for s in samples):
+            continue  # never computed for this run (no identification, no square B)
+        good = _finite(samples)
+        if good is None or not spread_precision(good) <= BOOTSTRAP_PRECISION:
+            return False
+    return True
 
 
 def bootstrap_errors(
@@ -127,7 +185,10 @@ def bootstrap_errors(
         (:func:`~.phase.learn`); each resample learns it the same way. By default the
         iteration.
     replicates : int
-        Resamples.
+        Most resamples: the resampling stops earlier once every standard error is known to
+        :data:`BOOTSTRAP_PRECISION` (checked after :data:`BOOTSTRAP_FIRST` resamples and
+        every :data:`BOOTSTRAP_BATCH` after them). The resamples are the same, in the same
+        order, whenever it stops.
     seed : int
         Seed of the resampling (``numpy.random.SeedSequence``).
     """
@@ -140,7 +201,12 @@ def bootstrap_errors(
     draws["P"] = [[] for _ in weights]
     draws["K"] = [[] for _ in weights]
     how = [False] * len(weights) if model_based is None else list(model_based)
-    for _ in range(replicates):
+    drawn = 0
+    while drawn < replicates:
+        if drawn >= BOOTSTRAP_FIRST and (drawn - BOOTSTRAP_FIRST) % BOOTSTRAP_BATCH == 0:
+            if _converged(draws):
+                break
+        drawn += 1
         starts = rng.integers(0, max(rows - L + 1, 1), blocks)
         sub = _rows(eq, np.minimum(starts[:, None] + np.arange(L), rows - 1).ravel()[:rows])
         base = integral_least_squares(sub, B)  # also the model of every model-based phase
@@ -193,7 +259,7 @@ def bootstrap_errors(
         _spread(draws["J"]),
         _spread(draws["bA"]),
         _spread(draws["bB"]),
-        replicates,
+        drawn,
     )
 
 
