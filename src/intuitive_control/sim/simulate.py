@@ -208,7 +208,7 @@ def simulate(
         u = np.asarray(controller.step(t, y), dtype=float)
         if delay:
             u, waiting = waiting, u
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
         if Y is None:
             Y = np.empty((n_max + 1, np.size(y)))
