@@ -96,8 +96,12 @@ def figures(summary: dict) -> dict:
         if s["K_mean"] is None:
             worst["K bias"] = worst["P bias"] = worst["K spread"] = np.inf
             continue
-        worst["K bias"] = max(worst["K bias"], float(np.max(np.abs(np.array(s["K_mean"]) / K1 - 1))))
-        worst["P bias"] = max(worst["P bias"], float(np.max(np.abs(np.array(s["P_mean"]) / P1 - 1))))
+        worst["K bias"] = max(
+            worst["K bias"], float(np.max(np.abs(np.array(s["K_mean"]) / K1 - 1)))
+        )
+        worst["P bias"] = max(
+            worst["P bias"], float(np.max(np.abs(np.array(s["P_mean"]) / P1 - 1)))
+        )
         if s["K_std"] is not None:
             spread = float(np.max(np.array(s["K_std"]) / np.abs(K1)))
             worst["K spread"] = max(worst["K spread"], spread)

@@ -31,6 +31,33 @@ def test_local_derivative_is_exact_for_cubics_and_stays_inside_each_run():
     assert np.abs(err).max() < 2e-4
 
 
+def test_even_grid_weights_are_the_one_by_one_fit():
+    """Samples with a full window on an even grid take the fixed weights of that window; they
+    agree with fitting each sample on its own to rounding (3e-13 of the largest rate here),
+    and run ends and jittered samples are fitted one by one, exactly as before."""
+    from intuitive_control.method import rates
+
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    t = np.arange(20000) * 1e-3
+    run = (t > 7.3).astype(int)
+    y = np.cumsum(rng.normal(size=t.size)) * 1e-3 + np.sin(3 * t)
+    lo = np.searchsorted(t, t - 0.03 * (1 + 1e-9), side="left")
+    hi = np.searchsorted(t, t + 0.03 * (1 + 1e-9), side="right")
+    every = np.arange(t.size)
+    one_by_one = rates._fitted(t, y, run, 0.03, lo, hi, every)
+    fast = local_derivative(t, y, run, 0.03)
+    assert np.abs(fast - one_by_one).max() < 3e-12 * np.abs(one_by_one).max()
+    ends = (hi - lo < 61) | (run[lo] != run[hi - 1])  # within 30 ms of an end of a run
+    assert ends.sum() == 4 * 30
+    np.testing.assert_array_equal(fast[ends], one_by_one[ends])
+    tj = t + rng.uniform(-2e-5, 2e-5, t.size)
+    lo = np.searchsorted(tj, tj - 0.03 * (1 + 1e-9), side="left")
+    hi = np.searchsorted(tj, tj + 0.03 * (1 + 1e-9), side="right")
+    np.testing.assert_array_equal(
+        local_derivative(tj, y, run, 0.03), rates._fitted(tj, y, run, 0.03, lo, hi, every)
+    )
+
+
 def test_the_fit_has_no_lag_where_a_rate_filter_has():
     """On a 2 Hz sine the derivative of the fit is within 0.1 % (the rig's 20 Hz filter lags by
     several percent of the amplitude); quantization noise is averaged down."""

@@ -218,9 +218,7 @@ def test_advance_is_the_simulators_runge_kutta_step_on_floats():
         rig = FeedforwardPitchRig(settings=RigSettings(feedforward=feedforward))
         body = Helicopter2DOF(voltage_limits=(24.0, 15.0), pitch_limit=limit)
         for trial in range(40):
-            x = np.array(
-                [rng.uniform(-1.1, 1.1) * limit, rng.uniform(-3, 3), *rng.normal(0, 2, 2)]
-            )
+            x = np.array([rng.uniform(-1.1, 1.1) * limit, rng.uniform(-3, 3), *rng.normal(0, 2, 2)])
             t, h, substeps = 0.01 * trial, 1e-3, 1 + trial % 3
             rig.hold(t, tuple(rng.normal(0, 10, 2)))
             for plant, u in ((rig, rng.normal(0, 20, 1)), (body, rng.normal(0, 20, 2))):

@@ -109,6 +109,44 @@ def test_bootstrap_error_bars_of_a_noisy_run_cover_the_truth():
     assert 0.90 <= hard <= 0.995
 
 
+def test_bootstrap_stops_once_its_error_bars_are_known_and_resamples_the_same(noisy, monkeypatch):
+    """The stopping rule ends the resampling when every standard error is known to 12.5 %
+    (normal-looking draws: at 40 or 60 resamples, not 100), and it only truncates the seeded
+    sequence: without the rule, the same number of resamples gives the same error bars."""
+    from intuitive_control.method import bootstrap
+    from intuitive_control.method.optimize import OptimizeSettings
+    from intuitive_control.method.settings import WeightPair
+
+    weights = [WeightPair(Q, R), WeightPair(4.0 * Q, 0.5 * R)]
+    args = (noisy, weights, [K0, K0], OptimizeSettings())
+    errs = bootstrap.bootstrap_errors(*args, model_based=[True, True], seed=5)
+    assert errs.replicates in (40, 60, 80)
+    monkeypatch.setattr(bootstrap, "BOOTSTRAP_PRECISION", 0.0)  # never converged
+    full = bootstrap.bootstrap_errors(
+        *args, model_based=[True, True], seed=5, replicates=errs.replicates
+    )
+    assert full.replicates == errs.replicates
+    for a, b in zip(errs.P_se + (errs.se_A, errs.se_B), full.P_se + (full.se_A, full.se_B)):
+        np.testing.assert_array_equal(a, b)
+    assert bootstrap.bootstrap_errors(*args, model_based=[True, True], seed=5).replicates == 100
+
+
+def test_spread_precision_of_normal_and_heavy_tailed_draws():
+    """The relative standard error of a standard deviation: ``1/sqrt(2 k)`` for normal draws
+    (within 15 % at k = 2000), larger for heavy tails (Student t with 5 degrees of freedom:
+    kurtosis 9, ``sqrt(2/k)``)."""
+    from intuitive_control.method.bootstrap import spread_precision
+
+    rng = np.random.default_rng(np.random.SeedSequence(7))
+    k = 2000
+    normal = spread_precision(rng.standard_normal((k, 3)))
+    assert normal == pytest.approx(1 / np.sqrt(2 * k), rel=0.15)
+    heavy = spread_precision(rng.standard_t(5, (k, 1)))
+    assert heavy > 1.6 * normal
+    assert spread_precision(np.ones((k, 2))) == 0.0  # nothing varies
+    assert spread_precision(np.zeros((3, 2))) == np.inf  # too few draws
+
+
 def test_clean_samples_keep_the_window_equations(exact):
     P0 = _P0()
     assert not exact.noisy and exact.learning() is exact
