@@ -126,8 +126,10 @@ def test_bootstrap_stops_once_its_error_bars_are_known_and_resamples_the_same(no
         *args, model_based=[True, True], seed=5, replicates=errs.replicates
     )
     assert full.replicates == errs.replicates
-    for a, b in zip(errs.P_se + (errs.se_A, errs.se_B), full.P_se + (full.se_A, full.se_B)):
+    mine, theirs = errs.P_se + (errs.se_A, errs.se_B), full.P_se + (full.se_A, full.se_B)
+    for a, b in zip(mine, theirs, strict=True):
         np.testing.assert_array_equal(a, b)
+    # without the rule every resample asked for is drawn
     assert bootstrap.bootstrap_errors(*args, model_based=[True, True], seed=5).replicates == 100
 
 
