@@ -1,8 +1,9 @@
 """Wall time of ``icf sweep helicopter-sampling`` (seed Table 8.1), against the code before.
 
-Runs the same sweep twice through the command line, one after the other, each in its own
-fresh output directory and as a user would run it (``python -m intuitive_control.cli.main
-sweep SPEC --runs R --workers W``, process start, imports and worker start-up included):
+Runs one scenario (``icf run helicopter-pitch``) and the same sweep through the command line
+with each of two versions of the package, one after the other, each in its own fresh output
+directory and as a user would run them (``python -m intuitive_control.cli.main sweep SPEC
+--runs R --workers W``, process start, imports and worker start-up included):
 
 1. the baseline: the package's ``src`` at ``--baseline`` (a git revision, by default the
    commit before the sweep was made fast), extracted by ``git archive`` into a temporary
@@ -10,8 +11,10 @@ sweep SPEC --runs R --workers W``, process start, imports and worker start-up in
 2. this checkout's code.
 
 Both draw the same seeds (run ``r`` of every setting, ``docs/helicopter.md``), so their
-figures are comparable run by run. The table gives each one's wall time, its ratio to the
-baseline, and the figures of Table 8.1 over all settings: runs identified, the largest
+figures are comparable run by run. The tables give each one's wall time and CPU time (user
+and system time of every process, the figure a machine shared with other jobs distorts least)
+with their ratios to the baseline, the run's outcome, and the sweep's figures of Table 8.1
+over all settings: runs identified, the largest
 relative bias of the mean phase-1 ``K`` and ``P`` over the settings (against ``K_lqr1``,
 ``P_lqr1``), the largest spread of ``K`` relative to ``K_lqr1``, and the largest relative
 Frobenius error of the mean identified ``A`` and ``B``.
@@ -27,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tarfile
@@ -52,9 +56,29 @@ def _extract(rev: str, into: Path) -> Path:
     return into / "src"
 
 
-def _sweep(src: Path, spec: str, runs: int, workers: int, work: Path) -> tuple[float, dict]:
-    """Wall time and JSON summary of one sweep with the package at ``src``."""
+def _timed(command: list, src: Path, work: Path) -> tuple[float, float]:
+    """Wall time and CPU time (user + system, every process it started) of ``command`` run
+    with the package at ``src``."""
     env = {**os.environ, "PYTHONPATH": str(src)}
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL, cwd=work)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return wall, cpu
+
+
+def _run(src: Path, scenario: str, work: Path) -> tuple[float, float, dict]:
+    """Wall and CPU time and the ``--json`` record of ``icf run scenario``."""
+    record = work / "run.json"
+    command = [sys.executable, "-m", "intuitive_control.cli.main", "run", scenario]
+    wall, cpu = _timed(command + ["--json", str(record)], src, work)
+    return wall, cpu, json.loads(record.read_text())
+
+
+def _sweep(src: Path, spec: str, runs: int, workers: int, work: Path) -> tuple[float, float, dict]:
+    """Wall and CPU time and the JSON summary of one sweep with the package at ``src``."""
     summary = work / "summary.json"
     command = [
         sys.executable,
@@ -72,10 +96,8 @@ def _sweep(src: Path, spec: str, runs: int, workers: int, work: Path) -> tuple[f
         "--json",
         str(summary),
     ]
-    start = time.perf_counter()
-    subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL, cwd=work)
-    wall = time.perf_counter() - start
-    return wall, json.loads(summary.read_text())
+    wall, cpu = _timed(command, src, work)
+    return wall, cpu, json.loads(summary.read_text())
 
 
 def _relative(mean, true) -> float:
@@ -118,9 +140,10 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--baseline", default=BASELINE, help="git revision, or 'none'")
     ap.add_argument("--spec", default="helicopter-sampling")
+    ap.add_argument("--scenario", default="helicopter-pitch", help="also timed by icf run")
     args = ap.parse_args(argv)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    results = []
+    sweeps, runs = [], []
     with tempfile.TemporaryDirectory() as tmp:
         codes = [] if args.baseline == "none" else [(f"baseline {args.baseline}", args.baseline)]
         codes.append(("this checkout", None))
@@ -128,24 +151,34 @@ def main(argv=None) -> None:
             work = Path(tmp) / ("baseline" if rev else "current")
             work.mkdir()
             src = _extract(rev, work) if rev else ROOT / "src"
-            wall, summary = _sweep(src, args.spec, args.runs, args.workers, work)
-            results.append((name, wall, figures(summary)))
+            wall, cpu, record = _run(src, args.scenario, work)
+            runs.append((name, wall, cpu, record))
+            wall, cpu, summary = _sweep(src, args.spec, args.runs, args.workers, work)
+            sweeps.append((name, wall, cpu, figures(summary)))
     print(
-        f"sweep {args.spec}: {args.runs} runs per setting, {args.workers} workers, "
-        f"{os.cpu_count()} cores, load average {load:.1f} at the start"
+        f"icf run {args.scenario}, then icf sweep {args.spec} with {args.runs} runs per "
+        f"setting and {args.workers} workers; {os.cpu_count()} cores, load average {load:.1f} "
+        "at the start"
     )
     print()
-    print(
-        "| code | runs | wall (s) | ratio | identified | K bias | K spread | P bias | "
-        "A error | B error |"
-    )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    base = results[0][1]
-    for name, wall, f in results:
+    print("| code | outcome | simulated (s) | wall (s) | ratio | CPU (s) | ratio |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for name, wall, cpu, r in runs:
         print(
-            f"| {name} | {f['runs']} | {wall:.1f} | {wall / base:.2f} | {f['identified']} | "
-            f"{f['K bias']:.2e} | {f['K spread']:.2e} | {f['P bias']:.2e} | "
-            f"{f['A error']:.2e} | {f['B error']:.2e} |"
+            f"| {name} | {r['outcome']} | {r['t_end']:.1f} | {wall:.1f} | {wall / runs[0][1]:.2f} "
+            f"| {cpu:.1f} | {cpu / runs[0][2]:.2f} |"
+        )
+    print()
+    print(
+        "| code | runs | wall (s) | ratio | CPU (s) | ratio | identified | K bias | K spread | "
+        "P bias | A error | B error |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, wall, cpu, f in sweeps:
+        print(
+            f"| {name} | {f['runs']} | {wall:.1f} | {wall / sweeps[0][1]:.2f} | {cpu:.1f} | "
+            f"{cpu / sweeps[0][2]:.2f} | {f['identified']} | {f['K bias']:.2e} | "
+            f"{f['K spread']:.2e} | {f['P bias']:.2e} | {f['A error']:.2e} | {f['B error']:.2e} |"
         )
 
 

@@ -69,7 +69,8 @@ def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float)
     within :data:`EVEN_GRID` of the others) has the fixed weights of its ``M``
     (:func:`_even_weights`, a Savitzky-Golay filter: the fit does not change when its abscissa
     is scaled), applied to its window and divided by the window's mean interval; the others
-    (run ends, jittered times) are fitted one by one. The two agree to rounding.
+    (run ends, jittered times) are fitted one by one. On sample times ``k h`` the two agree
+    to rounding.
 
     Parameters
     ----------
@@ -110,9 +111,10 @@ def local_derivative(t: np.ndarray, y: np.ndarray, run: np.ndarray, span: float)
 
 
 #: Largest spread of the intervals, relative to the shortest, of a window fitted with the
-#: fixed weights of an even grid (rounding of the sample times is 1e-11 of a 1 ms interval
-#: after 100 s; a real-time loop's jitter is far above it).
-EVEN_GRID = 1e-9
+#: fixed weights of an even grid: the slope is then the one-by-one fit's within about this
+#: much of itself. Sample times ``k h`` are rounded to 1e-11 of a 1 ms interval at 100 s and
+#: 4e-9 after 3 hours; a real-time loop's jitter (microseconds) is far above it.
+EVEN_GRID = 1e-8
 
 
 @functools.lru_cache(maxsize=16)
