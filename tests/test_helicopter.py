@@ -489,7 +489,7 @@ def test_ideal_scenario_learns_k_lqr_and_identifies_eq_8_4(helicopter_ideal):
 def test_rig_scenario_reaches_identification():
     """``icf run helicopter-pitch``: with the rate learned as the angle's lag-free derivative
     (``[states] derivative_of``) the rig learns K_lqr1 to 1.1e-4 entry by entry (phase 2:
-    1.5e-4), P to 1.0e-4, and identifies Eq. 8.4 to 0.045 % (A) and 0.11 % (B) (the rate
+    1.5e-4), P to 1.0e-4, and identifies Eq. 8.4 to 0.044 % (A) and 0.10 % (B) (the rate
     filter's lag put P12 80-96 % off before)."""
     sc = parse_scenario(scenario_data("helicopter-pitch"), source="helicopter-pitch")
     result = run_scenario(sc)
