@@ -114,7 +114,7 @@ def figures(summary: dict) -> dict:
     worst.update({"A error": 0.0, "B error": 0.0})
     for s in rows:
         worst["runs"] += s["runs"]
-        worst["identified"] += s["identified"]
+        worst["identified"] += s["outcomes"]["identified"]
         if s["K_mean"] is None:
             worst["K bias"] = worst["P bias"] = worst["K spread"] = np.inf
             continue
@@ -124,9 +124,11 @@ def figures(summary: dict) -> dict:
         worst["P bias"] = max(
             worst["P bias"], float(np.max(np.abs(np.array(s["P_mean"]) / P1 - 1)))
         )
-        if s["K_std"] is not None:
-            spread = float(np.max(np.array(s["K_std"]) / np.abs(K1)))
-            worst["K spread"] = max(worst["K spread"], spread)
+        std = np.array(s["K_std"], dtype=float)  # None (one run) reads as NaN
+        if np.all(np.isfinite(std)):
+            worst["K spread"] = max(worst["K spread"], float(np.max(std / np.abs(K1))))
+        else:
+            worst["K spread"] = np.nan
         for key in ("A", "B"):
             if s[f"{key}_mean"] is not None:
                 err = _relative(s[f"{key}_mean"], truth[key])
