@@ -21,8 +21,8 @@ Frobenius error of the mean identified ``A`` and ``B``.
 
 Usage: ``python benchmarks/bench_sweep.py [--runs 10] [--workers 2] [--baseline REV]
 [--spec helicopter-sampling]``; ``--baseline none`` times this checkout alone. The full sweep
-(10 runs per setting, 50 runs) took 301 s on two cores before and takes about a fifth of that
-now (docs/helicopter.md, "Sweep wall time").
+(10 runs per setting, 50 runs) took 301 s on two cores before; the ratios measured are in
+docs/helicopter.md, "Sweep wall time".
 """
 
 from __future__ import annotations
