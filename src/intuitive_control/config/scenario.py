@@ -2,7 +2,8 @@
 
 Built-in scenarios ship in ``intuitive_control/config/scenarios/*.toml``; users write their
 own in the same schema (documented in ``docs/scenarios.md``). Everything but ``[plant]``,
-``[measurement]``, ``[simulation]`` and ``t_final`` is the :class:`ControllerSpec` -- what the
+``[measurement]``, ``[disturbance]``, ``[simulation]`` and ``t_final`` is the
+:class:`ControllerSpec` -- what the
 controller may know; a file without ``[plant]`` is a controller spec for a real plant::
 
     name = "my-plant"            # required
@@ -48,6 +49,7 @@ controller may know; a file without ``[plant]`` is a controller spec for a real 
     B = [[...]]
     x0 = [...]
     [measurement]  noise, scale, quantization, seed   (what the controller sees)
+    [disturbance]  intensity, scale, G, seed   (white noise pushing the plant)
 
 Every key, with its range and default, is in :data:`intuitive_control.config.schema.SCHEMA`.
 """
@@ -62,6 +64,7 @@ import numpy as np
 from ..checks import ConfigError, as_vector
 from ..method.settings import ControllerSettings
 from ..plants.linear import LinearPlant
+from ..sim.disturbance import DisturbanceModel
 from ..sim.measurement import MeasurementModel
 from .fields import value
 from .files import read_toml
@@ -107,6 +110,8 @@ class Simulation:
         Longest run, and time simulated after the final stage.
     substeps : int
         Runge-Kutta steps per sample for nonlinear plants.
+    disturbance : DisturbanceModel or None
+        White process noise pushing the plant (``[disturbance]``), or ``None``.
     """
 
     plant: object
@@ -117,6 +122,7 @@ class Simulation:
     t_max: float = 120.0
     settle_time: float = 2.0
     substeps: int = 2
+    disturbance: DisturbanceModel | None = None
 
 
 @dataclass(frozen=True)
@@ -258,7 +264,7 @@ def _parse(data: dict, source: str) -> Scenario:
     spec = parse_spec_tables(data, top, sim, source)
     if "plant" in data:
         return Scenario(spec, _parse_simulation(data, top, sim, spec))
-    needs_plant = [k for k in ("t_final", "measurement") if k in data]
+    needs_plant = [k for k in ("t_final", "measurement", "disturbance") if k in data]
     needs_plant += [f"simulation.{k}" for k in _RUN_KEYS if k in sim]
     if needs_plant:
         raise ConfigError(f"{needs_plant[0]} needs a [plant] to simulate")
@@ -266,7 +272,8 @@ def _parse(data: dict, source: str) -> Scenario:
 
 
 def _parse_simulation(data: dict, top: dict, sim: dict, spec: ControllerSpec) -> Simulation:
-    """``[plant]``, ``[measurement]``, ``t_final`` and the run length of ``[simulation]``."""
+    """``[plant]``, ``[measurement]``, ``[disturbance]``, ``t_final`` and the run length of
+    ``[simulation]``."""
     rigid = spec.case == "rigid-body"
     plant_t = data["plant"]
     if not isinstance(plant_t, dict):
@@ -285,6 +292,7 @@ def _parse_simulation(data: dict, top: dict, sim: dict, spec: ControllerSpec) ->
         x0=plant.x0,
         measure=_measurement(data.get("measurement"), spec.n_states, plant.measure),
         t_final=top.get("t_final"),
+        disturbance=_disturbance(data.get("disturbance"), spec.n_states),
         **{key: sim[key] for key in _RUN_KEYS if key in sim},
     )
 
@@ -301,19 +309,37 @@ def _per_state(raw, name: str, n: int) -> np.ndarray:
     return v
 
 
+def _scaled(t: dict, key: str, table: str, n: int) -> np.ndarray:
+    """``t[key]`` per state, times ``t["scale"]`` when the table gives one."""
+    v = _per_state(t.get(key, 0.0), f"{table}.{key}", n)
+    if "scale" in t:
+        scale = _per_state(t["scale"], f"{table}.scale", n)
+        if not np.all(scale > 0):
+            raise ConfigError(f"{table}.scale must be > 0")
+        v = v * scale
+    return v
+
+
 def _measurement(table, n: int, base):
     """The ``[measurement]`` table as a :class:`MeasurementModel` (``base`` when absent)."""
     if table is None:
         return base
     t = read_table(table, "measurement")
-    noise = _per_state(t.get("noise", 0.0), "measurement.noise", n)
-    if "scale" in t:
-        scale = _per_state(t["scale"], "measurement.scale", n)
-        if not np.all(scale > 0):
-            raise ConfigError("measurement.scale must be > 0")
-        noise = noise * scale
     q = _per_state(t.get("quantization", 0.0), "measurement.quantization", n)
-    return MeasurementModel(noise, q, t.get("seed", 0), base)
+    return MeasurementModel(_scaled(t, "noise", "measurement", n), q, t.get("seed", 0), base)
+
+
+def _disturbance(table, n: int) -> DisturbanceModel | None:
+    """The ``[disturbance]`` table as a :class:`DisturbanceModel` (``None`` when absent)."""
+    if table is None:
+        return None
+    t = read_table(table, "disturbance")
+    if "intensity" not in t:
+        raise ConfigError("disturbance.intensity is required")
+    G = None if "G" not in t else np.asarray(t["G"], dtype=float)
+    if G is not None and (G.ndim != 2 or G.shape[0] != n):
+        raise ConfigError(f"disturbance.G must be a matrix with {n} rows (one per state)")
+    return DisturbanceModel(_scaled(t, "intensity", "disturbance", n), G, t.get("seed", 0))
 
 
 def _check_run(spec: ControllerSpec, sim: Simulation) -> None:

@@ -108,5 +108,6 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
         substeps=sim.substeps,
         measure=None if sim.measure is None else sim.measure(),
         stop=stop,
+        disturbance=sim.disturbance,
     )
     return RunResult(scenario, controller, result, time.perf_counter() - start)

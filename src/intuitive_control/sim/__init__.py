@@ -1,6 +1,7 @@
-"""Sampled closed-loop simulation, and what the controller sees of the plant."""
+"""Sampled closed-loop simulation, what pushes the plant, and what the controller sees of it."""
 
+from .disturbance import DisturbanceModel
 from .measurement import MeasurementModel
 from .simulate import SimulationResult, simulate
 
-__all__ = ["MeasurementModel", "SimulationResult", "simulate"]
+__all__ = ["DisturbanceModel", "MeasurementModel", "SimulationResult", "simulate"]

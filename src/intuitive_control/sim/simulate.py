@@ -3,7 +3,9 @@
 The controller is called at the sample times ``t_k = k / sample_rate`` with the measured
 state and its input is held until the next sample (zero-order hold), as on real hardware.
 Between samples the plant is integrated accurately: exactly (matrix exponential) for a linear
-plant, by fixed-step fourth-order Runge-Kutta with ``substeps`` steps for any other.
+plant, by fixed-step fourth-order Runge-Kutta with ``substeps`` steps for any other. A process
+disturbance (:mod:`.disturbance`) adds its increments: exact ones for a linear plant,
+Euler-Maruyama ones per substep for any other.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from ..checks import ConfigError, as_vector
 from ..method.controller import FINAL_STAGES
 from ..method.reference import zoh_discretize
 from .adapters import as_plant
+from .disturbance import DisturbanceStream
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -137,6 +140,7 @@ def simulate(
     substeps: int = 2,
     measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
     stop: Callable[[object], bool] | None = None,
+    disturbance: Callable[[], DisturbanceStream] | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``x0``.
 
@@ -168,6 +172,10 @@ def simulate(
         ``measure(t, x) -> y`` turns the true state into what the controller sees.
     stop : callable, optional
         ``stop(controller) -> bool`` ends the run early when it returns ``True``.
+    disturbance : DisturbanceModel, optional
+        White process noise that pushes the plant (:class:`~.disturbance.DisturbanceModel`,
+        or any factory of a :class:`~.disturbance.DisturbanceStream`); the controller never
+        sees it.
 
     Returns
     -------
@@ -197,6 +205,8 @@ def simulate(
     S = np.empty(n_max + 1, dtype=object)
     Y = G = None
     end = RunEnd(t_final, settle_time, sample_rate)
+    push = None if disturbance is None else disturbance()
+    still = np.zeros((substeps, n))
     k = 0
     waiting = np.zeros(m)  # with a delay, the input computed at the last sample
     for k in range(n_max + 1):
@@ -221,12 +231,13 @@ def simulate(
             break
         if k == n_max:
             break
+        kicks = still if push is None else push.increments(plant, h, substeps)
         if plant.is_linear:
-            x = Phi @ x + Gam @ u
+            x = Phi @ x + Gam @ u + kicks[0]
         else:
             hs = h / substeps
             for j in range(substeps):
-                x = _rk4_step(plant.dynamics, t + j * hs, x, u, hs)
+                x = _rk4_step(plant.dynamics, t + j * hs, x, u, hs) + kicks[j]
     k += 1
     return SimulationResult(
         T[:k], X[:k], U[:k], S[:k].astype(str), Y[:k], None if G is None else G[:k]

@@ -1,5 +1,5 @@
-"""The tables of the simulated part of a scenario: the run, the measurement and the plant
-(the controller never sees them)."""
+"""The tables of the simulated part of a scenario: the run, the measurement, the process
+disturbance and the plant (the controller never sees them)."""
 
 from __future__ import annotations
 
@@ -58,6 +58,28 @@ SIMULATION_TABLES: dict[str, dict[str, Field]] = {
         ),
         "quantization": Field("vector", "quantization step of each measured state (0: none)", "0"),
         "seed": Field("integer", "seed of the `SeedSequence` of the noise", "0", low=0),
+    },
+    "disturbance": {
+        "intensity": Field(
+            "vector",
+            "standard deviation of each state's white-noise increment over one second, in the "
+            "state's units per square root of a second (a number applies to all); relative to "
+            "`scale` when that is given",
+            "required",
+        ),
+        "scale": Field(
+            "vector",
+            "scale of each state (e.g. its RMS); with it `intensity` is a fraction of the scale "
+            "per square root of a second",
+            "none",
+        ),
+        "G": Field(
+            "matrix",
+            "n x q: how q independent Wiener processes enter the states (each row is then "
+            "multiplied by that state's intensity)",
+            "identity",
+        ),
+        "seed": Field("integer", "seed of the `SeedSequence` of the increments", "0", low=0),
     },
     "plant": {
         "model": Field(

@@ -48,6 +48,11 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
             "`[plant]`)",
             "exact state",
         ),
+        "disturbance": Field(
+            "table",
+            "white process noise the simulation adds to the plant's dynamics (needs `[plant]`)",
+            "none",
+        ),
         "t_final": Field(
             "number",
             "simulate exactly this many seconds; by default the run stops `settle_time` after "
