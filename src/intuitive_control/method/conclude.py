@@ -271,7 +271,7 @@ def validate_identified(
         ``A`` was told (a rigid body): only ``B`` is checked.
     """
 
-    def check(A, B):
+    def check(A, B, se_A, se_B):
         return validate_model(
             data,
             A,
@@ -283,14 +283,15 @@ def validate_identified(
             shift=shift,
             known_A=known_A,
             P_se=[p.result.P_se for p in phases],
+            model_se=None if se_A is None or se_B is None else (se_A, se_B),
         )
 
-    val, model, source = check(ident.A, ident.B), ident, "riccati"
+    val, model, source = check(ident.A, ident.B, ident.se_A, ident.se_B), ident, "riccati"
     if not val.passed and baseline is not None and not known_A and not shift:
         # The model from the learned P_i amplifies their errors by cond(H); under measurement
         # noise the direct least-squares model of the same windows is the better estimate. It
         # is accepted only when it passes the same validation.
-        val_base = check(baseline.A, baseline.B)
+        val_base = check(baseline.A, baseline.B, baseline.se_A, baseline.se_B)
         if val_base.passed:
             model = replace(
                 ident,

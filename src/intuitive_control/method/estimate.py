@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .linalg import thin_svd
+from .modulation import correlated_gram, hat_neighbours
 from .windows import WindowData
 
 __all__ = ["LinearEstimate", "integral_least_squares"]
@@ -76,14 +77,17 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     Noisy samples are fitted on their test-function equations
     (:meth:`~.windows.WindowData.learning`), whose left side averages the noise over every
     sample instead of differencing two. Neighbouring hats overlap by half, with slopes of
-    opposite sign there, so the left side's noise is a differenced white noise,
-    ``e_r = W_r+1 - W_r`` with ``W_k`` the noise summed over half ``k`` (residuals of
-    neighbouring rows correlate by -1/2). Summing by parts, ``Z'e = -sum_k W_k (z_k - z_k-1)``
-    over the halves of each gap-free run of hats (``z = 0`` outside it), so the covariance of
-    a row is ``(sigma_i^2 / 2) G dZ'dZ G`` with ``G = (Z'Z)^-1`` and ``dZ`` the differences of
-    neighbouring rows. Over 40 seeded noisy Harrier batches (1000 windows, ``collect`` of the
-    tests) its 95 % intervals held the truth in 94.5 % of the entries (A 94.8 %, B 93.8 %);
-    the textbook figure held A in 99.5 % and B in 91.9 %.
+    opposite sign there, so under measurement noise the left side's noise is a differenced
+    white noise, ``e_r = W_r+1 - W_r`` with ``W_k`` the noise summed over half ``k``
+    (residuals of neighbouring rows correlate by -1/2); a process disturbance adds
+    ``int phi_r dw``, which correlates by +1/4 with its neighbours'. A row's covariance is
+    ``sigma_i^2 G Z' Omega Z G`` with ``G = (Z'Z)^-1`` and ``Omega`` tridiagonal with the
+    residuals' lag-one correlation beside the unit diagonal, within each gap-free run of hats
+    (:func:`~.modulation.correlated_gram`); with measurement noise alone that is
+    ``(sigma_i^2 / 2) G dZ'dZ G``, ``dZ`` the differences of neighbouring rows. Over 40
+    seeded noisy Harrier batches (1000 windows, ``collect`` of the tests) the ``-1/2`` form's
+    95 % intervals held the truth in 94.5 % of the entries (A 94.8 %, B 93.8 %); the textbook
+    figure held A in 99.5 % and B in 91.9 %.
     """
     data = data.learning()
     n, m = data.Ix.shape[1], data.Iu.shape[1]
@@ -113,8 +117,7 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     V = Vt[keep].T / sv[keep] / norms[:, None]
     H = V @ V.T  # (Z'Z)^-1
     if data.span:
-        dZ = _hat_differences(Z, data.t0, data.duration)
-        H = 0.5 * (H @ (dZ.T @ dZ) @ H)
+        H = H @ correlated_gram(Z, resid, hat_neighbours(data.t0, data.duration)) @ H
     se = np.sqrt(np.outer(np.diag(H), sigma2))  # p x n
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
     if keep.sum() < p:
@@ -125,13 +128,3 @@ def integral_least_squares(data: WindowData, B: np.ndarray | None = None) -> Lin
     else:
         B_hat, se_B = np.array(B, dtype=float), np.zeros((n, m))
     return LinearEstimate(A_hat, B_hat, se_A, se_B, cond, rows, H, sigma2)
-
-
-def _hat_differences(Z: np.ndarray, t0: np.ndarray, duration: np.ndarray) -> np.ndarray:
-    """``z_k - z_k-1`` over the halves ``k`` of every run of half-overlapping hats (rows whose
-    supports follow at half their length), with ``z = 0`` before and after each run."""
-    follows = np.abs(t0[1:] - (t0[:-1] + 0.5 * duration[:-1])) <= 1e-6 * duration[:-1]
-    starts = np.r_[True, ~follows]  # the first hat of each run
-    ends = np.r_[~follows, True]  # the last
-    inner = np.diff(Z, axis=0)[follows]
-    return np.vstack([Z[starts], inner, -Z[ends]])

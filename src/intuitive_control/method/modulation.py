@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["MODULATION_SPAN", "Hats", "hats"]
+__all__ = ["MODULATION_SPAN", "Hats", "correlated_gram", "hat_neighbours", "hats"]
 
 #: Windows per test function of noisy data (:meth:`~.windows.WindowData.learning`).
 MODULATION_SPAN = 16
@@ -79,3 +79,45 @@ def hats(t0: np.ndarray, duration: np.ndarray, span: int) -> Hats:
     slope = np.where(rising, 1.0 / (tc - ta)[:, None], -1.0 / (tb - tc)[:, None])
     phi = np.where(rising, (t_lo - ta[:, None]), (t_lo - tb[:, None])) * slope
     return Hats(idx, phi, slope, ta, tb)
+
+
+def hat_neighbours(t0: np.ndarray, duration: np.ndarray) -> np.ndarray:
+    """Per pair of consecutive rows: the second hat's support starts at half the first's (they
+    overlap by half, in one gap-free run).
+
+    Parameters
+    ----------
+    t0, duration : ndarray, shape (rows,)
+        Support of each hat.
+    """
+    return np.abs(t0[1:] - (t0[:-1] + 0.5 * duration[:-1])) <= 1e-6 * duration[:-1]
+
+
+def correlated_gram(Z: np.ndarray, resid: np.ndarray, follows: np.ndarray) -> np.ndarray:
+    """``Z' Omega Z`` for rows whose noise correlates by ``rho`` with the neighbouring hat's.
+
+    ``Omega = tridiag(rho, 1, rho)`` over each run of half-overlapping hats, ``rho`` the
+    residuals' lag-one correlation (the mean over the columns of ``resid``), kept within
+    ``[-1/2, 1/4]``: the two kinds of noise a row carries lie at the ends, ``-1/2`` for white
+    measurement noise on a linear left side (``W_r+1 - W_r``, the noise summed over
+    neighbouring halves) and ``+1/4`` for white process noise (``int phi_r dw``: neighbouring
+    hats overlap by half, and ``int phi_r phi_r+1 dt`` is a quarter of ``int phi_r^2 dt``). At
+    ``rho = -1/2`` this is ``dZ'dZ / 2``, ``dZ`` the differences of neighbouring rows with
+    ``z = 0`` before and after each run.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (rows, p)
+        Regressors.
+    resid : ndarray, shape (rows,) or (rows, k)
+        Residuals of one or more regressions on ``Z``.
+    follows : ndarray of bool, shape (rows - 1,)
+        :func:`hat_neighbours`.
+    """
+    e = resid.reshape(len(resid), -1)
+    lag0 = np.sum(e * e, axis=0)
+    lag1 = np.sum(e[1:][follows] * e[:-1][follows], axis=0)
+    used = lag0 > 0
+    rho = float(np.clip(np.mean(lag1[used] / lag0[used]), -0.5, 0.25)) if used.any() else 0.0
+    cross = Z[1:][follows].T @ Z[:-1][follows]
+    return Z.T @ Z + rho * (cross + cross.T)

@@ -74,9 +74,14 @@ def learn(
         asks for, :meth:`PhaseLearner.decide`): the iteration when the relative standard
         error of its ``P`` is at most ``settings.se_tol`` (clean, well-conditioned windows,
         where it is exact to rounding), else the model's LQR when it gives ``P`` a relative
-        standard error smaller by :data:`~intuitive_control.method.ties.TIE_FACTOR` (noisy
-        windows, or clean ones too poorly conditioned for the iteration to be exact), else
-        the iteration.
+        standard error smaller by :data:`~intuitive_control.method.ties.TIE_FACTOR` (clean
+        windows too poorly conditioned for the iteration to be exact), else the iteration.
+        Noisy windows (:attr:`~.windows.WindowData.noisy`) prefer the model's LQR and keep
+        the iteration only when its error is smaller by that factor: the iteration's
+        quadratic regression carries the noise squared, and under a process disturbance its
+        errors correlate between phases that share windows more than its own standard error
+        says (on the Harrier pushed by 1 % of its states' RMS per square root of a second,
+        a second phase's iteration was 4.3e-2 off behind a standard error below the model's).
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
     if model_based and A is None and not shift:
@@ -88,7 +93,10 @@ def learn(
     own = relative_se(res.P, res.P_se)
     if model_based is None and A is None and not shift and not own <= settings.se_tol:
         alt = model_iteration(data, weights.Q, weights.R, K_start, B=B, shift=shift)
-        if displaces(relative_se(alt.P, alt.P_se), own):
+        model = relative_se(alt.P, alt.P_se)
+        if data.noisy:  # noisy windows prefer the model (see the docstring)
+            return res if displaces(own, model) else alt
+        if displaces(model, own):
             return alt
     return res
 
@@ -168,6 +176,10 @@ class PhaseLearner:
         Learn the LQR of ``(A + shift I, B)``.
     prior : WindowData, optional
         Windows of earlier phases, learned from together with this phase's.
+    noisy_max_windows : int, optional
+        The most windows of a phase whose samples are noisy: every noisy phase learns from
+        the windows of all phases, so ``max_windows`` bounds the batch they share, split
+        evenly among the weight pairs (:class:`~.phases.OptimizeStage`).
     """
 
     def __init__(
@@ -183,6 +195,7 @@ class PhaseLearner:
         A: np.ndarray | None = None,
         shift: float = 0.0,
         prior: WindowData | None = None,
+        noisy_max_windows: int | None = None,
     ):
         self.index = index
         self.weights = weights
@@ -199,6 +212,7 @@ class PhaseLearner:
         self.n_unknowns = nr if B is not None else nr + m * n
         self.prior = prior
         self._next_se_check = min_windows
+        self.noisy_max_windows = noisy_max_windows
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin collecting at the sample ``(t, x)``.
@@ -255,7 +269,11 @@ class PhaseLearner:
                 return clean
 
             ready = conditioned and is_clean()
-            if not ready and n_windows < opt.max_windows:
+            cap = self.noisy_max_windows
+            full = n_windows >= opt.max_windows or (
+                cap is not None and n_windows >= cap and not is_clean()
+            )
+            if not ready and not full:
                 if n_windows < self._next_se_check:
                     return _GO_ON
                 self._next_se_check = int(np.ceil(1.25 * n_windows))

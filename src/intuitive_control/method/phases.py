@@ -149,6 +149,7 @@ class OptimizeStage:
             A=self._A,
             shift=self._shift,
             prior=prior,
+            noisy_max_windows=int(np.ceil(self.settings.optimize.max_windows / len(self.weights))),
         )
         self.learner.start(t, x)
         self._phase_explore[index] = self.explore.copy()  # what the phase starts exploring with

@@ -243,6 +243,7 @@ class StageSequence:
             chosen.K_start.copy(),
             tol=self.settings.supervisor.validation_tol,
             max_windows=self.settings.optimize.max_windows,
+            model_se=_relative_se(ident),
         )
         self._log(
             t,
@@ -299,3 +300,13 @@ class StageSequence:
         self.K_final = self.optimize.K_last
         self._log(t, Stage.UNVERIFIED, None, f"{reason}; keeping the last learned gain")
         return -self.K_final @ x
+
+
+def _relative_se(ident) -> float:
+    """The larger of ``||se_A||_F / ||A||_F`` and ``||se_B||_F / ||B||_F`` (0 when unknown)."""
+    out = 0.0
+    for M, se in ((ident.A, ident.se_A), (ident.B, ident.se_B)):
+        norm = float(np.linalg.norm(M))
+        if se is not None and norm > 0 and np.all(np.isfinite(se)):
+            out = max(out, float(np.linalg.norm(se)) / norm)
+    return out

@@ -17,7 +17,13 @@ Two tests, both needing only measurements:
   matrices (from the linear identity ``x(t_j) - x(t_j-1) = A int x + B int u`` when the samples
   are noisy, which that noise does not bias); the misfit is the model's relative distance from
   it, so a tolerance of 1 % reads
-  as "the model agrees with an independent estimate from fresh data to 1 %".
+  as "the model agrees with an independent estimate from fresh data to 1 %". Noisy windows
+  may also pass on their error bars: a process disturbance limits how precise a model a run
+  of bounded length can give, and fresh windows are no more precise, so a model whose
+  distance from the fresh estimate, standardized by both estimates' standard errors, is
+  within the 99.9 % quantile of its chi-square distribution (:data:`FALSE_REJECTION`) passes
+  too; fresh windows are collected until their estimate is within a third of the tolerance
+  or twice as uncertain as the model (:data:`FRESH_RATIO`).
 * **consistency.** Each phase's learned ``P_i`` against the Riccati solution of the identified
   model for the phase's weights (with the Lipschitz shift ``alpha``), within the tolerance or
   within three of ``P_i``'s own relative standard errors, whichever is larger: a ``P_i``
@@ -32,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_continuous_are
+from scipy.stats import chi2
 
 from .estimate import integral_least_squares
 from .recorder import WindowRecorder
@@ -39,6 +46,8 @@ from .windows import WindowData, reduced_coeffs
 
 __all__ = [
     "DETERMINED",
+    "FALSE_REJECTION",
+    "FRESH_RATIO",
     "Validation",
     "ValidateStage",
     "fresh_regression",
@@ -49,6 +58,16 @@ __all__ = [
 #: Standard errors of a learned ``P_i`` by which the identified model's Riccati solution may
 #: differ from it when that exceeds the tolerance (:func:`validate_model`).
 CONSISTENCY_SE = 3.0
+
+#: Probability that a model equal to the plant fails the standardized test of the fresh
+#: windows (:func:`validate_model`), when both standard errors are calibrated.
+FALSE_REJECTION = 1e-3
+
+#: With noisy samples fresh windows are collected until the relative standard errors of their
+#: estimates of ``A`` and ``B`` are a third of the tolerance or this many times the model's
+#: own (:class:`ValidateStage`): the test then sees errors of a few of the model's standard
+#: errors, from about a quarter of the model's data.
+FRESH_RATIO = 2.0
 
 #: Rows per regressor that the fresh estimate of noisy windows needs before its standard
 #: errors may end collection: with a few rows, stopping at the first small residual variance
@@ -102,6 +121,7 @@ def validate_model(
     shift: float = 0.0,
     known_A: bool = False,
     P_se: Sequence[np.ndarray | None] | None = None,
+    model_se: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Validation:
     """Test the identified ``(A, B)`` on fresh windows and against the learned ``P_i``.
 
@@ -122,8 +142,14 @@ def validate_model(
     P_se : sequence of ndarray, optional
         Standard errors of the entries of each ``P_i``; the consistency test of phase ``i``
         allows ``max(tol, 3 ||se_i||_F / ||P_i||_F)``.
+    model_se : tuple of ndarray, optional
+        Standard errors ``(se_A, se_B)`` of the model's entries. With noisy windows a block
+        (``A`` or ``B``) also passes when ``sum (model - fresh)^2 / (se_model^2 + se_fresh^2)``
+        is within the ``1 - FALSE_REJECTION`` quantile of the chi-square distribution with a
+        degree of freedom per entry.
     """
     noisy = data.noisy
+    within = False  # the fresh estimate and the model agree within their error bars
     data = data.learning()
     n, m = B.shape
     W = None
@@ -137,6 +163,8 @@ def validate_model(
         est = integral_least_squares(data)
         theta = np.concatenate([est.A.ravel(), est.B.ravel()])
         determined = bool(np.all(np.isfinite(theta)))
+        if model_se is not None and determined:
+            within = _within_error_bars(A, B, est, model_se)
     else:
         H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
         target = (data.dxx if W is None else data.dxx @ W).ravel()
@@ -165,17 +193,36 @@ def validate_model(
         allowed.append(max(tol, CONSISTENCY_SE * rel_se) if np.isfinite(rel_se) else tol)
     worst = max(misfits)
     consistent = all(m <= a for m, a in zip(misfits, allowed, strict=True))
-    passed = bool(window_misfit <= tol and consistent)
+    passed = bool((window_misfit <= tol or within) and consistent)
     verdict = "verified" if passed else "not verified"
     widest = max(allowed)
     reason = (
         f"model {verdict}: {window_misfit:.2g} from the estimate of {data.n_windows} fresh "
-        "windows, "
-        f"largest phase misfit {worst:.2g} (tolerance {tol:.2g}"
+        + (
+            "windows (within the error bars of both), "
+            if within and window_misfit > tol
+            else "windows, "
+        )
+        + f"largest phase misfit {worst:.2g} (tolerance {tol:.2g}"
         + (f"; {widest:.2g} where the learned P is less precise" if widest > tol else "")
         + ")"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
+
+
+def _within_error_bars(A, B, est, model_se) -> bool:
+    """Both blocks of the model within the chi-square bound of the fresh estimate."""
+    for model, fresh, se_m, se_f in (
+        (A, est.A, model_se[0], est.se_A),
+        (B, est.B, model_se[1], est.se_B),
+    ):
+        var = np.asarray(se_m, dtype=float) ** 2 + np.asarray(se_f, dtype=float) ** 2
+        if not np.all(np.isfinite(var)) or np.any(var <= 0):
+            return False
+        statistic = float(np.sum((model - fresh) ** 2 / var))
+        if statistic > chi2.ppf(1.0 - FALSE_REJECTION, var.size):
+            return False
+    return True
 
 
 def fresh_regression(
@@ -250,6 +297,10 @@ class ValidateStage:
         clean ones until the fresh regression determines them (:func:`is_determined`).
     max_windows : int
         Most windows to collect.
+    model_se : float
+        The larger relative standard error (Frobenius norm) of the model's ``A`` and ``B``;
+        noisy samples are collected until the fresh ones are within
+        ``max(tol / 3, FRESH_RATIO * model_se)``.
     """
 
     def __init__(
@@ -260,12 +311,14 @@ class ValidateStage:
         *,
         tol: float = 1e-2,
         max_windows: int = 5000,
+        model_se: float = 0.0,
     ):
         self.recorder = recorder
         self.n_windows = n_windows
         self.K = K
         self.tol = tol
         self.max_windows = max_windows
+        self.target = max(tol / 3.0, FRESH_RATIO * model_se)
         self._next_check = n_windows
 
     def input(self, t: float, x: np.ndarray, exploration: np.ndarray) -> np.ndarray | None:
@@ -315,7 +368,8 @@ class ValidateStage:
                     return None
             elif n < self.max_windows:
                 # noisy samples: collect until the fresh estimates of A and of B are each
-                # precise to a third of the tolerance (their standard errors relative to them,
+                # precise to a third of the tolerance or FRESH_RATIO times the model's own
+                # standard error (their standard errors relative to them,
                 # in the Frobenius norm, as validate_model compares them) from enough rows that
                 # the residual variance behind those errors is itself reliable
                 est = integral_least_squares(data)
@@ -324,7 +378,7 @@ class ValidateStage:
                     np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
                 )
                 rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
-                if not (relative <= self.tol / 3.0 and est.n_windows >= rows):
+                if not (relative <= self.target and est.n_windows >= rows):
                     self._next_check = int(np.ceil(1.25 * n))
                     return None
             return data
