@@ -28,7 +28,6 @@ import numpy as np
 
 from ..checks import ConfigError
 from .linalg import thin_svd
-from .modulation import correlated_gram, hat_neighbours
 from .regression import batch_covariance
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
@@ -163,11 +162,7 @@ class IterationResult:
 
 
 def _lstsq(
-    Theta: np.ndarray,
-    Xi: np.ndarray,
-    *,
-    windows: bool = True,
-    follows: np.ndarray | None = None,
+    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True
 ) -> tuple[np.ndarray, float, np.ndarray]:
     """Column-scaled least squares ``min |Theta p - Xi|``.
 
@@ -181,11 +176,7 @@ def _lstsq(
     misstates. Test-function rows (``windows=False``) average the noise over their support
     and keep the textbook figure: on 30 seeded noisy Harrier batches of 2000 windows its 95 %
     intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
-    (16 batches for 18 unknowns) in 82 %. ``follows`` (test-function rows: which rows overlap
-    their predecessor by half) widens that figure to the sandwich with the residuals' lag-one
-    correlation between neighbouring hats (:func:`~.modulation.correlated_gram`), which
-    is near zero under measurement noise and near +1/4 under a process disturbance. Fewer
-    rows than unknowns give infinite errors.
+    (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
     """
     rows, cols = Theta.shape
     if rows == 0:
@@ -202,12 +193,7 @@ def _lstsq(
     if windows:
         cov = batch_covariance(U[:, keep], resid, W, dof)
     else:
-        scale = resid @ resid / dof if dof > 0 else np.inf
-        if follows is None:
-            cov = (W @ W.T) * scale
-        else:  # (A'A)^-1 A' Omega A (A'A)^-1 = W U' Omega U W'
-            Uk = U[:, keep]
-            cov = (W @ correlated_gram(Uk, resid, follows) @ W.T) * scale
+        cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
     cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
     return z / norms, cond, cov / np.outer(norms, norms)
 
@@ -373,7 +359,7 @@ def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, cov = _ito_lstsq(data, Theta, Xi)
+    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span)
     se, nr = _se(cov), n * (n + 1) // 2
     P = sym_from_reduced(sol[:nr], n)
     errors = (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
@@ -465,25 +451,4 @@ def _known_b_regression(data: WindowData, Q, R, K, B, shift: float):
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    return _ito_lstsq(data, Theta, Xi)
-
-
-def _ito_lstsq(data: WindowData, Theta: np.ndarray, Xi: np.ndarray):
-    """:func:`_lstsq` of a quadratic regression, with a free constant for the Ito term on
-    test-function rows.
-
-    Under a process disturbance ``dx = (Ax + Bu) dt + dv`` with ``E dv dv' = W dt``, Ito's
-    rule gives ``d(x'Px) = (...) dt + 2 x'P dv + tr(W P) dt``: every equation gains
-    ``tr(W P) int phi dt``, unknown but the same constant per unit of test function (and
-    white measurement noise adds ``tr(S (Q + K'RK)) int phi dt`` to the right side of the same
-    form). Noisy data (learned from test functions, ``span > 0``) therefore get the column
-    ``int phi dt`` (half the support of a unit hat) with its own unknown, dropped from the
-    answer; clean rows keep their exact equations.
-    """
-    if not data.span:
-        return _lstsq(Theta, Xi, windows=True)
-    column = -0.5 * data.duration
-    follows = hat_neighbours(data.t0, data.duration)
-    Theta = np.hstack([Theta, column[:, None]])
-    sol, cond, cov = _lstsq(Theta, Xi, windows=False, follows=follows)
-    return sol[:-1], cond, cov[:-1, :-1]
+    return _lstsq(Theta, Xi, windows=not data.span)
