@@ -31,7 +31,7 @@ import multiprocessing  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -86,9 +86,7 @@ def run_one(name: str, row: int, scale, seed: int, key) -> dict:
             if se is not None:
                 h, t = _covered(est, se, truth)
                 hits, total = hits + h, total + t
-    t_ident = next(
-        (e["t"] for e in out["stages"] if e["stage"] == "identified"), None
-    )
+    t_ident = next((e["t"] for e in out["stages"] if e["stage"] == "identified"), None)
     return {
         "outcome": out["outcome"],
         "t": t_ident,
@@ -125,7 +123,17 @@ def main(argv=None) -> None:
                     jobs[(name, row, r)] = pool.submit(
                         run_one, name, row, scales[name], args.seed, (ci, row, r)
                     )
-        results = {k: f.result() for k, f in jobs.items()}
+        results = {}
+        for future in as_completed(jobs.values()):  # each run as it ends, on stderr
+            key = next(k for k, f in jobs.items() if f is future)
+            results[key] = r = future.result()
+            print(
+                key,
+                {k: v for k, v in r.items() if k not in ("hits", "total")},
+                f"coverage {r['hits']}/{r['total']}",
+                file=sys.stderr,
+                flush=True,
+            )
     print(
         f"disturbance benchmark: {args.seeds} seeds per row, seed {args.seed}, "
         f"{args.workers} workers, wall {time.perf_counter() - start:.0f} s"
