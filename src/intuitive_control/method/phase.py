@@ -78,10 +78,11 @@ def learn(
         windows too poorly conditioned for the iteration to be exact), else the iteration.
         Noisy windows (:attr:`~.windows.WindowData.noisy`) prefer the model's LQR and keep
         the iteration only when its error is smaller by that factor: the iteration's
-        quadratic regression carries the noise squared, and under a process disturbance its
-        errors correlate between phases that share windows more than its own standard error
-        says (on the Harrier pushed by 1 % of its states' RMS per square root of a second,
-        a second phase's iteration was 4.3e-2 off behind a standard error below the model's).
+        quadratic regression carries measurement noise squared, and a process disturbance
+        sits in its change of ``x'Px``, the regressor of ``P`` (errors in variables), so it
+        is biased behind a small standard error (on the Harrier pushed by 1 % of its states'
+        RMS per square root of a second, a second phase's iteration was 4.3e-2 off behind a
+        standard error below the model's).
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
     if model_based and A is None and not shift:
