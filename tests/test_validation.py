@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from intuitive_control import ConfigError, LinearPlant, ReferenceModel, WeightPair
+from intuitive_control.checks import pbh_singular_values
 from intuitive_control.plants import HARRIER_A, HARRIER_B
 
 
@@ -118,3 +119,37 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         else:
             got = getattr(getattr(sc.spec.settings, table), attr.get(key, key))
         assert got == v, (table, key)
+
+
+def _units(rng, A, B):
+    """``(A, B)`` in random units of states, inputs (1e-3..1e3) and time (1e-2..1e2)."""
+    n, m = B.shape
+    dx = np.exp(rng.uniform(np.log(1e-3), np.log(1e3), n))
+    du = np.exp(rng.uniform(np.log(1e-3), np.log(1e3), m))
+    tau = np.exp(rng.uniform(np.log(1e-2), np.log(1e2)))
+    return (dx[:, None] * A / dx[None, :]) / tau, (dx[:, None] * B * du[None, :]) / tau
+
+
+def test_stabilizability_does_not_depend_on_units():
+    # an unstable mode (+0.5) hidden from the inputs by a random change of coordinates, and
+    # the same pair with B perturbed by 1e-3 (stabilizable); each in three sets of units
+    old_refusals = 0
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        n, m = int(rng.integers(3, 9)), int(rng.integers(1, 3))
+        A = np.zeros((n, n))
+        A[:-1, :] = rng.normal(size=(n - 1, n))
+        A[-1, -1] = 0.5
+        B = np.vstack([rng.normal(size=(n - 1, m)), np.zeros((1, m))])
+        T = rng.normal(size=(n, n))
+        hidden = (T @ A @ np.linalg.inv(T), T @ B)
+        reached = (hidden[0], hidden[1] + 1e-3 * rng.normal(size=(n, m)))
+        for _ in range(3):
+            with pytest.raises(ConfigError, match="not stabilizable"):
+                LinearPlant(*_units(rng, *hidden))
+            A2, B2 = _units(rng, *reached)
+            LinearPlant(A2, B2)
+            lams = np.linalg.eigvals(A2)
+            worst = pbh_singular_values(A2, B2, lams[lams.real > 0]).min()
+            old_refusals += worst <= 1e-9 * max(np.linalg.norm(A2), np.linalg.norm(B2), 1.0)
+    assert old_refusals > 0  # an absolute tolerance would refuse some of them

@@ -18,8 +18,10 @@ __all__ = [
     "check_positive_definite",
     "check_positive_semidefinite",
     "check_stabilizable",
+    "equilibrate",
     "pbh_singular_values",
     "symmetric_part_error",
+    "unmoved_modes",
 ]
 
 
@@ -200,6 +202,80 @@ def pbh_singular_values(A: np.ndarray, B: np.ndarray, eigenvalues=None) -> np.nd
     return np.array(out, dtype=float)
 
 
+def equilibrate(M: np.ndarray, *, sweeps: int = 60) -> np.ndarray:
+    """``M`` with its rows and columns scaled to unit largest magnitude (Ruiz's iteration).
+
+    Parameters
+    ----------
+    M : ndarray
+        Real or complex matrix; zero rows and columns stay zero.
+    sweeps : int
+        Number of sweeps; each halves (in logarithm) what is left of any row or column
+        scaling, so 60 sweeps reduce a factor of 1e300 to rounding.
+
+    Notes
+    -----
+    The result of ``D1 @ M @ D2`` for positive diagonal ``D1``, ``D2`` is that of ``M``: a
+    rank decision on the equilibrated matrix does not depend on the units of its rows and
+    columns. Scale factors are powers of two, so scaling adds no rounding.
+    """
+    E = np.array(M, dtype=complex if np.iscomplexobj(M) else float)
+    for _ in range(int(sweeps)):
+        mag = np.abs(E)
+        rows, cols = mag.max(axis=1), mag.max(axis=0)
+        if np.all((rows == 0) | (rows == 1)) and np.all((cols == 0) | (cols == 1)):
+            break
+        E /= _power_of_two(np.sqrt(rows))[:, None]
+        E /= _power_of_two(np.sqrt(np.abs(E).max(axis=0)))[None, :]
+    return E
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    """The power of two nearest ``x`` (in logarithm); 1 where ``x`` is zero."""
+    out = np.ones_like(x)
+    pos = x > 0
+    out[pos] = np.exp2(np.round(np.log2(x[pos])))
+    return out
+
+
+STABILIZABLE_TOL = 1e-9
+"""Relative PBH singular value (of the equilibrated pencil) below which a mode is not moved."""
+
+
+def unmoved_modes(A: np.ndarray, B: np.ndarray, *, tol: float = STABILIZABLE_TOL) -> np.ndarray:
+    """The eigenvalues of ``A`` in the closed right half-plane that no input moves.
+
+    Parameters
+    ----------
+    A, B : ndarray
+        State and input matrices.
+    tol : float
+        Relative tolerance of the rank decisions.
+
+    Notes
+    -----
+    Scale-free: a change of units of the states (``A -> D^-1 A D``, ``B -> D^-1 B``), of the
+    inputs (``B -> B E``) or of time (``A, B -> A / tau, B / tau``) leaves the answer as it
+    is. A mode counts as unstable when its real part is at least ``-tol`` times the spectral
+    radius; it is moved when ``[lambda I - A, B]``, equilibrated (:func:`equilibrate`), has
+    its smallest singular value above ``tol`` times its largest (the PBH test on the pencil
+    in units where every row and column has the same largest entry).
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[0]
+    lams = np.linalg.eigvals(A)
+    radius = float(np.abs(lams).max())
+    out = []
+    for lam in lams[lams.real >= -tol * radius]:
+        sv = np.linalg.svd(
+            equilibrate(np.hstack([lam * np.eye(n) - A, B.astype(complex)])), compute_uv=False
+        )
+        if sv[-1] <= tol * sv[0]:
+            out.append(lam)
+    return np.array(out, dtype=complex)
+
+
 def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> None:
     """Raise unless every unstable mode of ``A`` is controllable through ``B`` (PBH test).
 
@@ -209,19 +285,22 @@ def check_stabilizable(A: np.ndarray, B: np.ndarray, name: str = "(A, B)") -> No
         State and input matrices.
     name : str
         Name of the pair used in the error message.
+
+    Notes
+    -----
+    The decision does not depend on the units of states, inputs or time
+    (:func:`unmoved_modes`).
     """
     with np.errstate(over="ignore"):
         scale = max(np.linalg.norm(A), np.linalg.norm(B), 1.0)
     if not np.isfinite(scale):
         raise ConfigError(f"the entries of {name} are too large to work with (norm overflows)")
-    lams = np.linalg.eigvals(A)
-    unstable = lams.real >= -1e-9 * scale
-    for lam, sv in zip(lams[unstable], pbh_singular_values(A, B, lams[unstable]), strict=True):
-        if sv <= 1e-9 * scale:
-            raise ConfigError(
-                f"the pair {name} is not stabilizable: the mode at {lam:.4g} cannot be "
-                "moved by any input"
-            )
+    unmoved = unmoved_modes(A, B)
+    if unmoved.size:
+        raise ConfigError(
+            f"the pair {name} is not stabilizable: the mode at {unmoved[0]:.4g} cannot be "
+            "moved by any input"
+        )
 
 
 def check_input_limits(value, name: str, m: int) -> np.ndarray:
