@@ -41,6 +41,7 @@ class HandOff:
     kind : str
         ``"go on"``, ``"check"`` (a certificate is due: :meth:`StabilizeStage.check`),
         ``"explore"`` (a refused certificate, logged once; exploration starts),
+        ``"restart"`` (the error grew; MRAC starts again with a smaller gain, logged),
         ``"certified"`` or ``"failed"``.
     reason : str
         One sentence for the stage log.
@@ -114,6 +115,9 @@ class StabilizeStage:
         self.explore = np.ones(m)
         self._u_sq, self._count = np.zeros(m), 0
         self._reason: str | None = None
+        self._K_initial = mrac.K.copy()
+        self._cuts = 0
+        self._cap = np.inf
 
     def restart(self, t: float, x: np.ndarray) -> None:
         """(Re)start adapting at the sample ``(t, x)`` from the current gain.
@@ -130,6 +134,30 @@ class StabilizeStage:
         self.mrac.reset(t, x)
         self.recorder.start(t, x)
         self._reason = None
+        # every gain cut together may let the error grow failure_factor^2 times
+        self._cap = self.settings.stabilize.failure_factor**4 * self.mrac.error_squared
+
+    def _cut_gain(self, t: float, x: np.ndarray, grew: str) -> HandOff:
+        """Start MRAC again from its initial gain with a smaller adaptation gain.
+
+        The recorder keeps its windows (the growth excited the plant: they serve the
+        replacement gain and the certificate, offered at every check interval from now on).
+        """
+        self._cuts += 1
+        cut = self.settings.stabilize.gain_cut
+        self.mrac.gain_factor *= cut
+        start = self.certified_gain if self.certified_gain is not None else self._K_initial
+        self.mrac.K = start.copy()
+        self.mrac.reset(t, x, cap=self._cap)
+        self._reason, self._next = grew, t + self.settings.stabilize.check_interval
+        if not self.exploring:
+            self.explore_on()
+        return HandOff(
+            "restart",
+            f"{grew}; restarting MRAC from its initial gain with the adaptation gain x "
+            f"{self.mrac.gain_factor:.3g} and exploration (cut {self._cuts} of "
+            f"{self.settings.stabilize.gain_cuts})",
+        )
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """MRAC's input, plus exploration once a certificate was refused.
@@ -161,11 +189,14 @@ class StabilizeStage:
         Returns
         -------
         HandOff
-            ``"failed"`` when MRAC's error diverges, ``"check"`` when a certificate is due
+            ``"restart"`` when MRAC's error grew and a gain cut is left, ``"failed"`` when
+            it grew with none left or never settled, ``"check"`` when a certificate is due
             (:meth:`check` makes it), else ``"go on"``.
         """
         self.recorder.add(t, x, u_held)
         reason = self.mrac.advance(t, x)
+        if self.mrac.diverged and self._cuts < self.settings.stabilize.gain_cuts:
+            return self._cut_gain(t, x, reason)
         if reason is not None and reason.startswith("failed"):
             return HandOff("failed", reason)
         if reason is not None and self._reason is None:
@@ -190,13 +221,13 @@ class StabilizeStage:
         """
         recorder, K = self.recorder.frozen(), self.mrac.K.copy()
         elapsed, why, exploring = t - self.mrac.t_start, self._reason, self.exploring
+        late = self._cuts > 0 or elapsed >= self.settings.stabilize.replacement_after - 1e-9
         stab = self.settings.stabilize
 
         def solve() -> HandOff:
             cert = self._certify(recorder, K)
             if cert.certified:
                 return HandOff("certified", f"{why}; {cert.reason}", _noisy(recorder))
-            late = elapsed >= stab.replacement_after - 1e-9
             alternative = self._certify_alternatives(recorder, K) if late else cert
             if alternative.certified:
                 return HandOff(

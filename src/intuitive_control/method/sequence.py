@@ -172,10 +172,12 @@ class StageSequence:
         self.supervisor.watch_stabilizing(xn)
         stab = self.stabilize
         status = stab.step(t, x, u_held)
-        if status.kind == "failed":
+        if status.kind in ("failed", "restart"):
             self._solver.cancel()
-            self._log(t, Stage.FAILED, None, status.reason)
-            return np.zeros(self.m)
+            failed = status.kind == "failed"
+            self._log(t, Stage.FAILED if failed else Stage.STABILIZE, None, status.reason)
+            if failed:
+                return np.zeros(self.m)
         if self._solver.waiting:
             return self._solver.poll(t, x, stab.input)
         if status.kind == "check":

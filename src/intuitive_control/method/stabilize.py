@@ -56,7 +56,10 @@ import numpy as np
 from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
 
-__all__ = ["StabilizeSettings", "MRAC"]
+__all__ = ["StabilizeSettings", "MRAC", "MAX_STEP_PHASE"]
+
+MAX_STEP_PHASE = 0.5
+"""Largest advance, in radians, of the adaptive loop over one adaptation step."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,12 @@ class StabilizeSettings:
         Seconds after the stage (re)started from which a refused MRAC gain is followed by a
         second candidate, the LQR gain of the least-squares model of the stage's windows
         (:class:`~intuitive_control.method.handoff.StabilizeStage`).
+    gain_cuts : int
+        Restarts after the error grew ``failure_factor`` times: each starts MRAC again from
+        its initial gain with the adaptation gain multiplied by ``gain_cut``; stabilization
+        fails only at a growth with none left.
+    gain_cut : float
+        Factor, in (0, 1), applied to the adaptation gain at each such restart.
     """
 
     gamma: float | None = None
@@ -103,6 +112,8 @@ class StabilizeSettings:
     max_time: float = 60.0
     failure_factor: float = 1e3
     replacement_after: float = 15.0
+    gain_cuts: int = 3
+    gain_cut: float = 0.1
 
     def __post_init__(self):
         if self.gamma is not None and not self.gamma > 0:
@@ -121,6 +132,8 @@ class StabilizeSettings:
             raise ConfigError("failure_factor must be > 1")
         if not self.replacement_after >= 0:
             raise ConfigError("replacement_after must be >= 0")
+        if self.gain_cuts < 0 or not 0 < self.gain_cut < 1:
+            raise ConfigError("gain_cuts must be >= 0 and gain_cut in (0, 1)")
 
 
 class MRAC:
@@ -162,6 +175,7 @@ class MRAC:
         self._lam = float(np.linalg.eigvalsh(self._GP @ adapt_matrix).max())
         self._bandwidth = float(np.abs(np.linalg.eigvals(reference.A_run)).max())
         self.gamma = settings.gamma
+        self.gain_factor = 1.0
         self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
         self.L = np.zeros((m, m))
         self._r = reference_input
@@ -173,6 +187,7 @@ class MRAC:
         A2 = self._A_run @ self._A_run
         self._A_powers = np.vstack([self._A_run, A2, A2 @ self._A_run])  # 3n x n
         self.t_start = None
+        self.diverged = False
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
         """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``; ``r = None`` stands for no
@@ -183,9 +198,20 @@ class MRAC:
     def _ref_input(self, t: float) -> np.ndarray:
         return self._zero if self._r is None else np.asarray(self._r(t), dtype=float)
 
-    def reset(self, t: float, x: np.ndarray) -> None:
-        """Start (or restart) adapting at time ``t`` from the current gains."""
+    def reset(self, t: float, x: np.ndarray, *, cap: float = np.inf) -> None:
+        """Start (or restart) adapting at time ``t`` from the current gains.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        cap : float
+            Largest ``|e|^2`` tolerated (beside ``failure_factor`` times the error now).
+        """
         self.t_start = t
+        self.diverged = False
         self._next_check = t + self.settings.check_interval
         self._J = 0.0
         self._J_at_check = 0.0
@@ -195,10 +221,11 @@ class MRAC:
         self._x = np.array(x, dtype=float)
         self._rv = self._ref_input(t)
         self._e = self._x - self.xm
+        self._xx = float(self._x @ self._x)
         e0 = self._ee = float(self._e @ self._e)
-        self._e_limit = self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf
-        if self.settings.gamma is None:
-            self.gamma = self.automatic_gamma(self._e)
+        self._e_limit = min(self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf, cap)
+        gamma = self.settings.gamma
+        self.gamma = self.gain_factor * (self.automatic_gamma(self._e) if gamma is None else gamma)
         self._rates = self.gain_rates(self._e, self._x, None if self._r is None else self._rv)
 
     def automatic_gamma(self, e: np.ndarray) -> float:
@@ -207,6 +234,32 @@ class MRAC:
         rate = min(s.rate_ratio * self._bandwidth, s.max_rate_fraction * self.sample_rate)
         scale = self._lam * float(e @ e)
         return rate / scale if scale > 0 else 1.0
+
+    def normalizer(self, da: float, regressor: float) -> float:
+        """Divisor ``m^2 >= 1`` of one sampled adaptation step over ``da`` seconds.
+
+        Linearized, the error and gain error form a second-order loop
+        (``e' = Am e - B K~ x``, ``K~' = gamma G'P e x'``) whose frequency obeys
+        ``omega^2 <= gamma lambda_max(G'P G) |x|^2``. Where a step would advance that loop by
+        more than ``MAX_STEP_PHASE`` radians (``omega da > 0.5``) the step is scaled back to
+        it (a normalized gradient step), so the sampled law stays resolved whatever the
+        signals' scale; below it the law is the unnormalized one.
+
+        Parameters
+        ----------
+        da : float
+            Adaptation interval in seconds.
+        regressor : float
+            ``|x|^2`` (plus ``|r|^2`` with a reference input), the larger of the interval's
+            two samples.
+        """
+        phase_sq = da * da * self.gamma * self._lam * regressor
+        return max(1.0, phase_sq / MAX_STEP_PHASE**2)
+
+    @property
+    def error_squared(self) -> float:
+        """``|e|^2`` at the latest sample."""
+        return self._ee
 
     @property
     def error_integral(self) -> float:
@@ -267,7 +320,8 @@ class MRAC:
     def advance(self, t: float, x: np.ndarray) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
 
-        A reason starting with ``"failed"`` means the error never settled.
+        A reason starting with ``"failed"`` means the error never settled;
+        :attr:`diverged` then says whether it grew ``failure_factor`` times.
         """
         dt = t - self._t
         self._propagate_reference(dt, self._rv)
@@ -279,13 +333,18 @@ class MRAC:
         # far along rates known only at its ends, and a few such steps made MRAC diverge
         # within 0.2 s; adapting over at most two nominal periods under-adapts instead.
         da = min(dt, self._max_adapt_dt)
-        self.K += 0.5 * da * (dK0 + dK1)
+        xx = float(x.dot(x))
+        regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
+        step = 0.5 * da / self.normalizer(da, regressor)
+        self.K += step * (dK0 + dK1)
         if self._r is not None:  # without a reference input L stays zero
-            self.L += 0.5 * da * (dL0 + dL1)
+            self.L += step * (dL0 + dL1)
+        self._xx = xx
         ee = float(e.dot(e))
         self._J += 0.5 * dt * (self._ee + ee)
         self._t, self._x, self._e, self._rv, self._ee = t, x, e, r, ee
         if ee > self._e_limit:
+            self.diverged = True
             return (
                 f"failed: the tracking error grew to {np.sqrt(ee):.3g}, more than "
                 f"{self.settings.failure_factor:g} times its initial size"
