@@ -1,0 +1,48 @@
+"""Plants from the hard classes (issue 21): badly scaled plants that MRAC used to lose."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from intuitive_control.config import parse_scenario
+from intuitive_control.experiments import run_scenario
+from intuitive_control.experiments.suite import suite_case
+from intuitive_control.method.reference import ReferenceModel
+from intuitive_control.method.stabilize import MAX_STEP_PHASE, MRAC, StabilizeSettings
+
+
+def _run(kind, index):
+    return run_scenario(parse_scenario(suite_case(kind, 0, index)))
+
+
+def test_normalized_step_advances_the_loop_at_most_half_a_radian():
+    ref = ReferenceModel(np.array([[-1.0, 1.0], [0.0, -2.0]]), None)
+    mrac = MRAC(ref, np.array([[0.0], [1.0]]), StabilizeSettings(gamma=10.0))
+    lam = float(np.linalg.eigvalsh(np.array([[0.0, 1.0]]) @ ref.P @ np.array([[0.0], [1.0]]))[0])
+    for x_sq in (1e-6, 1.0, 1e6, 1e12):
+        phase_sq = 1e-6 * 10.0 * lam * x_sq  # da = 1 ms
+        m_sq = mrac.normalizer(1e-3, x_sq)
+        assert phase_sq / m_sq <= MAX_STEP_PHASE**2 * (1 + 1e-12)
+        if phase_sq <= MAX_STEP_PHASE**2:
+            assert m_sq == 1.0  # small signals: the derived law, unchanged
+
+
+@pytest.mark.parametrize("index", [17, 35])
+def test_growth_is_answered_by_a_smaller_gain_not_failure(index):
+    # scaled cases 17 (unstable) and 35 (stable): MRAC's error grew 1000x (415 at 16 s,
+    # 1.4e4 at 4.4 s) and the runs failed; a restart with a 10x smaller gain identifies them
+    result = _run("scaled", index)
+    ctl = result.controller
+    reasons = [e.reason for e in ctl.events]
+    assert any("restarting MRAC" in r for r in reasons)
+    assert ctl.stage.value == "identified", reasons[-1]
+
+
+def test_growth_with_no_gain_cut_left_fails():
+    scenario = parse_scenario(suite_case("scaled", 0, 35))
+    settings = scenario.spec.settings
+    no_cuts = replace(settings, stabilize=replace(settings.stabilize, gain_cuts=0))
+    ctl = run_scenario(replace(scenario, spec=replace(scenario.spec, settings=no_cuts))).controller
+    assert ctl.stage.value == "failed"
+    assert "grew" in ctl.events[-1].reason
