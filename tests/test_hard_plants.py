@@ -46,3 +46,19 @@ def test_growth_with_no_gain_cut_left_fails():
     ctl = run_scenario(replace(scenario, spec=replace(scenario.spec, settings=no_cuts))).controller
     assert ctl.stage.value == "failed"
     assert "grew" in ctl.events[-1].reason
+
+
+def test_stiff_phase_ends_when_the_kept_estimate_is_determined():
+    # FS (flexible satellite, input gain 1.3e-5): the clean iteration's relative SE stays above
+    # se_tol, while the model's LQR, which the phase keeps, is determined at once; the phases
+    # ran on for thousands of windows and the model was identified at 27.7 s
+    from intuitive_control.experiments.suite import run_metrics
+    from intuitive_control.report import result_to_dict
+
+    result = _run("published", 14)
+    d = result_to_dict(result)
+    assert d["outcome"] == "identified"
+    assert run_metrics(result)["t_identified"] < 19.0
+    max_windows = result.controller.settings.optimize.max_windows
+    assert all(p["n_windows"] < max_windows / 20 for p in d["optimize"])
+    assert max(p["P_error_relative"] for p in d["optimize"]) < 1e-8

@@ -297,8 +297,10 @@ class PhaseLearner:
 
     def _relative_standard_error(self, data: WindowData) -> float:
         """``||se(P)||_F / ||P||_F`` of the applied gain's evaluation on ``data`` (the phase's
-        windows after the earlier ones; for noisy data, the model's when it displaces the
-        iteration's, as :func:`learn` chooses).
+        windows after the earlier ones), or the model's when it displaces the iteration's:
+        the estimator :func:`learn` would keep, for noisy and for clean windows alike (on a
+        stiff plant the clean iteration's error stays near 1e-6 while the model's LQR is
+        determined to 2e-10 from the first windows).
 
         The iteration's is ``inf`` while its regression's condition number exceeds
         :data:`MAX_SE_CONDITION`, beyond which rounding, not the residual, limits the
@@ -312,8 +314,10 @@ class PhaseLearner:
                 data, w.Q, w.R, self.K_apply, self.B, shift=self.shift, entrywise=True
             )
         own = relative_se(P, se) if cond <= MAX_SE_CONDITION else np.inf
-        if self.A is not None or self.shift or not data.noisy:
+        if self.A is not None or self.shift:
             return own
+        if not data.noisy and own <= self.settings.se_tol:
+            return own  # learn() keeps the iteration
         est = integral_least_squares(data, self.B)
         if not (np.all(np.isfinite(est.A)) and np.all(np.isfinite(est.B))):
             return own
