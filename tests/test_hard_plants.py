@@ -62,3 +62,26 @@ def test_stiff_phase_ends_when_the_kept_estimate_is_determined():
     max_windows = result.controller.settings.optimize.max_windows
     assert all(p["n_windows"] < max_windows / 20 for p in d["optimize"])
     assert max(p["P_error_relative"] for p in d["optimize"]) < 1e-8
+
+
+def test_growth_over_all_restarts_is_capped():
+    # a wrong sgn(L*) makes every restart grow; with checks 30 s apart no replacement gain is
+    # offered before the growth passes failure_factor^2 times the first error: failed there
+    from intuitive_control import ControllerSettings, HybridController, simulate
+    from intuitive_control.plants import LinearPlant
+
+    A, B = np.array([[0.5, 1.0], [0.0, 0.3]]), np.array([[0.0], [1.0]])
+    stab = StabilizeSettings(max_time=60.0, check_interval=30.0)
+    ctl = HybridController(
+        reference=ReferenceModel(np.array([[0.0, 1.0], [-4.0, -4.0]]), B),
+        weights=[(np.eye(2), np.eye(1))],
+        sign_L=-1,
+        settings=ControllerSettings(stabilize=stab),
+    )
+    result = simulate(LinearPlant(A, B), ctl, [1.0, 0.0], t_final=3.0)
+    reasons = [e.reason for e in ctl.events]
+    assert sum("restarting MRAC" in r for r in reasons) == 1
+    assert ctl.stage.value == "failed" and "over all restarts" in reasons[-1]
+    failed_at = ctl.events[-1].t
+    peak = np.linalg.norm(result.x[result.t <= failed_at], axis=1).max()
+    assert 1e6 < peak < 2e6  # failure_factor^2 = 1e6 times |x0| = 1, one sample beyond

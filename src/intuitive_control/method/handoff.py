@@ -195,8 +195,12 @@ class StabilizeStage:
         """
         self.recorder.add(t, x, u_held)
         reason = self.mrac.advance(t, x)
-        if self.mrac.diverged and self._cuts < self.settings.stabilize.gain_cuts:
-            return self._cut_gain(t, x, reason)
+        if self.mrac.diverged:
+            if self.mrac.error_squared > self._cap:
+                ff = self.settings.stabilize.failure_factor
+                reason += f"; {ff**2:g} times its size when the stage started, over all restarts"
+            elif self._cuts < self.settings.stabilize.gain_cuts:
+                return self._cut_gain(t, x, reason)
         if reason is not None and reason.startswith("failed"):
             return HandOff("failed", reason)
         if reason is not None and self._reason is None:
