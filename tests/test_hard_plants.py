@@ -85,3 +85,28 @@ def test_growth_over_all_restarts_is_capped():
     failed_at = ctl.events[-1].t
     peak = np.linalg.norm(result.x[result.t <= failed_at], axis=1).max()
     assert 1e6 < peak < 2e6  # failure_factor^2 = 1e6 times |x0| = 1, one sample beyond
+
+
+def test_updated_triangular_factor_gives_the_data_matrix_rank_and_condition():
+    # a 13-state plant's first second under MRAC: rank-deficient windows, beyond the Gram
+    # matrix's resolution, so the condition comes from singular values; asked as windows
+    # arrive, the updated factor agrees with a decomposition of the whole data matrix
+    from intuitive_control.method.recorder import recorder_for
+    from intuitive_control.method.regression import regression_condition
+
+    scenario = parse_scenario(suite_case("large", 0, 4)).with_run(t_final=1.0)
+    result = run_scenario(scenario)
+    sim, settings = result.simulation, result.controller.settings
+    recorder = recorder_for(settings, sim.x.shape[1], sim.u.shape[1], 1)
+    recorder.start(sim.t[0], sim.x[0])
+    figures = []
+    for k in range(1, len(sim.t)):
+        recorder.add(sim.t[k], sim.x[k], sim.u[k - 1])
+        if k % 300 == 0:
+            for with_input in (True, False):
+                rank, cond = recorder.condition(with_input=with_input, limit=1e8)
+                ref = regression_condition(recorder.data(), with_input=with_input)
+                assert rank == ref[0]
+                assert cond == pytest.approx(ref[1], rel=1e-6) or cond == ref[1] == np.inf
+                figures.append((rank, cond))
+    assert len(figures) == 6 and any(rank < 130 for rank, _ in figures)

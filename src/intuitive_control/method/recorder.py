@@ -12,7 +12,13 @@ from ..checks import ConfigError
 from .noise import covariance_from_moments, noise_to_signal, second_difference_moments
 from .quadrature import window_integrals
 from .rates import derived_states
-from .regression import GRAM_RESOLVED, gram_condition, regression_condition, regressors
+from .regression import (
+    GRAM_RESOLVED,
+    gram_condition,
+    regression_condition,
+    regressors,
+    singular_condition,
+)
 from .windows import WindowData
 
 __all__ = ["WindowRecorder", "recorder_for"]
@@ -258,7 +264,8 @@ class WindowRecorder:
         From the running Gram matrix, or, where that cannot resolve them (a condition beyond
         :data:`~.regression.GRAM_RESOLVED` or a deficient rank) and ``limit`` lies beyond
         that resolution, from the data matrix's singular values
-        (:func:`~.regression.regression_condition`).
+        (:func:`~.regression.regression_condition`; of all integrated windows, through a
+        triangular factor updated with the windows added since the last such call).
 
         Parameters
         ----------
@@ -275,7 +282,20 @@ class WindowRecorder:
         rank, cond = gram_condition(self._s.gram[:k, :k])
         if (rank == k and cond <= GRAM_RESOLVED) or limit <= GRAM_RESOLVED:
             return rank, cond
-        return regression_condition(self.data(upto), with_input=with_input)
+        if (self.n_windows if upto is None else min(upto, self.n_windows)) != self._s.done:
+            return regression_condition(self.data(upto), with_input=with_input)
+        return singular_condition(self._triangular()[:k, :k], self._s.done)
+
+    def _triangular(self) -> np.ndarray:
+        """Triangular factor ``R`` of ``[I_xx, I_xu]`` over every integrated window, updated
+        (a QR of ``[R; new rows]``) rather than refactored."""
+        s = self._s
+        if s.tri_rows < s.done:
+            new = s.rows[s.tri_rows : s.done]
+            M = regressors(np.array([r[2] for r in new]), np.array([r[3] for r in new]), True)
+            s.tri = np.linalg.qr(np.vstack([s.tri, M]), mode="r")
+            s.tri_rows = s.done
+        return s.tri
 
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
@@ -347,3 +367,5 @@ class _Store:
         self.trace_sum = 0.0
         nr = n * (n + 1) // 2
         self.gram = np.zeros((nr + n * m, nr + n * m))
+        self.tri = np.zeros((0, nr + n * m))  # triangular factor of the first tri_rows rows
+        self.tri_rows = 0

@@ -14,6 +14,7 @@ __all__ = [
     "batch_covariance",
     "gram_condition",
     "regression_condition",
+    "singular_condition",
     "regressors",
 ]
 
@@ -112,10 +113,26 @@ def regression_condition(data: WindowData, *, with_input: bool = True) -> tuple[
     the Gram matrix's eigenvalues (:func:`gram_condition`) only to about ``1e7``.
     """
     M = regressors(data.Ixx, data.Iux, with_input)
+    return singular_condition(M, M.shape[0])
+
+
+def singular_condition(M: np.ndarray, rows: int) -> tuple[int, float]:
+    """Rank and condition number of a data matrix after scaling its columns to unit norm,
+    from the singular values of ``M`` or of a triangular factor ``R`` of it (``M = Q R``:
+    the same singular values and column norms, from ``p x p`` numbers instead of ``N x p``).
+
+    Parameters
+    ----------
+    M : ndarray, shape (r, p)
+        The data matrix, or its triangular factor.
+    rows : int
+        Rows ``N`` of the data matrix (NumPy's rank rule counts singular values above
+        ``max(N, p) eps`` of the largest).
+    """
     norms = np.linalg.norm(M, axis=0)
     if np.any(norms == 0) or not np.all(np.isfinite(norms)):
         return int(np.sum(norms > 0)), np.inf
     s = np.linalg.svd(M / norms, compute_uv=False)
-    rank = int(np.sum(s > s[0] * max(M.shape) * np.finfo(float).eps))
+    rank = int(np.sum(s > s[0] * max(rows, M.shape[1]) * np.finfo(float).eps))
     cond = float(s[0] / s[-1]) if len(s) == M.shape[1] and s[-1] > 0 else np.inf
     return rank, cond
