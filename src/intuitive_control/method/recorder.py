@@ -295,18 +295,7 @@ class WindowRecorder:
             return rank, cond
         if (self.n_windows if upto is None else min(upto, self.n_windows)) != self._s.done:
             return regression_condition(self.data(upto), with_input=with_input)
-        return singular_condition(self._triangular()[:k, :k], self._s.done)
-
-    def _triangular(self) -> np.ndarray:
-        """Triangular factor ``R`` of ``[I_xx, I_xu]`` over every integrated window, updated
-        (a QR of ``[R; new rows]``) rather than refactored."""
-        s = self._s
-        if s.tri_rows < s.done:
-            new = s.rows[s.tri_rows : s.done]
-            M = regressors(np.array([r[2] for r in new]), np.array([r[3] for r in new]), True)
-            s.tri = np.linalg.qr(np.vstack([s.tri, M]), mode="r")
-            s.tri_rows = s.done
-        return s.tri
+        return singular_condition(self._s.triangular()[:k, :k], self._s.done)
 
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
@@ -392,6 +381,16 @@ class _Store:
         self.gram = np.zeros((nr + n * m, nr + n * m))
         self.tri = np.zeros((0, nr + n * m))  # triangular factor of the first tri_rows rows
         self.tri_rows = 0
+
+    def triangular(self) -> np.ndarray:
+        """Triangular factor ``R`` of ``[I_xx, I_xu]`` over every integrated window, updated
+        (a QR of ``[R; new rows]``) rather than refactored."""
+        if self.tri_rows < self.done:
+            new = self.rows[self.tri_rows : self.done]
+            M = regressors(np.array([r[2] for r in new]), np.array([r[3] for r in new]), True)
+            self.tri = np.linalg.qr(np.vstack([self.tri, M]), mode="r")
+            self.tri_rows = self.done
+        return self.tri
 
     def __getstate__(self):
         keep = ("n", "m", "t", "x", "u", "windows", "pending", "runs")
