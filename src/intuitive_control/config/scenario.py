@@ -48,6 +48,10 @@ controller may know; a file without ``[plant]`` is a controller spec for a real 
     B = [[...]]
     x0 = [...]
     [measurement]  noise, scale, quantization, seed   (what the controller sees)
+    [[change]]                   # a change of the linear plant at time t (truth only):
+    t = 6.0                      # one of A = [[...]], B = [[...]], or
+    input = "aileron"            # an input's column of B scaled by effectiveness
+    effectiveness = 0.3
 
 Every key, with its range and default, is in :data:`intuitive_control.config.schema.SCHEMA`.
 """
@@ -62,6 +66,7 @@ import numpy as np
 from ..checks import ConfigError, as_vector
 from ..method.settings import ControllerSettings
 from ..plants.linear import LinearPlant
+from ..sim.changes import PlantChange, plant_in_force
 from ..sim.measurement import MeasurementModel
 from .fields import value
 from .files import read_toml
@@ -82,6 +87,9 @@ __all__ = [
 
 #: Keys of ``[simulation]`` that only a simulated plant uses.
 _RUN_KEYS = ("t_max", "settle_time", "substeps")
+
+#: Most ``[[change]]`` tables of one file.
+_MAX_CHANGES = 1000
 
 
 @dataclass(frozen=True)
@@ -107,6 +115,9 @@ class Simulation:
         Longest run, and time simulated after the final stage.
     substeps : int
         Runge-Kutta steps per sample for nonlinear plants.
+    changes : tuple of PlantChange
+        Changes of the linear plant at given times (``[[change]]``), never told to the
+        controller.
     """
 
     plant: object
@@ -117,6 +128,20 @@ class Simulation:
     t_max: float = 120.0
     settle_time: float = 2.0
     substeps: int = 2
+    changes: tuple = ()
+
+    def truth_at(self, t: float) -> LinearPlant:
+        """The linear model in force at time ``t``: :attr:`truth` after the changes up to it.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds.
+        """
+        if not any(change.t <= t for change in self.changes):
+            return self.truth
+        A, B = plant_in_force(self.truth.A, self.truth.B, self.changes, t)
+        return LinearPlant(A, B, name=self.truth.name, check=False)
 
 
 @dataclass(frozen=True)
@@ -258,7 +283,7 @@ def _parse(data: dict, source: str) -> Scenario:
     spec = parse_spec_tables(data, top, sim, source)
     if "plant" in data:
         return Scenario(spec, _parse_simulation(data, top, sim, spec))
-    needs_plant = [k for k in ("t_final", "measurement") if k in data]
+    needs_plant = [k for k in ("t_final", "measurement", "change") if k in data]
     needs_plant += [f"simulation.{k}" for k in _RUN_KEYS if k in sim]
     if needs_plant:
         raise ConfigError(f"{needs_plant[0]} needs a [plant] to simulate")
@@ -285,8 +310,43 @@ def _parse_simulation(data: dict, top: dict, sim: dict, spec: ControllerSpec) ->
         x0=plant.x0,
         measure=_measurement(data.get("measurement"), spec.n_states, plant.measure),
         t_final=top.get("t_final"),
+        changes=_changes(data.get("change", []), plant, spec),
         **{key: sim[key] for key in _RUN_KEYS if key in sim},
     )
+
+
+def _changes(tables, plant, spec: ControllerSpec) -> tuple:
+    """The ``[[change]]`` tables as :class:`PlantChange`, checked against the linear plant."""
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise ConfigError("[[change]] must be an array of tables")
+    if len(tables) > _MAX_CHANGES:
+        raise ConfigError(f"at most {_MAX_CHANGES} [[change]] tables are supported")
+    if tables and not plant.plant.is_linear:
+        raise ConfigError("[[change]] needs a linear plant (model = \"linear\" without f)")
+    changes = []
+    for i, table in enumerate(tables, 1):
+        c = read_table(table, "change", f"change {i}")
+        if "t" not in c:
+            raise ConfigError(f"change {i} needs its time t")
+        name = c.get("input")
+        if name is not None and name not in spec.names.inputs:
+            raise ConfigError(
+                f"change {i}: input {name!r} is not an input name "
+                f"({', '.join(spec.names.inputs)})"
+            )
+        try:
+            change = PlantChange(
+                c["t"],
+                A=c.get("A"),
+                B=c.get("B"),
+                input=None if name is None else spec.names.inputs.index(name),
+                effectiveness=c.get("effectiveness"),
+            )
+        except ConfigError as exc:
+            raise ConfigError(f"change {i}: {exc}") from None
+        changes.append(change)
+    plant_in_force(plant.truth.A, plant.truth.B, changes, np.inf)  # shapes and inputs fit
+    return tuple(changes)
 
 
 def _per_state(raw, name: str, n: int) -> np.ndarray:

@@ -14,6 +14,7 @@ from ..method.settings import (
     OptimizeSettings,
     StabilizeSettings,
     SupervisorSettings,
+    WatchSettings,
     WeightPair,
 )
 from ..signals import SignalNames
@@ -113,6 +114,7 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
     opt_kw = read_table(data.get("optimize", {}), "optimize")
     ex_kw = read_table(data.get("excitation", {}), "excitation")
     sup_kw = read_table(data.get("supervisor", {}), "supervisor")
+    watch_kw = read_table(data.get("watch", {}), "watch")
     states = read_table(data.get("states", {}), "states")
     inputs = read_table(data.get("inputs", {}), "inputs")
     names = SignalNames.of(
@@ -134,6 +136,7 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
         optimize=OptimizeSettings(**opt_kw),
         excitation=ExcitationSettings(**ex_kw),
         supervisor=SupervisorSettings(**sup_kw),
+        watch=WatchSettings(**watch_kw),
         **settings_kw,
     )
     return ControllerSpec(

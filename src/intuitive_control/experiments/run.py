@@ -108,5 +108,6 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
         substeps=sim.substeps,
         measure=None if sim.measure is None else sim.measure(),
         stop=stop,
+        changes=sim.changes,
     )
     return RunResult(scenario, controller, result, time.perf_counter() - start)

@@ -5,7 +5,9 @@
 certified (:class:`~.handoff.StabilizeStage`), the optimize phases
 (:class:`~.phases.OptimizeStage`), the fresh windows that validate the identified model
 (:class:`~.validate.ValidateStage`) and the final gain -- the LQR of the verified model
-(``identified``) or the last learned gain (``unverified``). The heavy decisions are solves
+(``identified``), watched on fresh windows (:class:`~.watch.WatchStage`), or the last learned
+gain (``unverified``). A watch that finds the plant changed learns again from the model's gain
+(after stabilizing, when the change drove the state out of the envelope). The heavy decisions are solves
 (:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later sample. A
 state beyond the supervisor's envelope drops back to the certified gain; a phase that refuses
 a gain, back to stabilizing.
@@ -26,6 +28,7 @@ from .solver import Solver
 from .stages import Stage
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
+from .watch import IdentifiedModel, WatchStage
 
 __all__ = ["StageSequence"]
 
@@ -60,6 +63,10 @@ class StageSequence:
         The optimize phases and what they learned.
     validating : ValidateStage or None
         The collection of fresh windows, once a model is identified.
+    watching : WatchStage or None
+        The watch on the identified model, while it holds.
+    models : list of IdentifiedModel
+        Every verified model of the run, in order.
     """
 
     def __init__(
@@ -79,19 +86,11 @@ class StageSequence:
         self._solver, self._log = solver, log
         self.m = stabilize.m
         self._B, self._A, self._shift = B, A, shift
-        self.optimize = OptimizeStage(
-            settings,
-            weights,
-            stabilize.excitation,
-            solver,
-            stabilize.n,
-            stabilize.m,
-            B=B,
-            A=A,
-            shift=shift,
-            log=log,
-        )
+        self._pairs = list(weights)
+        self.optimize = self._new_optimize(weights)
         self.validating: ValidateStage | None = None
+        self.watching: WatchStage | None = None
+        self.models: list[IdentifiedModel] = []
         self.stabilizing_gain: np.ndarray | None = None
         self.t_stabilized: float | None = None
         self.model_source = "riccati"
@@ -138,13 +137,46 @@ class StageSequence:
             return self.optimize.step(t, x, u_held, self._phase_answer)
         if stage == Stage.VALIDATE:
             return self._validate_step(t, x, u_held)
+        if self.watching is not None:
+            u, changed = self.watching.step(t, x, u_held)
+            return self._plant_changed(t, x, changed) if changed else u
         return -self.K_final.dot(x)
+
+    def _new_optimize(self, weights) -> OptimizeStage:
+        stab = self.stabilize
+        return OptimizeStage(
+            self.settings,
+            weights,
+            stab.excitation,
+            self._solver,
+            stab.n,
+            stab.m,
+            B=self._B,
+            A=self._A,
+            shift=self._shift,
+            log=self._log,
+        )
+
+    def _plant_changed(self, t, x, reason, *, breach=False):
+        """Drop the watched model; learn again from its gain, or after stabilizing."""
+        self.models[-1].t_replaced, self.models[-1].reason = float(t), reason
+        K, self.watching = self.watching.model.K, None
+        explore = self.optimize.explore
+        self.optimize = self._new_optimize(list(self._pairs))  # the old windows are stale
+        self.optimize.explore = explore.copy()
+        if breach:
+            return self._restabilize(t, x, reason)
+        self._log(t, Stage.IDENTIFIED, None, reason)
+        self.optimize.begin(t, x, K, "learning again from the identified model's gain")
+        return self.optimize.input(t, x)
 
     def _breach(self, stage, t, x, xn):
         what = (
             f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
             f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
         )
+        if self.watching is not None:
+            return self._plant_changed(t, x, f"plant changed: {what}", breach=True)
         if stage == Stage.OPTIMIZE:
             what += f" under the gain of phase {self.optimize.learner.index}"
             if self.optimize.unhold(t, x, self.supervisor.K_safe, what):
@@ -293,7 +325,21 @@ class StageSequence:
         if self._shift:
             reason += f" (worst case A + {self._shift:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
-        return -self.K_final @ x
+        return self._watch(t, x)
+
+    def _watch(self, t, x):
+        ident, watch = self.identification, self.settings.watch
+        model = IdentifiedModel(float(t), ident.A, ident.B, self.K_final, self.model_source)
+        self.models.append(model)
+        if not watch.enabled or self._shift or self._A is not None:  # models with no f
+            return -self.K_final @ x
+        scale = watch.excitation * self.optimize.explore
+        explore = self.stabilize.excitation
+        self.watching = WatchStage(
+            self.optimize.recorder(), model, lambda s: scale * explore(s), watch
+        )
+        self.watching.start(t, x)
+        return self.watching.input(t, x)
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

@@ -14,6 +14,7 @@ from ..checks import ConfigError, as_matrix, check_positive_definite, check_posi
 from .optimize import OptimizeSettings
 from .solver import SOLVE_MODES
 from .stabilize import StabilizeSettings
+from .watch import WatchSettings
 
 __all__ = [
     "ControllerSettings",
@@ -21,6 +22,7 @@ __all__ = [
     "OptimizeSettings",
     "StabilizeSettings",
     "SupervisorSettings",
+    "WatchSettings",
     "WeightPair",
     "weight_pairs",
 ]
@@ -178,6 +180,8 @@ class ControllerSettings:
         Exploration signal.
     supervisor : SupervisorSettings
         Envelope, bad samples, validation and certificate margins.
+    watch : WatchSettings
+        The watch after identification: exploration, false-alarm rate, test blocks.
     max_extra_phases : int
         Weight pairs the controller may add itself when identification lacks rank.
     max_restarts : int
@@ -209,6 +213,7 @@ class ControllerSettings:
     optimize: OptimizeSettings = field(default_factory=OptimizeSettings)
     excitation: ExcitationSettings = field(default_factory=ExcitationSettings)
     supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
+    watch: WatchSettings = field(default_factory=WatchSettings)
     max_extra_phases: int = 2
     max_restarts: int = 3
     solves: str = "inline"

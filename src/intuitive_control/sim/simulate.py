@@ -8,7 +8,7 @@ plant, by fixed-step fourth-order Runge-Kutta with ``substeps`` steps for any ot
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +17,7 @@ from ..checks import ConfigError, as_vector
 from ..method.controller import FINAL_STAGES
 from ..method.reference import zoh_discretize
 from .adapters import as_plant
+from .changes import ChangeSchedule, PlantChange
 
 __all__ = ["SimulationResult", "simulate"]
 
@@ -137,6 +138,7 @@ def simulate(
     substeps: int = 2,
     measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
     stop: Callable[[object], bool] | None = None,
+    changes: Sequence[PlantChange] = (),
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``x0``.
 
@@ -168,6 +170,9 @@ def simulate(
         ``measure(t, x) -> y`` turns the true state into what the controller sees.
     stop : callable, optional
         ``stop(controller) -> bool`` ends the run early when it returns ``True``.
+    changes : sequence of PlantChange
+        Changes of a linear plant at given times (:mod:`~.changes`), each from the first
+        sample at or after its time on; the controller is not told of them.
 
     Returns
     -------
@@ -191,6 +196,9 @@ def simulate(
     h = 1.0 / sample_rate
     if plant.is_linear:
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
+    elif changes:
+        raise ConfigError("plant changes need a linear plant (A, B)")
+    schedule = ChangeSchedule(plant.A, plant.B, changes, h) if changes else None
     T = np.empty(n_max + 1)
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
@@ -221,6 +229,8 @@ def simulate(
             break
         if k == n_max:
             break
+        if schedule is not None:
+            Phi, Gam = schedule.at(k) or (Phi, Gam)
         if plant.is_linear:
             x = Phi @ x + Gam @ u
         else:

@@ -85,6 +85,29 @@ SIMULATION_TABLES: dict[str, dict[str, Field]] = {
             "required for lipschitz",
         ),
     },
+    "change": {
+        "t": Field(
+            "number",
+            "time of the change in seconds; it acts from the first sample at or after it",
+            "required",
+            low=0,
+        ),
+        "A": Field("matrix", "the new state matrix (n x n)", "unchanged"),
+        "B": Field("matrix", "the new input matrix (n x m)", "unchanged"),
+        "input": Field(
+            "string",
+            "name of the input (`[inputs] names`, default `u_1` ..) whose column of B is "
+            "scaled by `effectiveness`",
+            "none",
+        ),
+        "effectiveness": Field(
+            "number",
+            "factor on that input's column of B (0.3: it keeps 30 % of its effect)",
+            "none",
+            low=0,
+            high=1e6,
+        ),
+    },
     "plant (rigid-body)": {
         "model": Field("string", '`"rigid-body"`', '"rigid-body"'),
         "J": Field(

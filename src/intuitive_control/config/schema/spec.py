@@ -35,6 +35,9 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
         "optimize": Field("table", "data collection and iteration", "defaults"),
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
         "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
+        "watch": Field(
+            "table", "the watch after identification: a changed plant is learned again", "defaults"
+        ),
         "loop": Field(
             "table",
             "the sampling loop the controller runs in, on a rig or simulated: sample rate, "
@@ -47,6 +50,12 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
             "noise and quantization the simulation adds to what the controller sees (needs "
             "`[plant]`)",
             "exact state",
+        ),
+        "change": Field(
+            "table",
+            "one `[[change]]` table per change of the simulated linear plant (truth only; "
+            "the controller is never told; needs `[plant]`)",
+            "none",
         ),
         "t_final": Field(
             "number",

@@ -183,6 +183,52 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             low_open=True,
         ),
     },
+    "watch": {
+        "enabled": Field(
+            "bool",
+            "after identification, keep testing the model on fresh windows and learn again "
+            "when the plant changed (linear cases `known-b` and `unknown-ab`)",
+            "true",
+        ),
+        "excitation": Field(
+            "number",
+            "exploration while watching, relative to the optimize stage's (0: none; the "
+            "cost it adds is in docs/method.md, \"Watching the identified plant\")",
+            "0.01",
+            low=0,
+            high=1e3,
+        ),
+        "false_alarm_rate": Field(
+            "number",
+            "false alarms per hour of watching the threshold allows at most",
+            "0.01",
+            low=0,
+            low_open=True,
+            high=3599,
+        ),
+        "block": Field(
+            "number", "seconds of rows per tested block", "1.5", low=0, low_open=True, high=1e6
+        ),
+        "span": Field(
+            "number",
+            "seconds of windows summed into one row of the test",
+            "0.05",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
+        "reference": Field(
+            "number", "drift k of the CUSUM in normal scores", "1", low=0, low_open=True, high=1e3
+        ),
+        "floor": Field(
+            "number",
+            "relative model error the test counts as its null mean on clean samples",
+            "0.003",
+            low=0,
+            low_open=True,
+            high=1,
+        ),
+    },
     "loop": {
         "sample_rate": Field(
             "number",

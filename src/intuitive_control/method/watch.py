@@ -1,0 +1,281 @@
+"""The watch after identification: a sequential test that notices a changed plant.
+
+Once a model ``(A_hat, B_hat)`` is verified, the controller applies its LQR gain with a small
+persistent exploration and keeps recording windows. Over every window
+``x(t_j) - x(t_j-1) = A int x + B int u`` holds for the plant in force, so the residuals
+``r_j = dx_j - A_hat I_x,j - B_hat I_u,j`` are noise while the model is right and carry
+``dA I_x + dB I_u`` once the plant changed. The identity is additive, so consecutive windows
+are summed into rows of ``span`` seconds: ``dx`` telescopes, its measurement noise stays that
+of two samples while the change's effect grows with the span. Each block of rows (``block``
+seconds) is tested (docs/method.md, "Watching the identified plant"):
+
+* per state ``i``, the residuals are regressed on the block's regressors ``Z = [I_x, I_u]``;
+  the explained sum of squares ``E_i`` is what a correction of row ``i`` of ``[A B]`` would
+  remove, the rest ``RSS_i`` estimates the noise;
+* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(RSS_i / (N - p), floor^2 |Z th_i|^2 / p)``
+  (``th_i`` the model's row, ``p`` the regressors, ``N`` the windows): F-distributed with
+  ``(n p, N - p)`` degrees of freedom under white noise, and 1 for a model whose relative
+  error is ``floor`` on clean samples;
+* its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
+  signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
+  ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
+  that reaches ``h`` with probability at most ``exp(-2 k h)`` and false alarms come at most
+  ``rate`` times per hour.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import special, stats
+
+from ..checks import ConfigError
+from .linalg import thin_svd
+from .recorder import WindowRecorder
+from .windows import WindowData
+
+__all__ = [
+    "MAX_SCORE",
+    "IdentifiedModel",
+    "WatchSettings",
+    "WatchStage",
+    "block_score",
+    "cusum_threshold",
+]
+
+#: Largest normal score of one block (a changed plant's F statistic underflows its tail).
+MAX_SCORE = 40.0
+
+
+@dataclass(frozen=True)
+class WatchSettings:
+    """The watch after identification (:class:`WatchStage`).
+
+    Parameters
+    ----------
+    enabled : bool
+        Watch the identified model; without it the identified stage applies the LQR gain
+        alone and a breach of the envelope ends the run ``unverified``.
+    excitation : float
+        Exploration while watching, relative to the optimize stage's (each input's scale
+        times the same sum of sines); 0 watches without exploring (a model can then be
+        refuted only by what the feedback excites).
+    false_alarm_rate : float
+        False alarms per hour of watching that the threshold allows at most (under white
+        residuals; see the module docstring).
+    block : float
+        Seconds of rows per tested block (at least three rows per regressor).
+    span : float
+        Seconds of windows summed into one row of the test (whole windows, at least one).
+    reference : float
+        The CUSUM's drift ``k`` in normal scores: it is tuned to blocks whose score rises by
+        ``2 k``.
+    floor : float
+        Relative model error that the statistic counts as its null mean on clean samples
+        (rounding and quadrature errors far below it decide nothing).
+    """
+
+    enabled: bool = True
+    excitation: float = 0.01
+    false_alarm_rate: float = 0.01
+    block: float = 1.5
+    span: float = 0.05
+    reference: float = 1.0
+    floor: float = 3e-3
+
+    def __post_init__(self):
+        if not (np.isfinite(self.excitation) and self.excitation >= 0):
+            raise ConfigError("watch excitation must be a finite number >= 0")
+        if not 0 < self.false_alarm_rate < 3600:
+            raise ConfigError("watch false_alarm_rate must lie in (0, 3600) per hour")
+        if not self.block > 0 or not self.span > 0:
+            raise ConfigError("watch block and span must be > 0 s")
+        if not self.reference > 0:
+            raise ConfigError("watch reference must be > 0")
+        if not self.floor > 0:
+            raise ConfigError("watch floor must be > 0")
+
+
+@dataclass
+class IdentifiedModel:
+    """One verified model of the run's history.
+
+    Attributes
+    ----------
+    t : float
+        When it was verified.
+    A, B : ndarray
+        The model.
+    K : ndarray
+        Its LQR gain, applied while it held.
+    source : str
+        ``"riccati"`` or ``"integral least squares"`` (see ``HybridController.model_source``).
+    t_replaced : float or None
+        When the watch found the plant changed (``None`` while it holds).
+    reason : str
+        Why it was dropped (the watch's evidence), ``""`` while it holds.
+    """
+
+    t: float
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    source: str
+    t_replaced: float | None = None
+    reason: str = ""
+
+
+def cusum_threshold(settings: WatchSettings) -> float:
+    """``h`` of the CUSUM for at most ``false_alarm_rate`` false alarms per hour.
+
+    Parameters
+    ----------
+    settings : WatchSettings
+        Block length, drift and rate.
+    """
+    blocks_per_alarm = 3600.0 / (settings.block * settings.false_alarm_rate)
+    return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
+
+
+def block_score(
+    data: WindowData, A: np.ndarray, B: np.ndarray, floor: float, group: int = 1
+) -> tuple:
+    """The block's statistic ``c`` and its normal score ``w`` (module docstring).
+
+    Parameters
+    ----------
+    data : WindowData
+        The block's windows, consecutive.
+    A, B : ndarray
+        The model watched.
+    floor : float
+        Relative model error counted as the null mean on clean samples.
+    group : int
+        Consecutive windows summed into one row (a last incomplete group is left out).
+
+    Returns
+    -------
+    tuple of float
+        ``(c, w)``; ``(0, -MAX_SCORE)`` for a block that determines nothing.
+    """
+    rows = data.dx.shape[0] // group * group
+    Z, dx = (
+        np.add.reduceat(v[:rows], np.arange(0, rows, group), axis=0) if rows else v[:0]
+        for v in (np.hstack([data.Ix, data.Iu]), data.dx)
+    )
+    N = Z.shape[0]
+    pred = Z @ np.hstack([A, B]).T
+    resid = dx - pred
+    if N <= Z.shape[1]:
+        return 0.0, -MAX_SCORE
+    norms = np.linalg.norm(Z, axis=0)
+    norms[norms == 0] = 1.0
+    U, sv, _ = thin_svd(Z / norms)
+    keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
+    p = int(np.sum(keep))
+    if p == 0:
+        return 0.0, -MAX_SCORE
+    explained = ((U[:, keep].T @ resid) ** 2).sum(axis=0)
+    rss = np.maximum((resid**2).sum(axis=0) - explained, 0.0)
+    scale = np.maximum(rss / (N - p), floor**2 * (pred**2).sum(axis=0) / p)
+    scale = np.maximum(scale, np.finfo(float).tiny)
+    n = resid.shape[1]
+    c = float((explained / scale).sum() / (n * p))
+    logsf = float(stats.f.logsf(c, n * p, N - p))
+    w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
+    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE))
+
+
+class WatchStage:
+    """The identified model's gain with a small exploration, and the CUSUM on its residuals.
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        A fresh recorder (its hold fixes the input blocks).
+    model : IdentifiedModel
+        The verified model and its gain.
+    exploration : callable
+        ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
+    settings : WatchSettings
+        Block, drift, false-alarm rate and floor.
+
+    Attributes
+    ----------
+    statistic : float
+        The CUSUM ``S`` after the last block.
+    threshold : float
+        ``h``.
+    blocks : int
+        Blocks tested.
+    """
+
+    def __init__(self, recorder: WindowRecorder, model: IdentifiedModel, exploration, settings):
+        self.recorder, self.model, self._exploration = recorder, model, exploration
+        self.settings = settings
+        n, m = model.B.shape
+        self._group = max(1, int(round(settings.span / recorder.window)))
+        rows = max(3 * (n + m), int(round(settings.block / settings.span)))
+        self._windows = rows * self._group
+        self.statistic, self.threshold = 0.0, cusum_threshold(settings)
+        self.blocks = 0
+        self._u = np.zeros(m)
+
+    def start(self, t: float, x: np.ndarray) -> None:
+        """Begin watching at the sample ``(t, x)``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        self.recorder.start(t, x)
+
+    def input(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``-K x`` plus the exploration, updated at the start of each input block.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        if self.recorder.block_start:
+            self._u = -self.model.K.dot(x) + self._exploration(t)
+        return self._u
+
+    def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> tuple[np.ndarray, str]:
+        """Record the sample, test a completed block; return the input and, when the plant
+        changed, the evidence (else ``""``).
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        u_held : ndarray
+            The input that acted since the last sample.
+        """
+        rec = self.recorder
+        if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
+            data = rec.data()
+            rec.start(t, x)  # the next block begins where this one closed
+            c, w = block_score(
+                data, self.model.A, self.model.B, self.settings.floor, self._group
+            )
+            self.blocks += 1
+            self.statistic = max(0.0, self.statistic + w - self.settings.reference)
+            if self.statistic > self.threshold:
+                return self.input(t, x), (
+                    f"plant changed: the CUSUM of the watch's residual scores reached "
+                    f"{self.statistic:.3g} > threshold {self.threshold:.3g} (at most "
+                    f"{self.settings.false_alarm_rate:g} false alarms per hour) after "
+                    f"{self.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
+                )
+        return self.input(t, x), ""
