@@ -13,6 +13,7 @@ __all__ = [
     "inertia_estimate",
     "relative_error",
     "scenario_true_P",
+    "scenario_truth",
     "stabilizes",
     "true_gain",
     "true_P",
@@ -39,18 +40,35 @@ def true_P(A, B, Q, R, *, alpha: float = 0.0) -> np.ndarray | None:
         return None
 
 
-def scenario_true_P(scenario, Q, R) -> np.ndarray | None:
-    """:func:`true_P` of a scenario's truth, with the alpha its controller is told.
+def scenario_truth(scenario, t: float = np.inf):
+    """The linear truth of a scenario in force at time ``t``: its plant after the
+    ``[[change]]`` tables up to then (the plant in force at the end by default).
 
     Parameters
     ----------
     scenario : Scenario
-        A scenario with a simulated plant (its ``simulation.truth`` and the
+        A scenario with a simulated plant.
+    t : float
+        Time in seconds.
+    """
+    return scenario.simulation.truth_at(t)
+
+
+def scenario_true_P(scenario, Q, R, t: float = np.inf) -> np.ndarray | None:
+    """:func:`true_P` of a scenario's truth in force at ``t``, with the alpha its controller
+    is told.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario with a simulated plant (its truth, :func:`scenario_truth`, and the
         ``spec.reference.alpha`` its controller is told are used).
     Q, R : array_like
         Weights of a phase.
+    t : float
+        Time in seconds (the plant in force at the end by default).
     """
-    truth = scenario.simulation.truth
+    truth = scenario_truth(scenario, t)
     return true_P(truth.A, truth.B, Q, R, alpha=scenario.spec.reference.alpha)
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..evaluation.truth import inertia_estimate, relative_error, scenario_true_P
+from ..evaluation.truth import inertia_estimate, relative_error, scenario_true_P, scenario_truth
 from .run import RunResult
 
 __all__ = ["plain", "result_to_dict"]
@@ -65,10 +65,15 @@ def result_to_dict(result: RunResult) -> dict:
     ``baseline`` (the direct integral least-squares ``A``, ``B`` of the same windows, with
     standard errors and errors against the truth), ``identified`` (``A``, ``B`` and their
     standard errors ``A_se``, ``B_se`` (``J_se`` for a rigid body), the final ``K``,
-    ``verified``, the rank test, the validation on fresh data, errors against the truth).
+    ``verified``, the rank test, the validation on fresh data, errors against the truth),
+    ``models`` (every verified model: when it was verified and, when the watch found the
+    plant changed, replaced and why, with its errors against the plant in force when it was
+    verified) and ``changes`` (the scenario's plant changes, truth only). A plant that changed
+    is compared as it was in force: a phase at its end, the identified model and the baseline
+    at the end of the run.
     """
     spec, ctl, sim = result.scenario.spec, result.controller, result.simulation
-    plant = result.scenario.simulation.truth
+    plant = scenario_truth(result.scenario, float(sim.t[-1]))
     names = spec.names
     out: dict = {
         "scenario": {
@@ -117,11 +122,12 @@ def result_to_dict(result: RunResult) -> dict:
     }
     if ctl.stabilizing_gain is not None:
         K0 = ctl.stabilizing_gain
+        then = scenario_truth(result.scenario, ctl.t_stabilized)
         out["stabilize"] = {
             "t_end": ctl.t_stabilized,
             "K": _m(K0),
             "true_closed_loop_eigenvalues": [
-                [float(z.real), float(z.imag)] for z in np.linalg.eigvals(plant.A - plant.B @ K0)
+                [float(z.real), float(z.imag)] for z in np.linalg.eigvals(then.A - then.B @ K0)
             ],
         }
     phases = []
@@ -145,7 +151,7 @@ def result_to_dict(result: RunResult) -> dict:
             "P_se": None if p.result.P_se is None else _m(p.result.P_se),
             "K_se": None if p.result.K_se is None else _m(p.result.K_se),
         }
-        Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R)
+        Ps = scenario_true_P(result.scenario, p.weights.Q, p.weights.R, p.t_end)
         if Ps is not None:
             entry["P_star"] = _m(Ps)
             entry["P_error"] = float(np.linalg.norm(p.result.P - Ps))
@@ -210,8 +216,29 @@ def result_to_dict(result: RunResult) -> dict:
                 "n_windows": v.n_windows,
             }
         out["identified"] = entry
+    out["models"] = [_model(result.scenario, m) for m in ctl.models]
+    out["changes"] = [
+        {"t": c.t, "kind": c.kind, "input": c.input, "effectiveness": c.effectiveness}
+        for c in result.scenario.simulation.changes
+    ]
     out["warnings"] = list(spec.warnings)
     return plain(out)
+
+
+def _model(scenario, model) -> dict:
+    """One verified model of the history, beside the plant in force when it was verified."""
+    truth = scenario_truth(scenario, model.t)
+    return {
+        "t": model.t,
+        "t_replaced": model.t_replaced,
+        "reason": model.reason,
+        "source": model.source,
+        "A": _m(model.A),
+        "B": _m(model.B),
+        "K": _m(model.K),
+        "A_error_relative": relative_error(model.A, truth.A)[1],
+        "B_error_relative": relative_error(model.B, truth.B)[1],
+    }
 
 
 def _estimator(result) -> str:

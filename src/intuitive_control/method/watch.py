@@ -12,9 +12,10 @@ seconds) is tested (docs/method.md, "Watching the identified plant"):
 * per state ``i``, the residuals are regressed on the block's regressors ``Z = [I_x, I_u]``;
   the explained sum of squares ``E_i`` is what a correction of row ``i`` of ``[A B]`` would
   remove, the rest ``RSS_i`` estimates the noise;
-* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(RSS_i / (N - p), floor^2 |Z th_i|^2 / p)``
-  (``th_i`` the model's row, ``p`` the regressors, ``N`` the windows): F-distributed with
-  ``(n p, N - p)`` degrees of freedom under white noise, and 1 for a model whose relative
+* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(2 S_ii, floor^2 |Z th_i|^2 / p)``
+  (``S`` the measurement-noise covariance estimated from the block's second differences,
+  ``th_i`` the model's row, ``p`` the regressors): ``chi^2_{np} / (n p)`` under white noise
+  (the residual of a row differences two samples' noise), and 1 for a model whose relative
   error is ``floor`` on clean samples;
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
@@ -159,6 +160,13 @@ def block_score(
     -------
     tuple of float
         ``(c, w)``; ``(0, -MAX_SCORE)`` for a block that determines nothing.
+
+    Notes
+    -----
+    Under white measurement noise the residual of a row is ``e(end) - e(start)`` plus the
+    noise in its integrals, and neighbouring rows share an end sample (correlation -1/2). The
+    regressors vary slowly from row to row, where that differenced noise has little power, so
+    ``E_i`` is smaller than under white residuals and the test errs on the safe side.
     """
     rows = data.dx.shape[0] // group * group
     Z, dx = (
@@ -178,12 +186,14 @@ def block_score(
     if p == 0:
         return 0.0, -MAX_SCORE
     explained = ((U[:, keep].T @ resid) ** 2).sum(axis=0)
-    rss = np.maximum((resid**2).sum(axis=0) - explained, 0.0)
-    scale = np.maximum(rss / (N - p), floor**2 * (pred**2).sum(axis=0) / p)
+    # a row's dx differences two noisy samples: twice the noise variance estimated from the
+    # block's second differences (model-free, so a change inside the block does not inflate
+    # it), at least the floor's share of the model's prediction
+    scale = np.maximum(2.0 * np.diag(data.noise), floor**2 * (pred**2).sum(axis=0) / p)
     scale = np.maximum(scale, np.finfo(float).tiny)
     n = resid.shape[1]
     c = float((explained / scale).sum() / (n * p))
-    logsf = float(stats.f.logsf(c, n * p, N - p))
+    logsf = float(stats.chi2.logsf(c * n * p, n * p))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE))
 

@@ -161,6 +161,17 @@ def summary(result: RunResult, names: SignalNames | None = None) -> str:
                     f"  standard error of J_hat in the Frobenius norm "
                     f"{_g(float(np.linalg.norm(ident['J_se'])), '.2e')}"
                 )
+    if d["changes"] or len(d["models"]) > 1:
+        lines += ["", "models (each against the plant in force when it was verified):"]
+        for m in d["models"]:
+            until = "" if m["t_replaced"] is None else f" until {m['t_replaced']:.3f} s"
+            lines.append(
+                f"  verified at {m['t']:.3f} s{until}: relative A error "
+                f"{_g(m['A_error_relative'], '.2e')}, B error {_g(m['B_error_relative'], '.2e')}"
+            )
+            if m["reason"]:
+                lines.append(f"    {m['reason']}")
+        lines += [f"  plant change at {c['t']:.3f} s ({c['kind']})" for c in d["changes"]]
     for w in d["warnings"]:
         lines += ["", f"warning: {w}"]
     lines += ["", f"outcome: {d['outcome']} (final stage: {d['final_stage']})"]
