@@ -190,16 +190,24 @@ def main(argv=None) -> None:
     with ProcessPoolExecutor(args.workers) as pool:
         for level in args.levels:
             seeds = range(args.seeds)
-            twins = dict(zip(seeds, pool.map(identified_time, *zip(*[(level, scale, s) for s in seeds])), strict=True))
+            found = pool.map(identified_time, [level] * len(seeds), [scale] * len(seeds), seeds)
+            twins = dict(zip(seeds, found, strict=True))
             jobs = {
-                kind: [pool.submit(run_change, level, scale, s, kind, twins[s]) for s in seeds
-                       if twins[s]["t_id"] is not None]
+                kind: [
+                    pool.submit(run_change, level, scale, s, kind, twins[s])
+                    for s in seeds
+                    if twins[s]["t_id"] is not None
+                ]
                 for kind in args.kinds
             }
-            quiet = [pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length)
-                     for s in range(args.quiet)]
-            bare = [pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length, 0.0)
-                    for s in range(args.cost_seeds)]
+            quiet = [
+                pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length)
+                for s in range(args.quiet)
+            ]
+            bare = [
+                pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length, 0.0)
+                for s in range(args.cost_seeds)
+            ]
             for kind, futures in jobs.items():
                 res = [f.result() for f in futures]
                 rows.append((level, kind, res))
@@ -209,15 +217,21 @@ def main(argv=None) -> None:
                 if q["t_id"] is None or b["t_id"] is None:
                     continue
                 t1 = min([args.quiet_length] + b["alarms"] + q["alarms"])
-                ratios.append(stage_cost(q["series"], q["t_id"], t1, w.Q, w.R)
-                              / stage_cost(b["series"], b["t_id"], t1, w.Q, w.R))
+                ratios.append(
+                    stage_cost(q["series"], q["t_id"], t1, w.Q, w.R)
+                    / stage_cost(b["series"], b["t_id"], t1, w.Q, w.R)
+                )
             quiet_rows.append((level, quiet_res, ratios))
-    print(f"change benchmark: {args.seeds} seeds per row, Harrier, loaded 2-core machine, "
-          f"{time.perf_counter() - start:.0f} s")
+    print(
+        f"change benchmark: {args.seeds} seeds per row, Harrier, loaded 2-core machine, "
+        f"{time.perf_counter() - start:.0f} s"
+    )
     print()
-    print("| noise (x RMS) | change | detected | false alarms | delay, s (median / max) | "
-          f"re-identified within {AFTER:g} s to {TOL:g} | time to it, s (median / max) | "
-          "relative A, B error of the new model (max) | max |x| / envelope |")
+    print(
+        "| noise (x RMS) | change | detected | false alarms | delay, s (median / max) | "
+        f"re-identified within {AFTER:g} s to {TOL:g} | time to it, s (median / max) | "
+        "relative A, B error of the new model (max) | max |x| / envelope |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for level, kind, res in rows:
         n = len(res)
@@ -225,23 +239,27 @@ def main(argv=None) -> None:
         fa = sum(r["false_alarm"] for r in res)
         re_ = [r["reidentified"] for r in res]
         errs = [max(r["A_error"], r["B_error"]) for r in res if r["A_error"] is not None]
-        print(f"| {level:g} | {kind} | {det} of {n} | {fa} | {_med_max([r['delay'] for r in res])} | "
-              f"{sum(x is not None for x in re_)} of {n} | {_med_max(re_)} | "
-              f"{max(errs):.2g} | {max(r['x_over_envelope'] for r in res):.2f} |"
-              if errs else
-              f"| {level:g} | {kind} | {det} of {n} | {fa} | {_med_max([r['delay'] for r in res])} | "
-              f"0 of {n} | - | - | {max(r['x_over_envelope'] for r in res):.2f} |")
+        worst = f"{max(errs):.2g}" if errs else "-"
+        print(
+            f"| {level:g} | {kind} | {det} of {n} | {fa} | "
+            f"{_med_max([r['delay'] for r in res])} | {sum(x is not None for x in re_)} of {n} | "
+            f"{_med_max(re_)} | {worst} | {max(r['x_over_envelope'] for r in res):.2f} |"
+        )
     print()
-    print("| noise (x RMS) | unchanged runs | identified | seconds watched | false alarms | "
-          "identified-stage cost, default exploration / none (per run) |")
+    print(
+        "| noise (x RMS) | unchanged runs | identified | seconds watched | false alarms | "
+        "identified-stage cost, default exploration / none (per run) |"
+    )
     print("| --- | --- | --- | --- | --- | --- |")
     for level, res, ratios in quiet_rows:
         watched = sum(args.quiet_length - r["t_id"] for r in res if r["t_id"] is not None)
         ident = sum(r["t_id"] is not None for r in res)
         alarms = sum(len(r["alarms"]) for r in res)
         rtxt = ", ".join(f"{x:.3g}" for x in ratios) or "-"
-        print(f"| {level:g} | {len(res)} x {args.quiet_length:g} s | {ident} | {watched:.0f} | "
-              f"{alarms} | {rtxt} |")
+        print(
+            f"| {level:g} | {len(res)} x {args.quiet_length:g} s | {ident} | {watched:.0f} | "
+            f"{alarms} | {rtxt} |"
+        )
 
 
 if __name__ == "__main__":

@@ -322,7 +322,7 @@ def _changes(tables, plant, spec: ControllerSpec) -> tuple:
     if len(tables) > _MAX_CHANGES:
         raise ConfigError(f"at most {_MAX_CHANGES} [[change]] tables are supported")
     if tables and not plant.plant.is_linear:
-        raise ConfigError("[[change]] needs a linear plant (model = \"linear\" without f)")
+        raise ConfigError('[[change]] needs a linear plant (model = "linear" without f)')
     changes = []
     for i, table in enumerate(tables, 1):
         c = read_table(table, "change", f"change {i}")
@@ -331,8 +331,7 @@ def _changes(tables, plant, spec: ControllerSpec) -> tuple:
         name = c.get("input")
         if name is not None and name not in spec.names.inputs:
             raise ConfigError(
-                f"change {i}: input {name!r} is not an input name "
-                f"({', '.join(spec.names.inputs)})"
+                f"change {i}: input {name!r} is not an input name ({', '.join(spec.names.inputs)})"
             )
         try:
             change = PlantChange(

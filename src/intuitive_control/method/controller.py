@@ -250,7 +250,7 @@ class HybridController:
     K_identified = property(attrgetter("_sequence.K_identified"))
     #: Every verified model of the run (:class:`~.watch.IdentifiedModel`), in order: a watch
     #: that finds the plant changed closes one and learns the next.
-    models = property(attrgetter("_sequence.models"))
+    models = property(attrgetter("_sequence.watch.models"))
     #: The gain applied once the run is final.
     K_final = property(attrgetter("_sequence.K_final"))
     #: The certified gain handed on last (``None`` before the first hand-off).
@@ -328,6 +328,6 @@ class HybridController:
             return self._sequence.optimize.learner.recorder
         if self.stage == Stage.VALIDATE:
             return self._sequence.validating.recorder
-        if self.stage == Stage.IDENTIFIED and self._sequence.watching is not None:
-            return self._sequence.watching.recorder
+        if self.stage == Stage.IDENTIFIED and self._sequence.watch.stage is not None:
+            return self._sequence.watch.stage.recorder
         return self._stab.recorder

@@ -7,8 +7,9 @@ certified (:class:`~.handoff.StabilizeStage`), the optimize phases
 (:class:`~.validate.ValidateStage`) and the final gain -- the LQR of the verified model
 (``identified``), watched on fresh windows (:class:`~.watch.WatchStage`), or the last learned
 gain (``unverified``). A watch that finds the plant changed learns again from the model's gain
-(after stabilizing, when the change drove the state out of the envelope). The heavy decisions are solves
-(:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later sample. A
+(after stabilizing, when the change drove the state out of the envelope). The heavy decisions
+are solves (:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later
+sample. A
 state beyond the supervisor's envelope drops back to the certified gain; a phase that refuses
 a gain, back to stabilizing.
 """
@@ -16,6 +17,7 @@ a gain, back to stabilizing.
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -28,7 +30,7 @@ from .solver import Solver
 from .stages import Stage
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
-from .watch import IdentifiedModel, WatchStage
+from .watch import Watch
 
 __all__ = ["StageSequence"]
 
@@ -63,10 +65,8 @@ class StageSequence:
         The optimize phases and what they learned.
     validating : ValidateStage or None
         The collection of fresh windows, once a model is identified.
-    watching : WatchStage or None
-        The watch on the identified model, while it holds.
-    models : list of IdentifiedModel
-        Every verified model of the run, in order.
+    watch : Watch
+        Every verified model of the run, and the watch on the one that holds.
     """
 
     def __init__(
@@ -87,10 +87,21 @@ class StageSequence:
         self.m = stabilize.m
         self._B, self._A, self._shift = B, A, shift
         self._pairs = list(weights)
-        self.optimize = self._new_optimize(weights)
+        self._new_optimize = partial(
+            OptimizeStage,
+            settings=settings,
+            excitation=stabilize.excitation,
+            solver=solver,
+            n=stabilize.n,
+            m=stabilize.m,
+            B=B,
+            A=A,
+            shift=shift,
+            log=log,
+        )
+        self.optimize = self._new_optimize(weights=weights)
         self.validating: ValidateStage | None = None
-        self.watching: WatchStage | None = None
-        self.models: list[IdentifiedModel] = []
+        self.watch = Watch(settings.watch, linear=not shift and A is None)
         self.stabilizing_gain: np.ndarray | None = None
         self.t_stabilized: float | None = None
         self.model_source = "riccati"
@@ -137,32 +148,16 @@ class StageSequence:
             return self.optimize.step(t, x, u_held, self._phase_answer)
         if stage == Stage.VALIDATE:
             return self._validate_step(t, x, u_held)
-        if self.watching is not None:
-            u, changed = self.watching.step(t, x, u_held)
+        if self.watch.stage is not None:
+            u, changed = self.watch.stage.step(t, x, u_held)
             return self._plant_changed(t, x, changed) if changed else u
         return -self.K_final.dot(x)
 
-    def _new_optimize(self, weights) -> OptimizeStage:
-        stab = self.stabilize
-        return OptimizeStage(
-            self.settings,
-            weights,
-            stab.excitation,
-            self._solver,
-            stab.n,
-            stab.m,
-            B=self._B,
-            A=self._A,
-            shift=self._shift,
-            log=self._log,
-        )
-
     def _plant_changed(self, t, x, reason, *, breach=False):
         """Drop the watched model; learn again from its gain, or after stabilizing."""
-        self.models[-1].t_replaced, self.models[-1].reason = float(t), reason
-        K, self.watching = self.watching.model.K, None
+        K = self.watch.changed(t, reason)
         explore = self.optimize.explore
-        self.optimize = self._new_optimize(list(self._pairs))  # the old windows are stale
+        self.optimize = self._new_optimize(weights=list(self._pairs))  # old windows are stale
         self.optimize.explore = explore.copy()
         if breach:
             return self._restabilize(t, x, reason)
@@ -175,7 +170,7 @@ class StageSequence:
             f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
             f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
         )
-        if self.watching is not None:
+        if self.watch.stage is not None:
             return self._plant_changed(t, x, f"plant changed: {what}", breach=True)
         if stage == Stage.OPTIMIZE:
             what += f" under the gain of phase {self.optimize.learner.index}"
@@ -325,21 +320,9 @@ class StageSequence:
         if self._shift:
             reason += f" (worst case A + {self._shift:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
-        return self._watch(t, x)
-
-    def _watch(self, t, x):
-        ident, watch = self.identification, self.settings.watch
-        model = IdentifiedModel(float(t), ident.A, ident.B, self.K_final, self.model_source)
-        self.models.append(model)
-        if not watch.enabled or self._shift or self._A is not None:  # models with no f
-            return -self.K_final @ x
-        scale = watch.excitation * self.optimize.explore
-        explore = self.stabilize.excitation
-        self.watching = WatchStage(
-            self.optimize.recorder(), model, lambda s: scale * explore(s), watch
-        )
-        self.watching.start(t, x)
-        return self.watching.input(t, x)
+        opt, watched = self.optimize, (self.identification, self.K_final, self.model_source)
+        explore = lambda s: opt.explore * opt.excitation(s)  # noqa: E731 - halved as it is
+        return self.watch.verified(t, x, *watched, opt.recorder(), explore)
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

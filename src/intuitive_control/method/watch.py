@@ -40,6 +40,7 @@ from .windows import WindowData
 __all__ = [
     "MAX_SCORE",
     "IdentifiedModel",
+    "Watch",
     "WatchSettings",
     "WatchStage",
     "block_score",
@@ -276,9 +277,7 @@ class WatchStage:
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
             data = rec.data()
             rec.start(t, x)  # the next block begins where this one closed
-            c, w = block_score(
-                data, self.model.A, self.model.B, self.settings.floor, self._group
-            )
+            c, w = block_score(data, self.model.A, self.model.B, self.settings.floor, self._group)
             self.blocks += 1
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:
@@ -289,3 +288,72 @@ class WatchStage:
                     f"{self.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
                 )
         return self.input(t, x), ""
+
+
+class Watch:
+    """Every verified model of a run, and the watch on the one that holds.
+
+    Parameters
+    ----------
+    settings : WatchSettings
+        The watch's settings.
+    linear : bool
+        The plant is modelled by ``(A, B)`` alone (no Lipschitz perturbation, no known
+        gyroscopic ``A``), so residuals of a right model are noise: only then is it watched.
+
+    Attributes
+    ----------
+    models : list of IdentifiedModel
+        Every verified model, in order.
+    stage : WatchStage or None
+        The watch on the last model, while it holds.
+    """
+
+    def __init__(self, settings: WatchSettings, *, linear: bool):
+        self.settings, self._linear = settings, linear
+        self.models: list[IdentifiedModel] = []
+        self.stage: WatchStage | None = None
+
+    def verified(self, t, x, ident, K, source, recorder, exploration) -> np.ndarray:
+        """Record a verified model and begin watching it; return the input at ``(t, x)``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        ident : Identification
+            The model (its ``A`` and ``B``).
+        K : ndarray
+            Its LQR gain.
+        source : str
+            Where the model comes from.
+        recorder : WindowRecorder
+            A fresh recorder for the watch.
+        exploration : callable
+            ``exploration(t)``, the optimize stage's exploration: the watch adds
+            ``settings.excitation`` times it.
+        """
+        model = IdentifiedModel(float(t), ident.A, ident.B, K, source)
+        self.models.append(model)
+        if not (self.settings.enabled and self._linear):
+            return -K @ x
+        size = self.settings.excitation
+        self.stage = WatchStage(recorder, model, lambda s: size * exploration(s), self.settings)
+        self.stage.start(t, x)
+        return self.stage.input(t, x)
+
+    def changed(self, t: float, reason: str) -> np.ndarray:
+        """Close the watched model (the plant changed); return its gain.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        reason : str
+            The evidence.
+        """
+        model, self.stage = self.stage.model, None
+        model.t_replaced, model.reason = float(t), reason
+        return model.K

@@ -105,9 +105,7 @@ class PlantChange:
         return A.copy(), B
 
 
-def plant_in_force(
-    A, B, changes: Sequence[PlantChange], t: float
-) -> tuple[np.ndarray, np.ndarray]:
+def plant_in_force(A, B, changes: Sequence[PlantChange], t: float) -> tuple[np.ndarray, np.ndarray]:
     """The plant ``(A, B)`` after every change at or before ``t``, in the order of their times.
 
     Parameters

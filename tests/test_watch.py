@@ -1,0 +1,173 @@
+"""Plant changes in the simulation (truth only) and the watch that notices them."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from intuitive_control.checks import ConfigError
+from intuitive_control.config import load_scenario, parse_scenario, read_toml
+from intuitive_control.config.spec import ControllerSpec
+from intuitive_control.experiments import run_scenario
+from intuitive_control.experiments.record import result_to_dict
+from intuitive_control.method.reference import zoh_discretize
+from intuitive_control.method.watch import WatchSettings, cusum_threshold
+from intuitive_control.sim import PlantChange, plant_in_force, simulate
+
+
+def _harrier(t_final: float, changes=(), **table) -> dict:
+    data = read_toml("harrier-unknown-ab", "scenarios", "scenario")[0]
+    data["t_final"] = t_final
+    if changes:
+        data["change"] = list(changes)
+    data.update(table)
+    return data
+
+
+@pytest.fixture(scope="module")
+def aileron_loss():
+    """The Harrier whose aileron keeps 30 % of its effect from 8 s on (identified at 2.9 s)."""
+    sc = parse_scenario(_harrier(20.0, [{"t": 8.0, "input": "aileron", "effectiveness": 0.3}]))
+    return run_scenario(sc)
+
+
+def test_a_change_scales_one_input_or_replaces_a_matrix():
+    A, B = np.array([[0.0, 1.0], [-2.0, -1.0]]), np.array([[1.0, 0.0], [0.5, 2.0]])
+    changes = [PlantChange(2.0, input=1, effectiveness=0.3), PlantChange(1.0, A=-np.eye(2))]
+    A1, B1 = plant_in_force(A, B, changes, 1.5)
+    assert np.array_equal(A1, -np.eye(2)) and np.array_equal(B1, B)
+    A2, B2 = plant_in_force(A, B, changes, 2.0)
+    assert np.array_equal(B2[:, 0], B[:, 0]) and np.allclose(B2[:, 1], [0.0, 0.6])
+    with pytest.raises(ConfigError, match="exactly one"):
+        PlantChange(1.0, A=A, B=B)
+    with pytest.raises(ConfigError, match="both"):
+        PlantChange(1.0, input=0)
+    with pytest.raises(ConfigError, match="beyond"):
+        plant_in_force(A, B, [PlantChange(0.0, input=2, effectiveness=0.5)], 1.0)
+
+
+class _Zero:
+    """A controller that applies nothing (the open-loop plant)."""
+
+    class settings:  # noqa: N801 - what simulate reads
+        sample_rate = 100.0
+        input_delay = 0
+
+    def step(self, t, y):
+        return np.ones(1)
+
+
+def test_the_simulation_switches_to_the_changed_plant_at_its_sample():
+    from intuitive_control.plants.linear import LinearPlant
+
+    A, B = np.array([[0.0, 1.0], [-2.0, -1.0]]), np.array([[0.0], [1.0]])
+    A_new = np.array([[0.0, 1.0], [-5.0, -0.2]])
+    plant = LinearPlant(A, B)
+    res = simulate(plant, _Zero(), [1.0, 0.0], t_final=2.0, changes=[PlantChange(1.0, A=A_new)])
+    Phi, Gam = zoh_discretize(A, B, 0.01)
+    Phi2, Gam2 = zoh_discretize(A_new, B, 0.01)
+    x = np.array([1.0, 0.0])
+    for k in range(200):
+        x = (Phi2 if k >= 100 else Phi) @ x + (Gam2 if k >= 100 else Gam) @ np.ones(1)
+    assert np.allclose(res.x[-1], x, rtol=1e-12, atol=1e-14)
+    unchanged = simulate(plant, _Zero(), [1.0, 0.0], t_final=2.0)
+    assert np.array_equal(unchanged.x[:101], res.x[:101])
+    assert not np.allclose(unchanged.x[-1], res.x[-1], rtol=1e-3)
+
+
+def test_scenario_files_declare_changes_for_the_simulation_only():
+    sc = parse_scenario(_harrier(10.0, [{"t": 6.0, "input": "rudder", "effectiveness": 0.5}]))
+    (change,) = sc.simulation.changes
+    assert (change.t, change.input, change.effectiveness) == (6.0, 1, 0.5)
+    truth = sc.simulation.truth
+    assert np.allclose(sc.simulation.truth_at(7.0).B[:, 1], 0.5 * truth.B[:, 1])
+    assert sc.simulation.truth_at(5.0) is truth
+    # what the controller is told has no field for a change, and is the same as without one
+    assert not any("change" in f.name for f in dataclasses.fields(ControllerSpec))
+    plain = parse_scenario(_harrier(10.0))
+    assert repr(sc.spec) == repr(plain.spec)
+    with pytest.raises(ConfigError, match="not an input name"):
+        parse_scenario(_harrier(10.0, [{"t": 6.0, "input": "flap", "effectiveness": 0.5}]))
+    with pytest.raises(ConfigError, match="exactly one"):
+        parse_scenario(_harrier(10.0, [{"t": 6.0}]))
+    with pytest.raises(ConfigError, match="linear plant"):
+        data = read_toml("harrier-lipschitz", "scenarios", "scenario")[0]
+        parse_scenario({**data, "change": [{"t": 1.0, "input": "aileron", "effectiveness": 1}]})
+
+
+def test_the_controller_is_not_told_of_a_change(aileron_loss):
+    """Until the change acts, every input is the one of the unchanged run, bit for bit."""
+    plain = run_scenario(parse_scenario(_harrier(20.0)))
+    before = aileron_loss.simulation.t <= 8.0
+    assert np.array_equal(aileron_loss.simulation.u[before], plain.simulation.u[before])
+    assert not [e for e in plain.controller.events if e.reason.startswith("plant changed")]
+
+
+def test_the_watch_finds_the_change_and_the_new_plant_is_identified(aileron_loss):
+    ctl, sim = aileron_loss.controller, aileron_loss.scenario.simulation
+    alarms = [e.t for e in ctl.events if e.reason.startswith("plant changed")]
+    assert len(alarms) == 1 and 8.0 <= alarms[0] <= 8.0 + 1.5  # the first block after it
+    old, new = ctl.models
+    assert old.t_replaced == alarms[0] and "threshold" in old.reason and new.t_replaced is None
+    truth = sim.truth_at(20.0)
+    assert ctl.outcome == "identified" and new.t < alarms[0] + 3.0
+    assert np.linalg.norm(new.B - truth.B) / np.linalg.norm(truth.B) < 1e-8
+    assert np.linalg.norm(new.A - truth.A) / np.linalg.norm(truth.A) < 1e-5
+    d = result_to_dict(aileron_loss)
+    assert d["identified"]["B_error_relative"] < 1e-8  # against the plant in force at the end
+    assert [m["t_replaced"] for m in d["models"]] == [alarms[0], None]
+    assert d["changes"] == [{"t": 8.0, "kind": "effectiveness", "input": 0, "effectiveness": 0.3}]
+    assert d["models"][0]["B_error_relative"] < 1e-8  # the first model was right when verified
+
+
+def test_the_watch_raises_no_alarm_on_an_unchanged_plant():
+    res = run_scenario(parse_scenario(_harrier(60.0)))
+    watch = res.controller._sequence.watch.stage
+    assert watch is not None and watch.blocks == 38
+    assert not [e for e in res.controller.events if e.reason.startswith("plant changed")]
+    assert watch.statistic == 0.0  # clean blocks sit far below the drift
+
+
+def test_without_the_watch_the_identified_stage_applies_the_gain_alone():
+    res = run_scenario(
+        parse_scenario(
+            _harrier(
+                8.0,
+                [{"t": 5.0, "input": "aileron", "effectiveness": 0.3}],
+                watch={"enabled": False},
+            )
+        )
+    )
+    ctl, sim = res.controller, res.simulation
+    after = sim.stage == "identified"
+    assert np.allclose(sim.u[after], -(sim.x[after] @ ctl.K_final.T), rtol=0, atol=1e-12)
+    assert len(ctl.models) == 1 and ctl.models[0].t_replaced is None
+
+
+def test_the_threshold_bounds_the_false_alarm_rate():
+    """Page's CUSUM on standard normal scores: alarms per block at most exp(-2 k h)."""
+    settings = WatchSettings(false_alarm_rate=360.0, block=1.0)  # one per 10 blocks allowed
+    h, k = cusum_threshold(settings), settings.reference
+    assert h == pytest.approx(np.log(10.0) / 2.0)
+    rng = np.random.default_rng(np.random.SeedSequence(2022))
+    S, alarms, blocks = 0.0, 0, 400_000
+    for w in rng.standard_normal(blocks):
+        S = max(0.0, S + w - k)
+        if S > h:
+            alarms, S = alarms + 1, 0.0
+    rate = alarms / blocks
+    assert 0.1 / 10 < rate <= 0.1  # the bound holds, and is within 10x of what happens
+
+
+def test_watch_settings_are_checked():
+    with pytest.raises(ConfigError):
+        WatchSettings(excitation=-1.0)
+    with pytest.raises(ConfigError):
+        WatchSettings(false_alarm_rate=0.0)
+    sc = parse_scenario(_harrier(5.0, watch={"excitation": 0.0, "false_alarm_rate": 1e-3}))
+    assert sc.spec.settings.watch == WatchSettings(excitation=0.0, false_alarm_rate=1e-3)
+    assert load_scenario("harrier-unknown-ab").spec.settings.watch == WatchSettings()
+    assert replace(WatchSettings(), enabled=False).enabled is False
