@@ -97,10 +97,25 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("simulation", "t_max"): 60.0,
         ("simulation", "settle_time"): 1.0,
         ("simulation", "substeps"): 3,
+        ("watch", "enabled"): False,
+        ("watch", "excitation"): 0.05,
+        ("watch", "false_alarm_rate"): 0.1,
+        ("watch", "block"): 2.0,
+        ("watch", "span"): 0.1,
+        ("watch", "reference"): 0.5,
+        ("watch", "floor"): 0.01,
     }
     assert {
         (t, k)
-        for t in ("stabilize", "optimize", "excitation", "supervisor", "loop", "simulation")
+        for t in (
+            "stabilize",
+            "optimize",
+            "excitation",
+            "supervisor",
+            "watch",
+            "loop",
+            "simulation",
+        )
         for k in SCHEMA[t]
     } == set(values)
     attr = {"T": "check_interval"}

@@ -14,8 +14,8 @@ def schema_markdown() -> str:
     lines = []
     for name, fields in SCHEMA.items():
         title = "top level" if name == "top level" else f"[{name}]"
-        if name == "weights":
-            title = "[[weights]]"
+        if name in ("weights", "change"):  # arrays of tables
+            title = f"[[{name}]]"
         lines += [
             f"### `{title}`",
             "",
