@@ -173,6 +173,45 @@ def _med_max(values, fmt="{:.2g}"):
     return "-" if not v else f"{fmt.format(statistics.median(v))} / {fmt.format(max(v))}"
 
 
+def _change_row(level, kind, res) -> str:
+    n = len(res)
+    det = sum(r["delay"] is not None for r in res)
+    fa = sum(r["false_alarm"] for r in res)
+    re_ = [r["reidentified"] for r in res]
+    errs = [max(r["A_error"], r["B_error"]) for r in res if r["A_error"] is not None]
+    worst = f"{max(errs):.2g}" if errs else "-"
+    return (
+        f"| {level:g} | {kind} | {det} of {n} | {fa} | "
+        f"{_med_max([r['delay'] for r in res])} | {sum(x is not None for x in re_)} of {n} | "
+        f"{_med_max(re_)} | {worst} | {max(r['x_over_envelope'] for r in res):.2f} |"
+    )
+
+
+def _quiet_row(level, res, ratios, length) -> str:
+    watched = sum(length - r["t_id"] for r in res if r["t_id"] is not None)
+    ident = sum(r["t_id"] is not None for r in res)
+    alarms = sum(len(r["alarms"]) for r in res)
+    rtxt = ", ".join(f"{x:.3g}" for x in ratios) or "-"
+    return (
+        f"| {level:g} | {len(res)} x {length:g} s | {ident} | {watched:.0f} | {alarms} | {rtxt} |"
+    )
+
+
+def _cost_ratios(quiet, bare, length, w) -> list[float]:
+    """The identified stage's cost with the default exploration over that without, per seed,
+    up to the first alarm of either run."""
+    ratios = []
+    for q, b in zip(quiet, bare, strict=False):
+        if q["t_id"] is None or b["t_id"] is None:
+            continue
+        t1 = min([length] + b["alarms"] + q["alarms"])
+        ratios.append(
+            stage_cost(q["series"], q["t_id"], t1, w.Q, w.R)
+            / stage_cost(b["series"], b["t_id"], t1, w.Q, w.R)
+        )
+    return ratios
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10, help="changed runs per row")
@@ -186,7 +225,16 @@ def main(argv=None) -> None:
     start = time.perf_counter()
     scale = state_rms()
     w = scenario(0.0, None, 0, t_final=1.0).spec.weights[0]
-    rows, quiet_rows = [], []
+    length = args.quiet_length
+    print(f"change benchmark: {args.seeds} seeds per row, Harrier (rows print as they end)")
+    print()
+    print(
+        "| noise (x RMS) | change | detected | false alarms | delay, s (median / max) | "
+        f"re-identified within {AFTER:g} s to {TOL:g} | time to it, s (median / max) | "
+        "relative A, B error of the new model (max) | max |x| / envelope |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |", flush=True)
+    quiet_rows = []
     with ProcessPoolExecutor(args.workers) as pool:
         for level in args.levels:
             seeds = range(args.seeds)
@@ -201,65 +249,26 @@ def main(argv=None) -> None:
                 for kind in args.kinds
             }
             quiet = [
-                pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length)
-                for s in range(args.quiet)
+                pool.submit(run_quiet, level, scale, 100 + s, length) for s in range(args.quiet)
             ]
             bare = [
-                pool.submit(run_quiet, level, scale, 100 + s, args.quiet_length, 0.0)
+                pool.submit(run_quiet, level, scale, 100 + s, length, 0.0)
                 for s in range(args.cost_seeds)
             ]
             for kind, futures in jobs.items():
-                res = [f.result() for f in futures]
-                rows.append((level, kind, res))
+                print(_change_row(level, kind, [f.result() for f in futures]), flush=True)
             quiet_res = [f.result() for f in quiet]
-            ratios = []
-            for q, b in zip(quiet_res, [f.result() for f in bare], strict=False):
-                if q["t_id"] is None or b["t_id"] is None:
-                    continue
-                t1 = min([args.quiet_length] + b["alarms"] + q["alarms"])
-                ratios.append(
-                    stage_cost(q["series"], q["t_id"], t1, w.Q, w.R)
-                    / stage_cost(b["series"], b["t_id"], t1, w.Q, w.R)
-                )
-            quiet_rows.append((level, quiet_res, ratios))
-    print(
-        f"change benchmark: {args.seeds} seeds per row, Harrier, loaded 2-core machine, "
-        f"{time.perf_counter() - start:.0f} s"
-    )
-    print()
-    print(
-        "| noise (x RMS) | change | detected | false alarms | delay, s (median / max) | "
-        f"re-identified within {AFTER:g} s to {TOL:g} | time to it, s (median / max) | "
-        "relative A, B error of the new model (max) | max |x| / envelope |"
-    )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for level, kind, res in rows:
-        n = len(res)
-        det = sum(r["delay"] is not None for r in res)
-        fa = sum(r["false_alarm"] for r in res)
-        re_ = [r["reidentified"] for r in res]
-        errs = [max(r["A_error"], r["B_error"]) for r in res if r["A_error"] is not None]
-        worst = f"{max(errs):.2g}" if errs else "-"
-        print(
-            f"| {level:g} | {kind} | {det} of {n} | {fa} | "
-            f"{_med_max([r['delay'] for r in res])} | {sum(x is not None for x in re_)} of {n} | "
-            f"{_med_max(re_)} | {worst} | {max(r['x_over_envelope'] for r in res):.2f} |"
-        )
+            ratios = _cost_ratios(quiet_res, [f.result() for f in bare], length, w)
+            quiet_rows.append(_quiet_row(level, quiet_res, ratios, length))
+            print(f"(level {level:g} done at {time.perf_counter() - start:.0f} s)", flush=True)
     print()
     print(
         "| noise (x RMS) | unchanged runs | identified | seconds watched | false alarms | "
         "identified-stage cost, default exploration / none (per run) |"
     )
     print("| --- | --- | --- | --- | --- | --- |")
-    for level, res, ratios in quiet_rows:
-        watched = sum(args.quiet_length - r["t_id"] for r in res if r["t_id"] is not None)
-        ident = sum(r["t_id"] is not None for r in res)
-        alarms = sum(len(r["alarms"]) for r in res)
-        rtxt = ", ".join(f"{x:.3g}" for x in ratios) or "-"
-        print(
-            f"| {level:g} | {len(res)} x {args.quiet_length:g} s | {ident} | {watched:.0f} | "
-            f"{alarms} | {rtxt} |"
-        )
+    print("\n".join(quiet_rows))
+    print(f"\n{time.perf_counter() - start:.0f} s in all (a shared 2-core machine)")
 
 
 if __name__ == "__main__":

@@ -104,6 +104,7 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("watch", "span"): 0.1,
         ("watch", "reference"): 0.5,
         ("watch", "floor"): 0.01,
+        ("watch", "calibration"): 1.0,
     }
     assert {
         (t, k)

@@ -38,6 +38,8 @@ from .recorder import WindowRecorder
 from .windows import WindowData
 
 __all__ = [
+    "CALIBRATION_MARGIN",
+    "CALIBRATION_SCORE",
     "MAX_SCORE",
     "IdentifiedModel",
     "Watch",
@@ -49,6 +51,15 @@ __all__ = [
 
 #: Largest normal score of one block (a changed plant's F statistic underflows its tail).
 MAX_SCORE = 40.0
+
+#: A calibration block scoring above this shows a misfit the verified model already had
+#: (a plant that no linear model fits exactly); its energy, times :data:`CALIBRATION_MARGIN`,
+#: becomes the baseline of the scale.
+CALIBRATION_SCORE = 3.0
+
+#: Factor on the calibration's energy: the misfit may grow twofold before a block scores its
+#: null mean.
+CALIBRATION_MARGIN = 4.0
 
 
 @dataclass(frozen=True)
@@ -77,6 +88,9 @@ class WatchSettings:
     floor : float
         Relative model error that the statistic counts as its null mean on clean samples
         (rounding and quadrature errors far below it decide nothing).
+    calibration : float
+        Seconds (whole blocks) after verification that only calibrate: a misfit the model
+        already shows then is the plant's, not a change (:data:`CALIBRATION_SCORE`).
     """
 
     enabled: bool = True
@@ -86,6 +100,7 @@ class WatchSettings:
     span: float = 0.05
     reference: float = 1.0
     floor: float = 3e-3
+    calibration: float = 3.0
 
     def __post_init__(self):
         if not (np.isfinite(self.excitation) and self.excitation >= 0):
@@ -98,6 +113,8 @@ class WatchSettings:
             raise ConfigError("watch reference must be > 0")
         if not self.floor > 0:
             raise ConfigError("watch floor must be > 0")
+        if not self.calibration >= 0:
+            raise ConfigError("watch calibration must be >= 0 s")
 
 
 @dataclass
@@ -142,7 +159,12 @@ def cusum_threshold(settings: WatchSettings) -> float:
 
 
 def block_score(
-    data: WindowData, A: np.ndarray, B: np.ndarray, floor: float, group: int = 1
+    data: WindowData,
+    A: np.ndarray,
+    B: np.ndarray,
+    floor: float,
+    group: int = 1,
+    baseline: np.ndarray | None = None,
 ) -> tuple:
     """The block's statistic ``c`` and its normal score ``w`` (module docstring).
 
@@ -156,11 +178,14 @@ def block_score(
         Relative model error counted as the null mean on clean samples.
     group : int
         Consecutive windows summed into one row (a last incomplete group is left out).
+    baseline : ndarray, shape (n,), optional
+        A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
 
     Returns
     -------
-    tuple of float
-        ``(c, w)``; ``(0, -MAX_SCORE)`` for a block that determines nothing.
+    tuple
+        ``(c, w, energy)``: the statistic, its normal score and each state's explained sum of
+        squares per regressor; ``(0, -MAX_SCORE, None)`` for a block that determines nothing.
 
     Notes
     -----
@@ -178,25 +203,25 @@ def block_score(
     pred = Z @ np.hstack([A, B]).T
     resid = dx - pred
     if N <= Z.shape[1]:
-        return 0.0, -MAX_SCORE
+        return 0.0, -MAX_SCORE, None
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
     U, sv, _ = thin_svd(Z / norms)
     keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
     p = int(np.sum(keep))
     if p == 0:
-        return 0.0, -MAX_SCORE
+        return 0.0, -MAX_SCORE, None
     explained = ((U[:, keep].T @ resid) ** 2).sum(axis=0)
     # a row's dx differences two noisy samples: twice the noise variance estimated from the
     # block's second differences (model-free, so a change inside the block does not inflate
     # it), at least the floor's share of the model's prediction
     scale = np.maximum(2.0 * np.diag(data.noise), floor**2 * (pred**2).sum(axis=0) / p)
-    scale = np.maximum(scale, np.finfo(float).tiny)
+    scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
     n = resid.shape[1]
     c = float((explained / scale).sum() / (n * p))
     logsf = float(stats.chi2.logsf(c * n * p, n * p))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
-    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE))
+    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p
 
 
 class WatchStage:
@@ -220,7 +245,9 @@ class WatchStage:
     threshold : float
         ``h``.
     blocks : int
-        Blocks tested.
+        Blocks tested (the calibration's included).
+    baseline : ndarray or None
+        Each state's scale from the calibration, when the model already misfit then.
     """
 
     def __init__(self, recorder: WindowRecorder, model: IdentifiedModel, exploration, settings):
@@ -232,6 +259,8 @@ class WatchStage:
         self._windows = rows * self._group
         self.statistic, self.threshold = 0.0, cusum_threshold(settings)
         self.blocks = 0
+        self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
+        self.baseline: np.ndarray | None = None
         self._u = np.zeros(m)
 
     def start(self, t: float, x: np.ndarray) -> None:
@@ -277,8 +306,18 @@ class WatchStage:
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
             data = rec.data()
             rec.start(t, x)  # the next block begins where this one closed
-            c, w = block_score(data, self.model.A, self.model.B, self.settings.floor, self._group)
+            floor, group = self.settings.floor, self._group
+            c, w, energy = block_score(
+                data, self.model.A, self.model.B, floor, group, self.baseline
+            )
             self.blocks += 1
+            if self.blocks <= self._calibrating:
+                if w > CALIBRATION_SCORE:  # the plant's own misfit, not a change
+                    base = CALIBRATION_MARGIN * energy
+                    self.baseline = (
+                        base if self.baseline is None else np.maximum(self.baseline, base)
+                    )
+                return self.input(t, x), ""
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:
                 return self.input(t, x), (

@@ -228,6 +228,14 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             low_open=True,
             high=1,
         ),
+        "calibration": Field(
+            "number",
+            "seconds (whole blocks) after verification that only calibrate the test: a misfit "
+            "the model already shows then is the plant's own, not a change",
+            "3",
+            low=0,
+            high=1e6,
+        ),
     },
     "loop": {
         "sample_rate": Field(
