@@ -9,9 +9,8 @@ certified (:class:`~.handoff.StabilizeStage`), the optimize phases
 gain (``unverified``). A watch that finds the plant changed learns again from the model's gain
 (after stabilizing, when the change drove the state out of the envelope). The heavy decisions
 are solves (:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later
-sample. A
-state beyond the supervisor's envelope drops back to the certified gain; a phase that refuses
-a gain, back to stabilizing.
+sample. A state beyond the supervisor's envelope drops back to the certified gain; a phase
+that refuses a gain, back to stabilizing.
 """
 
 from __future__ import annotations
