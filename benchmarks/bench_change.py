@@ -22,7 +22,7 @@ false alarms (target: none), and compare the identified stage's quadratic cost
 (``[watch] excitation = 0``, up to that run's first alarm, if any; ``--cost-seeds`` seeds).
 
 Usage: ``python benchmarks/bench_change.py [--seeds 10] [--quiet 20] [--quiet-length 300]
-[--levels 0 1e-3] [--workers 2]``
+[--levels 0 1e-3] [--excitation X] [--workers 2]``
 """
 
 from __future__ import annotations
@@ -86,11 +86,11 @@ def change_table(kind: str, t: float, truth) -> dict:
     return {"t": t, "input": name, "effectiveness": float(percent) / 100}
 
 
-def identified_time(level, scale, seed) -> dict:
+def identified_time(level, scale, seed, excitation=None) -> dict:
     """The unchanged twin up to its identification: the time and the envelope."""
     from intuitive_control.experiments import run_scenario
 
-    sc = scenario(level, scale, seed, t_final=240.0)
+    sc = scenario(level, scale, seed, t_final=240.0, excitation=excitation)
     r = run_scenario(sc, stop=lambda c: c.outcome == "identified")
     ctl = r.controller
     return {
@@ -99,16 +99,15 @@ def identified_time(level, scale, seed) -> dict:
     }
 
 
-def run_change(level, scale, seed, kind, twin) -> dict:
+def run_change(level, scale, seed, kind, twin, excitation=None) -> dict:
     """One changed run (in a worker process)."""
     from intuitive_control.experiments import run_scenario
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, KINDS.index(kind), int(level > 0)]))
     t_change = round(twin["t_id"] + rng.uniform(5.0, 20.0), 3)
     truth = scenario(level, scale, seed, t_final=1.0).simulation.truth
-    sc = scenario(
-        level, scale, seed, t_final=t_change + AFTER, change=change_table(kind, t_change, truth)
-    )
+    table = change_table(kind, t_change, truth)
+    sc = scenario(level, scale, seed, t_final=t_change + AFTER, change=table, excitation=excitation)
     start = time.perf_counter()
     r = run_scenario(sc, stop=lambda c: len(c.models) >= 2 and c.outcome == "identified")
     ctl, sim = r.controller, r.simulation
@@ -221,12 +220,17 @@ def main(argv=None) -> None:
     ap.add_argument("--levels", type=float, nargs="+", default=[0.0, 1e-3])
     ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--excitation", type=float, help="[watch] excitation (default: its default)")
     args = ap.parse_args(argv)
+    ex = args.excitation
     start = time.perf_counter()
     scale = state_rms()
     w = scenario(0.0, None, 0, t_final=1.0).spec.weights[0]
     length = args.quiet_length
-    print(f"change benchmark: {args.seeds} seeds per row, Harrier (rows print as they end)")
+    print(
+        f"change benchmark: {args.seeds} seeds per row, Harrier, [watch] excitation "
+        f"{'default' if args.excitation is None else args.excitation} (rows print as they end)"
+    )
     print()
     print(
         "| noise (x RMS) | change | detected | false alarms | delay, s (median / max) | "
@@ -238,18 +242,19 @@ def main(argv=None) -> None:
     with ProcessPoolExecutor(args.workers) as pool:
         for level in args.levels:
             seeds = range(args.seeds)
-            found = pool.map(identified_time, [level] * len(seeds), [scale] * len(seeds), seeds)
+            k = len(seeds)
+            found = pool.map(identified_time, [level] * k, [scale] * k, seeds, [ex] * k)
             twins = dict(zip(seeds, found, strict=True))
             jobs = {
                 kind: [
-                    pool.submit(run_change, level, scale, s, kind, twins[s])
+                    pool.submit(run_change, level, scale, s, kind, twins[s], ex)
                     for s in seeds
                     if twins[s]["t_id"] is not None
                 ]
                 for kind in args.kinds
             }
             quiet = [
-                pool.submit(run_quiet, level, scale, 100 + s, length) for s in range(args.quiet)
+                pool.submit(run_quiet, level, scale, 100 + s, length, ex) for s in range(args.quiet)
             ]
             bare = [
                 pool.submit(run_quiet, level, scale, 100 + s, length, 0.0)

@@ -94,7 +94,7 @@ class WatchSettings:
     """
 
     enabled: bool = True
-    excitation: float = 0.01
+    excitation: float = 0.001
     false_alarm_rate: float = 0.01
     block: float = 1.5
     span: float = 0.05

@@ -194,7 +194,7 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             "number",
             "exploration while watching, relative to the optimize stage's (0: none; the "
             'cost it adds is in docs/method.md, "Watching the identified plant")',
-            "0.01",
+            "0.001",
             low=0,
             high=1e3,
         ),
