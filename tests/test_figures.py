@@ -96,8 +96,17 @@ def test_series_holds_the_measured_signal_the_input_the_stage_and_the_gain(
     final = stage == "identified"
     assert final.sum() > 1000
     np.testing.assert_array_equal(K[final], np.broadcast_to(ctl.K_final, K[final].shape))
-    # with no exploration left, the applied input is the recorded gain's
-    np.testing.assert_allclose(s["u"][final], -np.einsum("kij,kj->ki", K, s["y"])[final])
+    # the applied input is the recorded gain's plus exploration, updated where an input block
+    # starts: there the watch's exploration is its setting's fraction of the optimize stage's
+    explored = s["u"] + np.einsum("kij,kj->ki", K, s["y"])
+    starts = np.r_[True, np.any(np.diff(s["u"], axis=0) != 0, axis=1)]
+    rms = {
+        name: np.sqrt(np.mean(explored[(stage == name) & starts] ** 2, axis=0))
+        for name in ("optimize", "identified")
+    }
+    ratio = rms["identified"] / rms["optimize"]
+    watch = ctl.settings.watch.excitation
+    assert np.all((0.5 * watch < ratio) & (ratio < 2 * watch)), ratio
     k0 = int(np.searchsorted(t, ctl.t_stabilized))
     np.testing.assert_array_equal(K[k0], ctl.stabilizing_gain)
     assert np.ptp(K[stage == "stabilize"], axis=0).max() > 0.1  # MRAC adapts every sample
