@@ -165,6 +165,7 @@ def block_score(
     floor: float,
     group: int = 1,
     baseline: np.ndarray | None = None,
+    bias: np.ndarray | None = None,
 ) -> tuple:
     """The block's statistic ``c`` and its normal score ``w`` (module docstring).
 
@@ -180,6 +181,9 @@ def block_score(
         Consecutive windows summed into one row (a last incomplete group is left out).
     baseline : ndarray, shape (n,), optional
         A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
+    bias : ndarray, shape (n + m, n), optional
+        ``E[z r']`` per row under the null, removed from the rows' cross products: the noise of
+        a row's first sample enters both its ``dx`` and, through the feedback, its ``I_u``.
 
     Returns
     -------
@@ -206,12 +210,15 @@ def block_score(
         return 0.0, -MAX_SCORE, None
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
-    U, sv, _ = thin_svd(Z / norms)
+    U, sv, Vt = thin_svd(Z / norms)
     keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
     p = int(np.sum(keep))
     if p == 0:
         return 0.0, -MAX_SCORE, None
-    explained = ((U[:, keep].T @ resid) ** 2).sum(axis=0)
+    proj = U[:, keep].T @ resid
+    if bias is not None:  # U' r = S^-1 V' (Z / norms)' r, less its expectation
+        proj = proj - (Vt[keep] @ (N * bias / norms[:, None])) / sv[keep][:, None]
+    explained = (proj**2).sum(axis=0)
     # a row's dx differences two noisy samples: twice the noise variance estimated from the
     # block's second differences (model-free, so a change inside the block does not inflate
     # it), at least the floor's share of the model's prediction
@@ -237,6 +244,8 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
+    sample_interval : float, optional
+        Seconds between samples (for the feedback's noise correlation, :meth:`_bias`).
 
     Attributes
     ----------
@@ -250,9 +259,16 @@ class WatchStage:
         Each state's scale from the calibration, when the model already misfit then.
     """
 
-    def __init__(self, recorder: WindowRecorder, model: IdentifiedModel, exploration, settings):
+    def __init__(
+        self,
+        recorder: WindowRecorder,
+        model: IdentifiedModel,
+        exploration,
+        settings,
+        sample_interval: float | None = None,
+    ):
         self.recorder, self.model, self._exploration = recorder, model, exploration
-        self.settings = settings
+        self.settings, self.sample_interval = settings, sample_interval
         n, m = model.B.shape
         self._group = max(1, int(round(settings.span / recorder.window)))
         rows = max(3 * (n + m), int(round(settings.block / settings.span)))
@@ -274,6 +290,18 @@ class WatchStage:
             Measured state.
         """
         self.recorder.start(t, x)
+
+    def _bias(self, data: WindowData) -> np.ndarray | None:
+        """``E[z r']`` of a row under white noise ``S``: without an input delay the input of a
+        row's first block is ``-K y`` of its first sample, whose noise ``e`` is also in ``dx``
+        (``-e``), so ``E[I_u r'] = hold h K S``; ``I_x`` weighs both end samples alike and
+        adds nothing. With a delay no input sees an end sample."""
+        rec = self.recorder
+        if rec.delay or self.sample_interval is None:
+            return None
+        n = self.model.A.shape[0]
+        KS = rec.hold * self.sample_interval * self.model.K @ data.noise
+        return np.vstack([np.zeros((n, n)), KS])
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """``-K x`` plus the exploration, updated at the start of each input block.
@@ -308,7 +336,7 @@ class WatchStage:
             rec.start(t, x)  # the next block begins where this one closed
             floor, group = self.settings.floor, self._group
             c, w, energy = block_score(
-                data, self.model.A, self.model.B, floor, group, self.baseline
+                data, self.model.A, self.model.B, floor, group, self.baseline, self._bias(data)
             )
             self.blocks += 1
             if self.blocks <= self._calibrating:
@@ -339,6 +367,8 @@ class Watch:
     linear : bool
         The plant is modelled by ``(A, B)`` alone (no Lipschitz perturbation, no known
         gyroscopic ``A``), so residuals of a right model are noise: only then is it watched.
+    sample_interval : float
+        Seconds between samples.
 
     Attributes
     ----------
@@ -348,8 +378,8 @@ class Watch:
         The watch on the last model, while it holds.
     """
 
-    def __init__(self, settings: WatchSettings, *, linear: bool):
-        self.settings, self._linear = settings, linear
+    def __init__(self, settings: WatchSettings, *, linear: bool, sample_interval: float):
+        self.settings, self._linear, self._h = settings, linear, sample_interval
         self.models: list[IdentifiedModel] = []
         self.stage: WatchStage | None = None
 
@@ -379,7 +409,9 @@ class Watch:
         if not (self.settings.enabled and self._linear):
             return -K @ x
         size = self.settings.excitation
-        self.stage = WatchStage(recorder, model, lambda s: size * exploration(s), self.settings)
+        self.stage = WatchStage(
+            recorder, model, lambda s: size * exploration(s), self.settings, self._h
+        )
         self.stage.start(t, x)
         return self.stage.input(t, x)
 
