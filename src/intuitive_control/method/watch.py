@@ -39,7 +39,6 @@ from .windows import WindowData
 
 __all__ = [
     "CALIBRATION_MARGIN",
-    "CALIBRATION_SCORE",
     "MAX_SCORE",
     "IdentifiedModel",
     "Watch",
@@ -52,12 +51,9 @@ __all__ = [
 #: Largest normal score of one block (a changed plant's F statistic underflows its tail).
 MAX_SCORE = 40.0
 
-#: A calibration block scoring above this shows a misfit the verified model already had
-#: (a plant that no linear model fits exactly); its energy, times :data:`CALIBRATION_MARGIN`,
-#: becomes the baseline of the scale.
-CALIBRATION_SCORE = 3.0
-
-#: Factor on the calibration's energy: the misfit may grow twofold before a block scores its
+#: Factor on the explained energy beyond noise of the calibration blocks (a misfit the
+#: verified model already has: a plant that no linear model fits exactly, or the error of a
+#: model learned from noisy samples): the misfit may grow twofold before a block scores its
 #: null mean.
 CALIBRATION_MARGIN = 4.0
 
@@ -90,7 +86,7 @@ class WatchSettings:
         (rounding and quadrature errors far below it decide nothing).
     calibration : float
         Seconds (whole blocks) after verification that only calibrate: a misfit the model
-        already shows then is the plant's, not a change (:data:`CALIBRATION_SCORE`).
+        already shows then is the plant's, not a change (:data:`CALIBRATION_MARGIN`).
     """
 
     enabled: bool = True
@@ -277,6 +273,7 @@ class WatchStage:
         self.blocks = 0
         self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
         self.baseline: np.ndarray | None = None
+        self._calibration: list = []
         self._u = np.zeros(m)
 
     def start(self, t: float, x: np.ndarray) -> None:
@@ -340,11 +337,11 @@ class WatchStage:
             )
             self.blocks += 1
             if self.blocks <= self._calibrating:
-                if w > CALIBRATION_SCORE:  # the plant's own misfit, not a change
-                    base = CALIBRATION_MARGIN * energy
-                    self.baseline = (
-                        base if self.baseline is None else np.maximum(self.baseline, base)
-                    )
+                if energy is not None:  # the model's own misfit, not a change
+                    self._calibration.append((energy, 2.0 * np.diag(data.noise)))
+                if self.blocks == self._calibrating and self._calibration:
+                    energy, noise = np.mean(self._calibration, axis=0)
+                    self.baseline = noise + CALIBRATION_MARGIN * np.maximum(energy - noise, 0.0)
                 return self.input(t, x), ""
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:
