@@ -47,7 +47,7 @@ def _harrier(windows: int, intensity: float, seed: int, sigma: float = 0.0):
     while rec.n_windows < windows:
         if rec.block_start:
             u = -K0 @ y + d(t)
-        x = Phi @ x + Gam @ u + push.increments(plant, h, 1)[0]
+        x = Phi @ x + Gam @ u + push.increments(plant.A, h, 1)[0]
         t += h
         y = measure(x)
         rec.add(t, y, u)
@@ -72,14 +72,14 @@ def test_increments_have_their_exact_covariance_and_are_seeded():
     G = np.array([[1.0], [0.5]])
     model = DisturbanceModel(np.array([0.2, 0.4]), G, seed=7)
     plant, h = LinearPlant(A2, B2), 0.01
-    draws = np.array([model().increments(plant, h, 2)[0] for _ in range(3)])
+    draws = np.array([model().increments(plant.A, h, 2)[0] for _ in range(3)])
     assert np.array_equal(draws[0], draws[1])  # every stream starts the same
     stream = model()
-    e = np.array([stream.increments(plant, h, 2)[0] for _ in range(20000)])
+    e = np.array([stream.increments(plant.A, h, 2)[0] for _ in range(20000)])
     Qd = discrete_covariance(A2, model.diffusion @ model.diffusion.T, h)
     assert np.linalg.norm(np.cov(e.T) - Qd) / np.linalg.norm(Qd) < 0.03
     f = as_plant(lambda t, x, u: A2 @ x + B2 @ u, n_states=2, n_inputs=1)
-    z = model().increments(f, h, 4)
+    z = model().increments(None, h, 4)
     assert z.shape == (4, 2)
     assert np.allclose(z[:, 0], z[:, 1])  # one Wiener process through S G = [0.2, 0.2]'
     assert not np.allclose(z[0], z[1])

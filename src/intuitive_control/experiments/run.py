@@ -109,5 +109,6 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
         measure=None if sim.measure is None else sim.measure(),
         stop=stop,
         disturbance=sim.disturbance,
+        changes=sim.changes,
     )
     return RunResult(scenario, controller, result, time.perf_counter() - start)

@@ -5,15 +5,18 @@
 certified (:class:`~.handoff.StabilizeStage`), the optimize phases
 (:class:`~.phases.OptimizeStage`), the fresh windows that validate the identified model
 (:class:`~.validate.ValidateStage`) and the final gain -- the LQR of the verified model
-(``identified``) or the last learned gain (``unverified``). The heavy decisions are solves
-(:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later sample. A
-state beyond the supervisor's envelope drops back to the certified gain; a phase that refuses
-a gain, back to stabilizing.
+(``identified``), watched on fresh windows (:class:`~.watch.WatchStage`), or the last learned
+gain (``unverified``). A watch that finds the plant changed learns again from the model's gain
+(after stabilizing, when the change drove the state out of the envelope). The heavy decisions
+are solves (:mod:`~intuitive_control.method.conclude`) whose answers are applied at a later
+sample. A state beyond the supervisor's envelope drops back to the certified gain; a phase
+that refuses a gain, back to stabilizing.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -26,6 +29,7 @@ from .solver import Solver
 from .stages import Stage
 from .supervisor import Supervisor
 from .validate import ValidateStage, Validation
+from .watch import Watch
 
 __all__ = ["MAX_SOLVE_FAILURES", "StageSequence"]
 
@@ -65,6 +69,8 @@ class StageSequence:
         The optimize phases and what they learned.
     validating : ValidateStage or None
         The collection of fresh windows, once a model is identified.
+    watch : Watch
+        Every verified model of the run, and the watch on the one that holds.
     """
 
     def __init__(
@@ -84,19 +90,24 @@ class StageSequence:
         self._solver, self._log = solver, log
         self.m = stabilize.m
         self._B, self._A, self._shift = B, A, shift
-        self.optimize = OptimizeStage(
-            settings,
-            weights,
-            stabilize.excitation,
-            solver,
-            stabilize.n,
-            stabilize.m,
+        self._pairs = list(weights)
+        self._new_optimize = partial(
+            OptimizeStage,
+            settings=settings,
+            excitation=stabilize.excitation,
+            solver=solver,
+            n=stabilize.n,
+            m=stabilize.m,
             B=B,
             A=A,
             shift=shift,
             log=log,
         )
+        self.optimize = self._new_optimize(weights=weights)
         self.validating: ValidateStage | None = None
+        self.watch = Watch(
+            settings.watch, linear=not shift and A is None, sample_interval=1 / settings.sample_rate
+        )
         self.stabilizing_gain: np.ndarray | None = None
         self.t_stabilized: float | None = None
         self.model_source = "riccati"
@@ -147,13 +158,30 @@ class StageSequence:
             return self.optimize.step(t, x, u_held, self._phase_answer)
         if stage == Stage.VALIDATE:
             return self._validate_step(t, x, u_held)
+        if self.watch.stage is not None:
+            u, changed = self.watch.stage.step(t, x, u_held)
+            return self._plant_changed(t, x, changed) if changed else u
         return -self.K_final.dot(x)
+
+    def _plant_changed(self, t, x, reason, *, breach=False):
+        """Drop the watched model; learn again from its gain, or after stabilizing."""
+        K = self.watch.changed(t, reason)
+        explore = self.optimize.explore
+        self.optimize = self._new_optimize(weights=list(self._pairs))  # old windows are stale
+        self.optimize.explore = explore.copy()
+        if breach:
+            return self._restabilize(t, x, reason)
+        self._log(t, Stage.IDENTIFIED, None, reason)
+        self.optimize.begin(t, x, K, "learning again from the identified model's gain")
+        return self.optimize.input(t, x)
 
     def _breach(self, stage, t, x, xn):
         what = (
             f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
             f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
         )
+        if self.watch.stage is not None:
+            return self._plant_changed(t, x, f"plant changed: {what}", breach=True)
         if stage == Stage.OPTIMIZE:
             what += f" under the gain of phase {self.optimize.learner.index}"
             if self.optimize.unhold(t, x, self.supervisor.K_safe, what):
@@ -330,7 +358,9 @@ class StageSequence:
         if self._shift:
             reason += f" (worst case A + {self._shift:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
-        return -self.K_final @ x
+        opt, watched = self.optimize, (self.identification, self.K_final, self.model_source)
+        explore = lambda s: opt.explore * opt.excitation(s)  # noqa: E731 - halved as it is
+        return self.watch.verified(t, x, *watched, opt.recorder(), explore)
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

@@ -119,14 +119,14 @@ class DisturbanceStream:
         self._rng = rng
         self._exact: tuple[bytes, float, np.ndarray] | None = None
 
-    def increments(self, plant, h: float, substeps: int) -> np.ndarray:
+    def increments(self, A, h: float, substeps: int) -> np.ndarray:
         """The increments to add over one sample interval.
 
         Parameters
         ----------
-        plant : object
-            The simulated plant now (``is_linear``, and ``A`` when linear); a plant whose
-            ``A`` changes gets the covariance of its new ``A``.
+        A : ndarray or None
+            The state matrix of a linear plant now (a plant whose ``A`` changes gets the
+            covariance of its new ``A``); ``None`` for a nonlinear plant.
         h : float
             Sample interval.
         substeps : int
@@ -139,8 +139,8 @@ class DisturbanceStream:
             added after ``Phi x + Gamma u``), ``(substeps, n)`` otherwise (one per substep).
         """
         n = self._D.shape[0]
-        if plant.is_linear:
-            A = np.asarray(plant.A, dtype=float)
+        if A is not None:
+            A = np.asarray(A, dtype=float)
             key = A.tobytes()
             if self._exact is None or self._exact[0] != key or self._exact[1] != h:
                 self._exact = (key, h, _factor(discrete_covariance(A, self._W, h)))

@@ -10,7 +10,7 @@ Euler-Maruyama ones per substep for any other.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +19,7 @@ from ..checks import ConfigError, as_vector
 from ..method.controller import FINAL_STAGES
 from ..method.reference import zoh_discretize
 from .adapters import as_plant
+from .changes import ChangeSchedule, PlantChange
 from .disturbance import DisturbanceStream
 
 __all__ = ["SimulationResult", "simulate"]
@@ -141,6 +142,7 @@ def simulate(
     measure: Callable[[float, np.ndarray], np.ndarray] | None = None,
     stop: Callable[[object], bool] | None = None,
     disturbance: Callable[[], DisturbanceStream] | None = None,
+    changes: Sequence[PlantChange] = (),
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``x0``.
 
@@ -178,6 +180,9 @@ def simulate(
         White process noise that pushes the plant (:class:`~.disturbance.DisturbanceModel`,
         or any factory of a :class:`~.disturbance.DisturbanceStream`); the controller never
         sees it.
+    changes : sequence of PlantChange
+        Changes of a linear plant at given times (:mod:`~.changes`), each from the first
+        sample at or after its time on; the controller is not told of them.
 
     Returns
     -------
@@ -202,6 +207,10 @@ def simulate(
     if plant.is_linear:
         Phi, Gam = zoh_discretize(plant.A, plant.B, h)
     advance = getattr(plant, "advance", None)  # a plant's own integration of one interval
+    if changes and not plant.is_linear:
+        raise ConfigError("plant changes need a linear plant (A, B)")
+    schedule = ChangeSchedule(plant.A, plant.B, changes, h) if changes else None
+    A_now = plant.A if plant.is_linear else None  # the disturbance's covariance follows it
     T = np.empty(n_max + 1)
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
@@ -233,8 +242,10 @@ def simulate(
             break
         if k == n_max:
             break
+        if schedule is not None and (due := schedule.at(k)) is not None:
+            A_now, Phi, Gam = due
         if push is not None:
-            kicks = push.increments(plant, h, substeps)
+            kicks = push.increments(A_now, h, substeps)
         if plant.is_linear:
             x = Phi @ x + Gam @ u
             if push is not None:

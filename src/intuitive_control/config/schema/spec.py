@@ -35,6 +35,9 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
         "optimize": Field("table", "data collection and iteration", "defaults"),
         "excitation": Field("table", "exploration signal (seed Eq. 4.42)", "defaults"),
         "supervisor": Field("table", "envelope, bad samples, validation, certificate", "defaults"),
+        "watch": Field(
+            "table", "the watch after identification: a changed plant is learned again", "defaults"
+        ),
         "loop": Field(
             "table",
             "the sampling loop the controller runs in, on a rig or simulated: sample rate, "
@@ -51,6 +54,12 @@ SPEC_TABLES: dict[str, dict[str, Field]] = {
         "disturbance": Field(
             "table",
             "white process noise the simulation adds to the plant's dynamics (needs `[plant]`)",
+            "none",
+        ),
+        "change": Field(
+            "table",
+            "one `[[change]]` table per change of the simulated linear plant (truth only; "
+            "the controller is never told; needs `[plant]`)",
             "none",
         ),
         "t_final": Field(

@@ -1,0 +1,427 @@
+"""The watch after identification: a sequential test that notices a changed plant.
+
+Once a model ``(A_hat, B_hat)`` is verified, the controller applies its LQR gain with a small
+persistent exploration and keeps recording windows. Over every window
+``x(t_j) - x(t_j-1) = A int x + B int u`` holds for the plant in force, so the residuals
+``r_j = dx_j - A_hat I_x,j - B_hat I_u,j`` are noise while the model is right and carry
+``dA I_x + dB I_u`` once the plant changed. The identity is additive, so consecutive windows
+are summed into rows of ``span`` seconds: ``dx`` telescopes, its measurement noise stays that
+of two samples while the change's effect grows with the span. Each block of rows (``block``
+seconds) is tested (docs/method.md, "Watching the identified plant"):
+
+* per state ``i``, the residuals are regressed on the block's regressors ``Z = [I_x, I_u]``;
+  the explained sum of squares ``E_i`` is what a correction of row ``i`` of ``[A B]`` would
+  remove, the rest ``RSS_i`` estimates the noise;
+* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(2 S_ii, floor^2 |Z th_i|^2 / p)``
+  (``S`` the measurement-noise covariance estimated from the block's second differences,
+  ``th_i`` the model's row, ``p`` the regressors): ``chi^2_{np} / (n p)`` under white noise
+  (the residual of a row differences two samples' noise), and 1 for a model whose relative
+  error is ``floor`` on clean samples;
+* its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
+  signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
+  ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
+  that reaches ``h`` with probability at most ``exp(-2 k h)`` and false alarms come at most
+  ``rate`` times per hour.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import special, stats
+
+from ..checks import ConfigError
+from .linalg import thin_svd
+from .recorder import WindowRecorder
+from .windows import WindowData
+
+__all__ = [
+    "CALIBRATION_MARGIN",
+    "MAX_SCORE",
+    "IdentifiedModel",
+    "Watch",
+    "WatchSettings",
+    "WatchStage",
+    "block_score",
+    "cusum_threshold",
+]
+
+#: Largest normal score of one block (a changed plant's F statistic underflows its tail).
+MAX_SCORE = 40.0
+
+#: Factor on the explained energy beyond noise of the calibration blocks (a misfit the
+#: verified model already has: a plant that no linear model fits exactly, or the error of a
+#: model learned from noisy samples): the misfit may grow twofold before a block scores its
+#: null mean.
+CALIBRATION_MARGIN = 4.0
+
+
+@dataclass(frozen=True)
+class WatchSettings:
+    """The watch after identification (:class:`WatchStage`).
+
+    Parameters
+    ----------
+    enabled : bool
+        Watch the identified model; without it the identified stage applies the LQR gain
+        alone and a breach of the envelope ends the run ``unverified``.
+    excitation : float
+        Exploration while watching, relative to the optimize stage's (each input's scale
+        times the same sum of sines); 0 watches without exploring (a model can then be
+        refuted only by what the feedback excites).
+    false_alarm_rate : float
+        False alarms per hour of watching that the threshold allows at most (under white
+        residuals; see the module docstring).
+    block : float
+        Seconds of rows per tested block (at least three rows per regressor).
+    span : float
+        Seconds of windows summed into one row of the test (whole windows, at least one).
+    reference : float
+        The CUSUM's drift ``k`` in normal scores: it is tuned to blocks whose score rises by
+        ``2 k``.
+    floor : float
+        Relative model error that the statistic counts as its null mean on clean samples
+        (rounding and quadrature errors far below it decide nothing).
+    calibration : float
+        Seconds (whole blocks) after verification that only calibrate: a misfit the model
+        already shows then is the plant's, not a change (:data:`CALIBRATION_MARGIN`).
+    """
+
+    enabled: bool = True
+    excitation: float = 0.001
+    false_alarm_rate: float = 0.01
+    block: float = 1.5
+    span: float = 0.05
+    reference: float = 1.0
+    floor: float = 3e-3
+    calibration: float = 3.0
+
+    def __post_init__(self):
+        if not (np.isfinite(self.excitation) and self.excitation >= 0):
+            raise ConfigError("watch excitation must be a finite number >= 0")
+        if not 0 < self.false_alarm_rate < 3600:
+            raise ConfigError("watch false_alarm_rate must lie in (0, 3600) per hour")
+        if not self.block > 0 or not self.span > 0:
+            raise ConfigError("watch block and span must be > 0 s")
+        if not self.reference > 0:
+            raise ConfigError("watch reference must be > 0")
+        if not self.floor > 0:
+            raise ConfigError("watch floor must be > 0")
+        if not self.calibration >= 0:
+            raise ConfigError("watch calibration must be >= 0 s")
+
+
+@dataclass
+class IdentifiedModel:
+    """One verified model of the run's history.
+
+    Attributes
+    ----------
+    t : float
+        When it was verified.
+    A, B : ndarray
+        The model.
+    K : ndarray
+        Its LQR gain, applied while it held.
+    source : str
+        ``"riccati"`` or ``"integral least squares"`` (see ``HybridController.model_source``).
+    t_replaced : float or None
+        When the watch found the plant changed (``None`` while it holds).
+    reason : str
+        Why it was dropped (the watch's evidence), ``""`` while it holds.
+    """
+
+    t: float
+    A: np.ndarray
+    B: np.ndarray
+    K: np.ndarray
+    source: str
+    t_replaced: float | None = None
+    reason: str = ""
+
+
+def cusum_threshold(settings: WatchSettings) -> float:
+    """``h`` of the CUSUM for at most ``false_alarm_rate`` false alarms per hour.
+
+    Parameters
+    ----------
+    settings : WatchSettings
+        Block length, drift and rate.
+    """
+    blocks_per_alarm = 3600.0 / (settings.block * settings.false_alarm_rate)
+    return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
+
+
+def block_score(
+    data: WindowData,
+    A: np.ndarray,
+    B: np.ndarray,
+    floor: float,
+    group: int = 1,
+    baseline: np.ndarray | None = None,
+    bias: np.ndarray | None = None,
+) -> tuple:
+    """The block's statistic ``c`` and its normal score ``w`` (module docstring).
+
+    Parameters
+    ----------
+    data : WindowData
+        The block's windows, consecutive.
+    A, B : ndarray
+        The model watched.
+    floor : float
+        Relative model error counted as the null mean on clean samples.
+    group : int
+        Consecutive windows summed into one row (a last incomplete group is left out).
+    baseline : ndarray, shape (n,), optional
+        A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
+    bias : ndarray, shape (n + m, n), optional
+        ``E[z r']`` per row under the null, removed from the rows' cross products: the noise of
+        a row's first sample enters both its ``dx`` and, through the feedback, its ``I_u``.
+
+    Returns
+    -------
+    tuple
+        ``(c, w, energy)``: the statistic, its normal score and each state's explained sum of
+        squares per regressor; ``(0, -MAX_SCORE, None)`` for a block that determines nothing.
+
+    Notes
+    -----
+    Under white measurement noise the residual of a row is ``e(end) - e(start)`` plus the
+    noise in its integrals, and neighbouring rows share an end sample (correlation -1/2). The
+    regressors vary slowly from row to row, where that differenced noise has little power, so
+    ``E_i`` is smaller than under white residuals and the test errs on the safe side.
+    """
+    rows = data.dx.shape[0] // group * group
+    Z, dx = (
+        np.add.reduceat(v[:rows], np.arange(0, rows, group), axis=0) if rows else v[:0]
+        for v in (np.hstack([data.Ix, data.Iu]), data.dx)
+    )
+    N = Z.shape[0]
+    pred = Z @ np.hstack([A, B]).T
+    resid = dx - pred
+    if N <= Z.shape[1]:
+        return 0.0, -MAX_SCORE, None
+    norms = np.linalg.norm(Z, axis=0)
+    norms[norms == 0] = 1.0
+    U, sv, Vt = thin_svd(Z / norms)
+    keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
+    p = int(np.sum(keep))
+    if p == 0:
+        return 0.0, -MAX_SCORE, None
+    proj = U[:, keep].T @ resid
+    if bias is not None:  # U' r = S^-1 V' (Z / norms)' r, less its expectation
+        proj = proj - (Vt[keep] @ (N * bias / norms[:, None])) / sv[keep][:, None]
+    explained = (proj**2).sum(axis=0)
+    # a row's dx differences two noisy samples: twice the noise variance estimated from the
+    # block's second differences (model-free, so a change inside the block does not inflate
+    # it), at least the floor's share of the model's prediction
+    scale = np.maximum(2.0 * np.diag(data.noise), floor**2 * (pred**2).sum(axis=0) / p)
+    scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
+    n = resid.shape[1]
+    c = float((explained / scale).sum() / (n * p))
+    logsf = float(stats.chi2.logsf(c * n * p, n * p))
+    w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
+    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p
+
+
+class WatchStage:
+    """The identified model's gain with a small exploration, and the CUSUM on its residuals.
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        A fresh recorder (its hold fixes the input blocks).
+    model : IdentifiedModel
+        The verified model and its gain.
+    exploration : callable
+        ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
+    settings : WatchSettings
+        Block, drift, false-alarm rate and floor.
+    sample_interval : float, optional
+        Seconds between samples (for the feedback's noise correlation, :meth:`_bias`).
+
+    Attributes
+    ----------
+    statistic : float
+        The CUSUM ``S`` after the last block.
+    threshold : float
+        ``h``.
+    blocks : int
+        Blocks tested (the calibration's included).
+    baseline : ndarray or None
+        Each state's scale from the calibration, when the model already misfit then.
+    """
+
+    def __init__(
+        self,
+        recorder: WindowRecorder,
+        model: IdentifiedModel,
+        exploration,
+        settings,
+        sample_interval: float | None = None,
+    ):
+        self.recorder, self.model, self._exploration = recorder, model, exploration
+        self.settings, self.sample_interval = settings, sample_interval
+        n, m = model.B.shape
+        self._group = max(1, int(round(settings.span / recorder.window)))
+        rows = max(3 * (n + m), int(round(settings.block / settings.span)))
+        self._windows = rows * self._group
+        self.statistic, self.threshold = 0.0, cusum_threshold(settings)
+        self.blocks = 0
+        self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
+        self.baseline: np.ndarray | None = None
+        self._calibration: list = []
+        self._u = np.zeros(m)
+
+    def start(self, t: float, x: np.ndarray) -> None:
+        """Begin watching at the sample ``(t, x)``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        self.recorder.start(t, x)
+
+    def _bias(self, data: WindowData) -> np.ndarray | None:
+        """``E[z r']`` of a row under white noise ``S``: without an input delay the input of a
+        row's first block is ``-K y`` of its first sample, whose noise ``e`` is also in ``dx``
+        (``-e``), so ``E[I_u r'] = hold h K S``; ``I_x`` weighs both end samples alike and
+        adds nothing. With a delay no input sees an end sample."""
+        rec = self.recorder
+        if rec.delay or self.sample_interval is None:
+            return None
+        n = self.model.A.shape[0]
+        KS = rec.hold * self.sample_interval * self.model.K @ data.noise
+        return np.vstack([np.zeros((n, n)), KS])
+
+    def input(self, t: float, x: np.ndarray) -> np.ndarray:
+        """``-K x`` plus the exploration, updated at the start of each input block.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        """
+        if self.recorder.block_start:
+            self._u = -self.model.K.dot(x) + self._exploration(t)
+        return self._u
+
+    def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> tuple[np.ndarray, str]:
+        """Record the sample, test a completed block; return the input and, when the plant
+        changed, the evidence (else ``""``).
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        u_held : ndarray
+            The input that acted since the last sample.
+        """
+        rec = self.recorder
+        if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
+            data = rec.data()
+            rec.start(t, x)  # the next block begins where this one closed
+            floor, group = self.settings.floor, self._group
+            c, w, energy = block_score(
+                data, self.model.A, self.model.B, floor, group, self.baseline, self._bias(data)
+            )
+            self.blocks += 1
+            if self.blocks <= self._calibrating:
+                if energy is not None:  # the model's own misfit, not a change
+                    self._calibration.append((energy, 2.0 * np.diag(data.noise)))
+                if self.blocks == self._calibrating and self._calibration:
+                    energy, noise = np.mean(self._calibration, axis=0)
+                    self.baseline = noise + CALIBRATION_MARGIN * np.maximum(energy - noise, 0.0)
+                return self.input(t, x), ""
+            self.statistic = max(0.0, self.statistic + w - self.settings.reference)
+            if self.statistic > self.threshold:
+                return self.input(t, x), (
+                    f"plant changed: the CUSUM of the watch's residual scores reached "
+                    f"{self.statistic:.3g} > threshold {self.threshold:.3g} (at most "
+                    f"{self.settings.false_alarm_rate:g} false alarms per hour) after "
+                    f"{self.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
+                )
+        return self.input(t, x), ""
+
+
+class Watch:
+    """Every verified model of a run, and the watch on the one that holds.
+
+    Parameters
+    ----------
+    settings : WatchSettings
+        The watch's settings.
+    linear : bool
+        The plant is modelled by ``(A, B)`` alone (no Lipschitz perturbation, no known
+        gyroscopic ``A``), so residuals of a right model are noise: only then is it watched.
+    sample_interval : float
+        Seconds between samples.
+
+    Attributes
+    ----------
+    models : list of IdentifiedModel
+        Every verified model, in order.
+    stage : WatchStage or None
+        The watch on the last model, while it holds.
+    """
+
+    def __init__(self, settings: WatchSettings, *, linear: bool, sample_interval: float):
+        self.settings, self._linear, self._h = settings, linear, sample_interval
+        self.models: list[IdentifiedModel] = []
+        self.stage: WatchStage | None = None
+
+    def verified(self, t, x, ident, K, source, recorder, exploration) -> np.ndarray:
+        """Record a verified model and begin watching it; return the input at ``(t, x)``.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        ident : Identification
+            The model (its ``A`` and ``B``).
+        K : ndarray
+            Its LQR gain.
+        source : str
+            Where the model comes from.
+        recorder : WindowRecorder
+            A fresh recorder for the watch.
+        exploration : callable
+            ``exploration(t)``, the optimize stage's exploration: the watch adds
+            ``settings.excitation`` times it.
+        """
+        model = IdentifiedModel(float(t), ident.A, ident.B, K, source)
+        self.models.append(model)
+        if not (self.settings.enabled and self._linear):
+            return -K @ x
+        size = self.settings.excitation
+        self.stage = WatchStage(
+            recorder, model, lambda s: size * exploration(s), self.settings, self._h
+        )
+        self.stage.start(t, x)
+        return self.stage.input(t, x)
+
+    def changed(self, t: float, reason: str) -> np.ndarray:
+        """Close the watched model (the plant changed); return its gain.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        reason : str
+            The evidence.
+        """
+        model, self.stage = self.stage.model, None
+        model.t_replaced, model.reason = float(t), reason
+        return model.K
