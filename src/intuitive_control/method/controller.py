@@ -317,7 +317,7 @@ class HybridController:
             self.supervisor.accept(x)
             if self._gap:  # windows spanning unusable samples are dropped
                 self._gap = False
-                self._current_recorder().reopen(t, x)
+                _recorder_in(self.stage, self._sequence, self._stab).reopen(t, x)
             u = self._sequence.step(self.stage, t, x, xn, self._u_held)
         if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
@@ -348,11 +348,13 @@ class HybridController:
             self._log(t, self.stage, phase, f"unusable sample ({reason}); holding a safe input")
         return self.supervisor.safe_input()
 
-    def _current_recorder(self) -> WindowRecorder:
-        if self.stage == Stage.OPTIMIZE:
-            return self._sequence.optimize.learner.recorder
-        if self.stage == Stage.VALIDATE:
-            return self._sequence.validating.recorder
-        if self.stage == Stage.IDENTIFIED and self._sequence.watch.stage is not None:
-            return self._sequence.watch.stage.recorder
-        return self._stab.recorder
+
+def _recorder_in(stage: Stage, sequence: StageSequence, stab: StabilizeStage) -> WindowRecorder:
+    """The recorder that the samples of ``stage`` go to."""
+    if stage == Stage.OPTIMIZE:
+        return sequence.optimize.learner.recorder
+    if stage == Stage.VALIDATE:
+        return sequence.validating.recorder
+    if stage == Stage.IDENTIFIED and sequence.watch.stage is not None:
+        return sequence.watch.stage.recorder
+    return stab.recorder

@@ -176,10 +176,7 @@ class StageSequence:
         return self.optimize.input(t, x)
 
     def _breach(self, stage, t, x, xn):
-        what = (
-            f"|x| = {xn:.3g} left the envelope {self.supervisor.envelope:.3g} "
-            f"({self.settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
-        )
+        what = _left_envelope(xn, self.supervisor, self.settings)
         if self.watch.stage is not None:
             return self._plant_changed(t, x, f"plant changed: {what}", breach=True)
         if stage == Stage.OPTIMIZE:
@@ -284,35 +281,10 @@ class StageSequence:
 
     # ------------------------------------------------------------------ validate
     def _validate(self, t, x, concluded: Conclusion):
-        ident, phases = concluded.identification, self.optimize.phases
-        what = (
-            f"identified B from {len(phases)} phase(s) (A known)"
-            if self._A is not None
-            else f"identified A{'' if self._B is not None else ', B'} from "
-            f"{len(phases)} phases (rank(H) = {ident.rank}, cond {ident.condition:.3g})"
-        )
-        rec = self.optimize.recorder()
-        rec.start(t, x)
-        # the gain and exploration of the phase whose windows determined the model best: the
-        # fresh estimate rests on the same response to exploration (under the stiff learned
-        # gains of the helicopter rig, with the exploration the supervisor had cut, it was
-        # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
-        chosen = phases[concluded.informative]
-        self.optimize.restore_exploration(chosen.index)
-        self.validating = ValidateStage(
-            rec,
-            max(10, self.optimize.min_windows // 2),
-            chosen.K_start.copy(),
-            tol=self.settings.supervisor.validation_tol,
-            max_windows=self.settings.optimize.max_windows,
-            model_se=_relative_se(ident),
-        )
-        self._log(
-            t,
-            Stage.VALIDATE,
-            None,
-            f"{what}; validating on fresh data under the gain of phase {chosen.index}",
-        )
+        what = _identified(concluded.identification, len(self.optimize.phases), self._A, self._B)
+        self.validating, chosen = _validation_stage(self.optimize, concluded, self.settings, t, x)
+        why = f"{what}; validating on fresh data under the gain of phase {chosen}"
+        self._log(t, Stage.VALIDATE, None, why)
         return self._validate_input(t, x)
 
     def _validate_input(self, t, x):
@@ -376,3 +348,45 @@ def _relative_se(ident) -> float:
         if se is not None and norm > 0 and np.all(np.isfinite(se)):
             out = max(out, float(np.linalg.norm(se)) / norm)
     return out
+
+
+def _identified(ident: Identification, n_phases: int, A, B) -> str:
+    """What was identified, for the event that starts validation."""
+    if A is not None:
+        return f"identified B from {n_phases} phase(s) (A known)"
+    return (
+        f"identified A{'' if B is not None else ', B'} from {n_phases} phases "
+        f"(rank(H) = {ident.rank}, cond {ident.condition:.3g})"
+    )
+
+
+def _left_envelope(xn: float, supervisor: Supervisor, settings: ControllerSettings) -> str:
+    """The event of a state beyond the supervisor's envelope."""
+    return (
+        f"|x| = {xn:.3g} left the envelope {supervisor.envelope:.3g} "
+        f"({settings.supervisor.envelope:g} x the largest |x| while stabilizing)"
+    )
+
+
+def _validation_stage(
+    optimize: OptimizeStage, concluded: Conclusion, settings: ControllerSettings, t, x
+) -> tuple[ValidateStage, int]:
+    """The collection of fresh windows that validates ``concluded``'s model, started at
+    ``(t, x)``, and the phase whose gain and exploration it records under."""
+    rec = optimize.recorder()
+    rec.start(t, x)
+    # the gain and exploration of the phase whose windows determined the model best: the
+    # fresh estimate rests on the same response to exploration (under the stiff learned
+    # gains of the helicopter rig, with the exploration the supervisor had cut, it was
+    # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
+    chosen = optimize.phases[concluded.informative]
+    optimize.restore_exploration(chosen.index)
+    stage = ValidateStage(
+        rec,
+        max(10, optimize.min_windows // 2),
+        chosen.K_start.copy(),
+        tol=settings.supervisor.validation_tol,
+        max_windows=settings.optimize.max_windows,
+        model_se=_relative_se(concluded.identification),
+    )
+    return stage, chosen.index
