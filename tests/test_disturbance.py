@@ -78,7 +78,6 @@ def test_increments_have_their_exact_covariance_and_are_seeded():
     e = np.array([stream.increments(plant.A, h, 2)[0] for _ in range(20000)])
     Qd = discrete_covariance(A2, model.diffusion @ model.diffusion.T, h)
     assert np.linalg.norm(np.cov(e.T) - Qd) / np.linalg.norm(Qd) < 0.03
-    f = as_plant(lambda t, x, u: A2 @ x + B2 @ u, n_states=2, n_inputs=1)
     z = model().increments(None, h, 4)
     assert z.shape == (4, 2)
     assert np.allclose(z[:, 0], z[:, 1])  # one Wiener process through S G = [0.2, 0.2]'
@@ -108,6 +107,42 @@ def test_simulated_stationary_variance_matches_the_lyapunov_solution():
         res = simulate(plant, Zero(), [0.0, 0.0], t_final=1000.0, substeps=4, disturbance=model)
         C = np.cov(res.x[500:].T)
         assert np.linalg.norm(C - X) / np.linalg.norm(X) < 0.1
+
+
+
+def test_a_changed_plant_is_pushed_with_the_covariance_of_its_new_dynamics():
+    """After a change of ``A`` the sampled plant's stationary covariance is that of the new
+    ``A``'s exact increments (within 10 % over 4000 s at 2 Hz; a sampling error of about 3 %),
+    not of increments with the old ``A``'s covariance (48 % off at this sample interval)."""
+    from scipy.linalg import expm, solve_discrete_lyapunov
+
+    from intuitive_control.sim import PlantChange
+
+    class Zero:
+        settings = type("S", (), {"sample_rate": 2.0, "input_delay": 0})()
+
+        def step(self, t, x):
+            return np.zeros(1)
+
+    A_old = np.array([[0.0, 1.0], [-0.5, -0.6]])
+    A_new = np.array([[0.0, 1.0], [-2.0, -3.0]])
+    W = np.diag([0.04, 0.09])
+    h, Phi = 0.5, expm(A_new * 0.5)
+    X_new, X_stale = (
+        solve_discrete_lyapunov(Phi, discrete_covariance(A, W, h)) for A in (A_new, A_old)
+    )
+    assert np.linalg.norm(X_stale - X_new) > 0.4 * np.linalg.norm(X_new)
+    model = DisturbanceModel(np.sqrt(np.diag(W)), seed=3)
+    res = simulate(
+        LinearPlant(A_old, B2),
+        Zero(),
+        [0.0, 0.0],
+        t_final=4005.0,
+        disturbance=model,
+        changes=[PlantChange(t=5.0, A=A_new)],
+    )
+    C = np.cov(res.x[res.t >= 10.0].T)
+    assert np.linalg.norm(C - X_new) / np.linalg.norm(X_new) < 0.1
 
 
 def _dist_scenario(**disturbance):
