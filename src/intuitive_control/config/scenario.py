@@ -68,8 +68,8 @@ import numpy as np
 from ..checks import ConfigError, as_vector
 from ..method.settings import ControllerSettings
 from ..plants.linear import LinearPlant
-from ..sim.disturbance import DisturbanceModel
 from ..sim.changes import PlantChange, plant_in_force
+from ..sim.disturbance import DisturbanceModel
 from ..sim.measurement import MeasurementModel
 from .fields import value
 from .files import read_toml
