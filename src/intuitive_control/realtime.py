@@ -196,6 +196,8 @@ def run_realtime(
             if end > t0 + k * period:  # the work ran past the next sample time
                 overruns += 1
                 ahead = int(np.ceil((end - t0) / period))
+                if n_max is not None:  # sample times past the end are not skipped samples
+                    ahead = min(ahead, n_max)
                 skipped += ahead - k
                 k = ahead
             elif collect and end < t0 + (k - 0.5) * period:
