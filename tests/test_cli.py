@@ -333,3 +333,28 @@ def test_help_names_check(capsys):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     assert "no [plant] to simulate" in capsys.readouterr().out
+
+
+def _blas_threads():
+    from threadpoolctl import threadpool_info
+
+    return [info["num_threads"] for info in threadpool_info() if info["user_api"] == "blas"]
+
+
+@pytest.mark.parametrize("told", [None, "2"])
+def test_a_command_runs_its_linear_algebra_on_one_thread_unless_told(monkeypatch, told):
+    import importlib
+
+    from intuitive_control.method.worker import BLAS_THREAD_VARIABLES
+
+    cli = importlib.import_module("intuitive_control.cli.main")
+    for variable in BLAS_THREAD_VARIABLES:
+        monkeypatch.delenv(variable, raising=False)
+    if told is not None:
+        monkeypatch.setenv("OPENBLAS_NUM_THREADS", told)
+    before = _blas_threads()
+    seen = []
+    monkeypatch.setattr(cli, "cmd_list", lambda args: seen.append(_blas_threads()) or 0)
+    assert cli.main(["list"]) == 0
+    assert seen == [[1] * len(before) if told is None else before]
+    assert _blas_threads() == before  # the limit ends with the command

@@ -11,10 +11,14 @@ with a one-line error and exit status 2; a run whose controller fails ends with 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+from threadpoolctl import threadpool_limits
 
 from .. import __version__
 from ..checks import ConfigError
+from ..method.worker import BLAS_THREAD_VARIABLES
 from .reach import cmd_reach
 from .reproduce import add_reproduce_parser
 from .run import cmd_check, cmd_list, cmd_run
@@ -114,8 +118,13 @@ def main(argv=None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Where no BLAS thread count is set, a command's linear algebra runs on one thread: its
+    # matrices are small (a few hundred rows at most), where a second thread costs more than
+    # it gives, and a BLAS thread waiting for a busy core spins (docs/method.md, "Issue 23").
+    limits = None if any(v in os.environ for v in BLAS_THREAD_VARIABLES) else 1
     try:
-        return args.func(args)
+        with threadpool_limits(limits=limits, user_api="blas"):
+            return args.func(args)
     except ConfigError as exc:
         print(f"icf: error: {exc}", file=sys.stderr)
         return 2

@@ -27,14 +27,14 @@ import weakref
 from collections.abc import Callable
 from multiprocessing.connection import Connection
 
-__all__ = ["WORKER_NICENESS", "SolveFailed", "SolveProcess"]
+__all__ = ["BLAS_THREAD_VARIABLES", "WORKER_NICENESS", "SolveFailed", "SolveProcess"]
 
 #: Niceness the worker adds to its own (POSIX): on a busy machine the scheduler runs the
 #: sampling process first.
 WORKER_NICENESS = 5
 
 #: Environment variables that set BLAS threads; the worker gets 1 where they are not set.
-_BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 class SolveFailed(RuntimeError):
@@ -66,7 +66,7 @@ class SolveProcess:
         # import the caller's main script again), on this process's import path, with one
         # BLAS thread unless told otherwise: the sampling thread keeps a core
         here, there = socket.socketpair()
-        env = {**{v: "1" for v in _BLAS_THREADS}, **os.environ}
+        env = {**{v: "1" for v in BLAS_THREAD_VARIABLES}, **os.environ}
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
         self._process = subprocess.Popen(
             [sys.executable, "-c", _ENTRY, str(there.fileno())],

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..checks import ConfigError
+from ..method.worker import BLAS_THREAD_VARIABLES
 from .plan import RunTask, plan_runs
 from .progress import Progress
 from .spec import SweepSpec
@@ -47,7 +48,7 @@ START_METHOD = "spawn"
 #: the other workers hold (two workers on two cores: the bootstrap of a helicopter run took
 #: 13-15 s instead of 1 s). A variable the user has set is left as it is. Dask's nanny sets
 #: the same variables in its workers (``distributed.nanny.pre-spawn-environ``).
-WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+WORKER_THREADS = {v: "1" for v in BLAS_THREAD_VARIABLES}
 
 
 def run_task(payload: Mapping) -> dict:
