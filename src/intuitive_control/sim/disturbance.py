@@ -117,7 +117,9 @@ class DisturbanceStream:
         self._D = diffusion
         self._W = diffusion @ diffusion.T
         self._rng = rng
-        self._exact: tuple[bytes, float, np.ndarray] | None = None
+        # (A, h, factor, A's bytes) of the last linear plant: the same array object is not
+        # compared again (the simulation passes a new array at a change, never alters one)
+        self._exact: tuple[np.ndarray, float, np.ndarray, bytes] | None = None
 
     def increments(self, A, h: float, substeps: int) -> np.ndarray:
         """The increments to add over one sample interval.
@@ -126,7 +128,8 @@ class DisturbanceStream:
         ----------
         A : ndarray or None
             The state matrix of a linear plant now (a plant whose ``A`` changes gets the
-            covariance of its new ``A``); ``None`` for a nonlinear plant.
+            covariance of its new ``A``: pass a new array, an array altered in place is not
+            noticed); ``None`` for a nonlinear plant.
         h : float
             Sample interval.
         substeps : int
@@ -140,11 +143,14 @@ class DisturbanceStream:
         """
         n = self._D.shape[0]
         if A is not None:
-            A = np.asarray(A, dtype=float)
-            key = A.tobytes()
-            if self._exact is None or self._exact[0] != key or self._exact[1] != h:
-                self._exact = (key, h, _factor(discrete_covariance(A, self._W, h)))
-            return (self._exact[2] @ self._rng.standard_normal(n))[None, :]
+            exact = self._exact
+            if exact is None or exact[1] != h or (
+                exact[0] is not A and exact[3] != np.asarray(A, dtype=float).tobytes()
+            ):
+                A = np.asarray(A, dtype=float)
+                factor = _factor(discrete_covariance(A, self._W, h))
+                exact = self._exact = (A, h, factor, A.tobytes())
+            return (exact[2] @ self._rng.standard_normal(n))[None, :]
         q = self._D.shape[1]
         z = self._rng.standard_normal((substeps, q))
         return np.sqrt(h / substeps) * z @ self._D.T
