@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_continuous_are
-from scipy.stats import chi2
 
+from .chisquare import chi2_quantile
 from .estimate import integral_least_squares
 from .recorder import WindowRecorder
 from .windows import WindowData, reduced_coeffs
@@ -221,7 +221,7 @@ def _within_error_bars(A, B, est, model_se) -> bool:
         if not np.all(np.isfinite(var)) or np.any(var <= 0):
             return False
         statistic = float(np.sum((model - fresh) ** 2 / var))
-        if statistic > chi2.ppf(1.0 - FALSE_REJECTION, var.size):
+        if statistic > chi2_quantile(1.0 - FALSE_REJECTION, var.size):
             return False
     return True
 

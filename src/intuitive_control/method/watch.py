@@ -30,9 +30,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special, stats
+from scipy import special
 
 from ..checks import ConfigError
+from .chisquare import chi2_logsf
 from .linalg import thin_svd
 from .recorder import WindowRecorder
 from .windows import WindowData
@@ -222,7 +223,7 @@ def block_score(
     scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
     n = resid.shape[1]
     c = float((explained / scale).sum() / (n * p))
-    logsf = float(stats.chi2.logsf(c * n * p, n * p))
+    logsf = float(chi2_logsf(c * n * p, n * p))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p
 
