@@ -27,6 +27,7 @@ from .design import lqr_gain
 from .estimate import integral_least_squares
 from .excitation import SumOfSines
 from .recorder import WindowRecorder, recorder_for
+from .samples import SquareSum
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
 from .windows import WindowData
@@ -134,7 +135,7 @@ class StabilizeStage:
         self.certified_gain: np.ndarray | None = None
         self.exploring = False
         self.explore = np.ones(m)
-        self._u_sq, self._count = np.zeros(m), 0
+        self._u_sq = SquareSum(m)  # MRAC's inputs, for the exploration's scale
         self._reason: str | None = None
         self._K_initial = mrac.K.copy()
         self._cuts = 0
@@ -191,8 +192,7 @@ class StabilizeStage:
             Measured state.
         """
         u = self.mrac.control(t, x)
-        self._u_sq += u * u
-        self._count += 1
+        self._u_sq.add(u)
         return u + self.explore * self.excitation(t) if self.exploring else u
 
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> HandOff:
@@ -249,7 +249,7 @@ class StabilizeStage:
             Sample time of the check.
         """
         snapshot = copy.copy(self)
-        snapshot.mrac, snapshot.excitation = None, None  # not needed, and not sent along
+        snapshot.mrac, snapshot.excitation, snapshot._u_sq = None, None, None  # not sent along
         snapshot.recorder = self.recorder.frozen()
         snapshot.certificates, snapshot.certified_gain = [], None
         return partial(snapshot._check, self.mrac.K.copy(), t - self.mrac.t_start, self._reason)
@@ -346,7 +346,7 @@ class StabilizeStage:
         """
         ex = self.settings.excitation
         if ex.amplitude is None:
-            rms = np.sqrt(self._u_sq / max(self._count, 1))
+            rms = np.sqrt(self._u_sq.total / max(self._u_sq.count, 1))
             if not np.any(rms > 0):
                 rms = np.ones_like(rms)
             rms = np.where(rms > 0, rms, rms[rms > 0].mean())

@@ -17,7 +17,7 @@ from multiprocessing import resource_tracker, shared_memory
 
 import numpy as np
 
-__all__ = ["GrowingArray"]
+__all__ = ["GrowingArray", "SquareSum"]
 
 
 class GrowingArray:
@@ -86,6 +86,59 @@ class GrowingArray:
             return _copied, (self.array[: self.size].copy(), self.row_shape, self.dtype.str)
         name = self._segments[-1].name
         return _attached, (name, self.array.shape, self.dtype.str, self.size)
+
+
+class SquareSum:
+    """Per-channel sum of the squares of rows added one at a time, summed in batches.
+
+    :meth:`add` only stores the row (one assignment, where squaring and adding cost two
+    NumPy calls per row); a full batch, or a read of :attr:`total`, squares the stored rows
+    and adds them in order with a cumulative sum, which rounds exactly as adding one row's
+    squares at a time does.
+
+    Parameters
+    ----------
+    m : int
+        Channels per row.
+    batch : int
+        Rows stored before they are summed.
+
+    Attributes
+    ----------
+    count : int
+        Rows added.
+    """
+
+    def __init__(self, m: int, batch: int = 256):
+        self._rows = np.zeros((batch + 1, m))  # row 0 carries the sum so far
+        self._k, self.count = 1, 0
+
+    def add(self, row: np.ndarray) -> None:
+        """Add one row.
+
+        Parameters
+        ----------
+        row : ndarray, shape (m,)
+            The row whose squares are added.
+        """
+        k = self._k
+        self._rows[k] = row
+        self.count += 1
+        self._k = k + 1
+        if k + 1 == len(self._rows):
+            self._flush()
+
+    def _flush(self) -> None:
+        rows = self._rows[: self._k]
+        rows[1:] *= rows[1:]
+        self._rows[0] = np.cumsum(rows, axis=0)[-1]
+        self._k = 1
+
+    @property
+    def total(self) -> np.ndarray:
+        """The sum of the squares of every row added, per channel."""
+        self._flush()
+        return self._rows[0].copy()
 
 
 def _copied(rows: np.ndarray, row_shape, dtype) -> GrowingArray:

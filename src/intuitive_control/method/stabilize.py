@@ -177,7 +177,7 @@ class MRAC:
         self._bandwidth = float(np.abs(np.linalg.eigvals(reference.A_run)).max())
         self.gamma = settings.gamma
         self.gain_factor = 1.0
-        self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
+        self.K = np.zeros((m, n)) if K0 is None else K0
         self.L = np.zeros((m, m))
         self._r = reference_input
         self._zero = np.zeros(m)
@@ -191,6 +191,16 @@ class MRAC:
         self._A_powers = np.vstack(powers)  # A, A^2, ..., A^5 stacked: 5n x n
         self.t_start = None
         self.diverged = False
+
+    @property
+    def K(self) -> np.ndarray:
+        """The adapted feedback gain ``K_hat`` (a copy; kept negated, ``-K_hat``, so that the
+        control is one product)."""
+        return -self._N
+
+    @K.setter
+    def K(self, value) -> None:
+        self._N = -np.array(value, dtype=float)
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
         """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``; ``r = None`` stands for no
@@ -233,6 +243,8 @@ class MRAC:
         m, n = self._GP.shape
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
         self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
+        self._GeT, self._step = self._Ge.T, np.zeros((m, n))  # a view, and the step's buffer
+        self._rows = tuple(zip(self._Ge, self._xs, self._rs))  # views of each end's rows
         self._end = 1
 
     def automatic_gamma(self, e: np.ndarray) -> float:
@@ -340,20 +352,21 @@ class MRAC:
         # Over a gap (a real-time loop's missed samples) it would step the gains far along
         # rates known only at its ends, and a few such steps made MRAC diverge within 0.2 s;
         # adapting over at most two nominal periods under-adapts instead.
-        end, Ge = self._end, self._Ge
-        np.dot(self._GP, e, out=Ge[end])
-        self._xs[end] = x
+        end = self._end
+        Ge_end, xs_end, rs_end = self._rows[end]
+        self._GP.dot(e, out=Ge_end)
+        xs_end[:] = x
         self._end = 1 - end
         da = min(dt, self._max_adapt_dt)
         xx = float(x.dot(x))
         regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
         scale = 0.5 * da * self.gamma / self.normalizer(da, regressor)
-        step = Ge.T.dot(self._xs)
+        step = self._GeT.dot(self._xs, out=self._step)
         step *= scale
-        self.K += step
+        self._N -= step  # K_hat += step
         if self._r is not None:  # without a reference input L stays zero
-            self._rs[end] = r
-            step = Ge.T.dot(self._rs)
+            rs_end[:] = r
+            step = self._GeT.dot(self._rs)
             step *= scale
             self.L -= step
         self._xx = xx
@@ -404,5 +417,5 @@ class MRAC:
 
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
-        u = -self.K.dot(x)
+        u = self._N.dot(x)
         return u if self._r is None else u + self.L.dot(self._rv)
