@@ -124,12 +124,12 @@ class SampledSines:
                 self._steps += j
                 self._t += j * self._h
                 np.multiply(self._z, self._turns[j - 1], out=self._z)
-                self._value = self._parts.dot(self._imag)
-                return self._value.copy()
+                self._value = self._parts.dot(self._imag)  # a fresh array
+                return self._value
         angle = self.sines.omega * t
         if self.sines.random_phase:
             angle += self.sines.phase
         self._z.real, self._z.imag = np.cos(angle), np.sin(angle)
         self._t, self._steps = float(t), 0
-        self._value = self.sines(t)
-        return self._value.copy()
+        self._value = self.sines(t)  # a fresh array
+        return self._value

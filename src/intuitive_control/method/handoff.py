@@ -195,7 +195,7 @@ class StabilizeStage:
         self._u_sq.add(u)
         return u + self.explore * self.excitation(t) if self.exploring else u
 
-    def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> HandOff:
+    def step(self, t: float, x: np.ndarray, u_held: np.ndarray, xn=None) -> HandOff:
         """Take the sample; say whether to go on, give up, or check the gain now.
 
         Parameters
@@ -206,6 +206,8 @@ class StabilizeStage:
             Measured state.
         u_held : ndarray
             Input applied since the previous sample.
+        xn : float, optional
+            ``|x|``, when the caller has it.
 
         Returns
         -------
@@ -215,7 +217,7 @@ class StabilizeStage:
             (:meth:`check` makes it), else ``"go on"``.
         """
         self.recorder.add(t, x, u_held)
-        reason = self.mrac.advance(t, x)
+        reason = self.mrac.advance(t, x, xn)
         if self.mrac.diverged:
             if self.mrac.error_squared > self._cap:
                 ff = self.settings.stabilize.failure_factor

@@ -110,10 +110,12 @@ class OptimizeStage:
             1 if settings.solves == "inline" else max(1, int(round(0.05 / opt.window)))
         )
         self._next_decision = 0
+        self._K = self._negative_K = None  # the phase's gain applied, and its negative
 
-    def recorder(self) -> WindowRecorder:
-        """A fresh recorder with the stage's input hold."""
-        return recorder_for(self.settings, self.n, self.m, self._hold)
+    def recorder(self, *, solved: bool = True) -> WindowRecorder:
+        """A fresh recorder with the stage's input hold (``solved``: its windows go to the
+        solver, :func:`~.recorder.recorder_for`)."""
+        return recorder_for(self.settings, self.n, self.m, self._hold, solved=solved)
 
     def begin(self, t, x, K_start, reason, *, added=False, prior=None) -> None:
         """Begin the next phase at the sample ``(t, x)`` from the gain ``K_start``.
@@ -172,8 +174,11 @@ class OptimizeStage:
         x : ndarray
             Measured state.
         """
-        if self.learner.recorder.block_start:
-            self._u_block = -self.learner.K_apply.dot(x) + self.explore * self.excitation(t)
+        learner = self.learner
+        if learner.recorder.block_start:
+            if learner.K_apply is not self._K:  # a phase's gain, kept negated: one product
+                self._K, self._negative_K = learner.K_apply, -learner.K_apply
+            self._u_block = self._negative_K.dot(x) + self.explore * self.excitation(t)
         return self._u_block
 
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray, answer: Callable) -> np.ndarray:

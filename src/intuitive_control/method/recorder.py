@@ -140,9 +140,7 @@ class WindowRecorder:
             s.runs.append(self._first)
             s.pending.clear()
         self._continues = continues
-        s.t.append(t)
-        s.x.append(x)
-        s.u.append(np.nan)  # no interval ends at an opening sample
+        s.append(t, x, np.nan)  # no interval ends at an opening sample
         self._t_last = self._t_open = float(t)
         self._in_block = 0
 
@@ -165,9 +163,7 @@ class WindowRecorder:
         if self._in_block == 0 and t <= self._t_last:
             return False  # the sample that (re)opened the window
         s = self._s
-        s.t.append(t)
-        s.x.append(x)
-        s.u.append(u_held)
+        s.append(t, x, u_held)
         self._t_last = t
         settled = bool(s.pending) and t >= s.pending[0][3]
         if settled:  # derived rates: windows followed by enough samples for the fit
@@ -323,7 +319,7 @@ class WindowRecorder:
         )
 
 
-def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:
+def recorder_for(settings, n: int, m: int, hold: int, *, solved: bool = True) -> WindowRecorder:
     """A :class:`WindowRecorder` for a controller's ``settings``
     (:class:`~intuitive_control.method.settings.ControllerSettings`): its window length,
     input delay and derived rates, with ``hold`` samples per input block.
@@ -336,6 +332,10 @@ def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:
         State and input dimensions.
     hold : int
         Samples per input block.
+    solved : bool
+        Its windows go to the controller's solver (in shared memory with
+        ``solves="process"``); ``False`` for windows used only on the sampling path, whose
+        shared segments would cost a few hundred microseconds at every start.
     """
     return WindowRecorder(
         n,
@@ -345,8 +345,12 @@ def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:
         settings.input_delay,
         derivatives=settings.derivatives,
         span=settings.derivative_span,
-        shared=settings.solves == "process",
+        shared=solved and settings.solves == "process",
     )
+
+
+#: Samples a recorder's arrays hold before they first grow.
+SAMPLE_CAPACITY = 2048
 
 
 class _Store:
@@ -359,15 +363,32 @@ class _Store:
 
     def __init__(self, n: int, m: int, shared: bool = False):
         self.n, self.m = n, m
-        self.t = GrowingArray((), shared=shared)
-        self.x = GrowingArray((n,), shared=shared)
-        self.u = GrowingArray((m,), shared=shared)  # input held over the interval ending there
+        # room for 2 s at 1 kHz before the first growth (a growth in shared memory, a new
+        # segment and a copy, takes a sample's hundreds of microseconds)
+        k = SAMPLE_CAPACITY
+        self.t = GrowingArray((), shared=shared, capacity=k)
+        self.x = GrowingArray((n,), shared=shared, capacity=k)
+        self.u = GrowingArray((m,), shared=shared, capacity=k)  # input held until there
         # (first, last sample, continues a run) of every closed window
         self.windows = GrowingArray((3,), np.int64, shared=shared)
         # windows waiting for the samples a derived rate's fit needs, with the time it ends
         self.pending: list[tuple[int, int, bool, float]] = []
         self.runs: list[int] = []  # first sample of every run of samples without a gap
+        self._room = k  # samples t, x and u all have room for
         self._integrated()
+
+    def append(self, t: float, x: np.ndarray, u) -> None:
+        """Append one sample: its time, state and the input held over the interval ending at
+        it (three rows written, one capacity check)."""
+        k = self.t.size
+        if k < self._room:
+            self.t.array[k], self.x.array[k], self.u.array[k] = t, x, u
+            self.t.size = self.x.size = self.u.size = k + 1
+            return
+        self.t.append(t)
+        self.x.append(x)
+        self.u.append(u)
+        self._room = min(len(self.t.array), len(self.x.array), len(self.u.array))
 
     def _integrated(self) -> None:
         n, m = self.n, self.m
@@ -398,4 +419,5 @@ class _Store:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        self._room = 0  # an append checks the arrays' capacity
         self._integrated()

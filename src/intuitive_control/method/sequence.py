@@ -226,7 +226,7 @@ class StageSequence:
     def _stabilize_step(self, t, x, xn, u_held):
         self.supervisor.watch_stabilizing(xn)
         stab = self.stabilize
-        status = stab.step(t, x, u_held)
+        status = stab.step(t, x, u_held, xn)
         if status.kind in ("failed", "restart"):
             self._solver.cancel()
             failed = status.kind == "failed"
@@ -332,7 +332,7 @@ class StageSequence:
         self._log(t, Stage.IDENTIFIED, None, reason)
         opt, watched = self.optimize, (self.identification, self.K_final, self.model_source)
         explore = lambda s: opt.explore * opt.excitation(s)  # noqa: E731 - halved as it is
-        return self.watch.verified(t, x, *watched, opt.recorder(), explore)
+        return self.watch.verified(t, x, *watched, opt.recorder(solved=False), explore)
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

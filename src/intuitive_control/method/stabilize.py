@@ -244,7 +244,7 @@ class MRAC:
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
         self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
         self._GeT, self._step = self._Ge.T, np.zeros((m, n))  # a view, and the step's buffer
-        self._rows = tuple(zip(self._Ge, self._xs, self._rs))  # views of each end's rows
+        self._rows = tuple(zip(self._Ge, self._xs, self._rs, strict=True))  # each end's rows
         self._end = 1
 
     def automatic_gamma(self, e: np.ndarray) -> float:
@@ -336,11 +336,20 @@ class MRAC:
             if not np.abs(term).max() > 1e-17 * np.abs(total).max():
                 return total
 
-    def advance(self, t: float, x: np.ndarray) -> str | None:
+    def advance(self, t: float, x: np.ndarray, xn: float | None = None) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
 
         A reason starting with ``"failed"`` means the error never settled;
         :attr:`diverged` then says whether it grew ``failure_factor`` times.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        xn : float, optional
+            ``|x|``, when the caller has it (the normalizer's regressor is its square).
         """
         dt = t - self._t
         self._propagate_reference(dt, self._rv)
@@ -358,7 +367,7 @@ class MRAC:
         xs_end[:] = x
         self._end = 1 - end
         da = min(dt, self._max_adapt_dt)
-        xx = float(x.dot(x))
+        xx = float(x.dot(x)) if xn is None else xn * xn
         regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
         scale = 0.5 * da * self.gamma / self.normalizer(da, regressor)
         step = self._GeT.dot(self._xs, out=self._step)
