@@ -349,8 +349,14 @@ def recorder_for(settings, n: int, m: int, hold: int, *, solved: bool = True) ->
     )
 
 
-#: Samples a recorder's arrays hold before they first grow.
-SAMPLE_CAPACITY = 2048
+#: Samples and windows a recorder's arrays hold before they first grow: 2 s at 1 kHz.
+SAMPLE_CAPACITY = (2048, 256)
+#: The same in shared memory (``solves="process"``): 65 s at 1 kHz. A growth there is a new
+#: segment whose every page is written at once (a first write to a page of shared memory
+#: costs about 4 us, ten times one of private memory), which held a sample for milliseconds;
+#: a segment's pages are allocated only as they are first written, one every 128 samples of
+#: a 4-state plant.
+SHARED_CAPACITY = (65536, 8192)
 
 
 class _Store:
@@ -363,14 +369,12 @@ class _Store:
 
     def __init__(self, n: int, m: int, shared: bool = False):
         self.n, self.m = n, m
-        # room for 2 s at 1 kHz before the first growth (a growth in shared memory, a new
-        # segment and a copy, takes a sample's hundreds of microseconds)
-        k = SAMPLE_CAPACITY
+        k, w = SHARED_CAPACITY if shared else SAMPLE_CAPACITY
         self.t = GrowingArray((), shared=shared, capacity=k)
         self.x = GrowingArray((n,), shared=shared, capacity=k)
         self.u = GrowingArray((m,), shared=shared, capacity=k)  # input held until there
         # (first, last sample, continues a run) of every closed window
-        self.windows = GrowingArray((3,), np.int64, shared=shared)
+        self.windows = GrowingArray((3,), np.int64, shared=shared, capacity=w)
         # windows waiting for the samples a derived rate's fit needs, with the time it ends
         self.pending: list[tuple[int, int, bool, float]] = []
         self.runs: list[int] = []  # first sample of every run of samples without a gap

@@ -204,6 +204,12 @@ def _serve(connection) -> None:
 
     if hasattr(os, "nice"):
         os.nice(WORKER_NICENESS)  # the scheduler prefers the sampling process
+    if hasattr(os, "sched_setscheduler"):  # Linux: a request's arrival wakes the worker
+        # without preempting the sampling process that sent it (no wake-up preemption)
+        try:
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+        except OSError:
+            pass
 
     connection.send_bytes(pickle.dumps((0, True, None)))  # ready
 
