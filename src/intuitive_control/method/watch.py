@@ -275,6 +275,7 @@ class WatchStage:
         self.baseline: np.ndarray | None = None
         self._calibration: list = []
         self._u = np.zeros(m)
+        self._negative_K = -model.K  # the control in one product
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -311,7 +312,7 @@ class WatchStage:
             Measured state.
         """
         if self.recorder.block_start:
-            self._u = -self.model.K.dot(x) + self._exploration(t)
+            self._u = self._negative_K.dot(x) + self._exploration(t)
         return self._u
 
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> tuple[np.ndarray, str]:
