@@ -159,3 +159,24 @@ def test_the_real_time_loop_moves_a_fresh_controller_to_a_worker_process_and_sto
     assert mode == "process"
     with pytest.raises(ProcessLookupError):  # stopped when the loop ended
         os.kill(pid, 0)
+
+
+def test_a_shared_recorder_writes_a_minute_of_samples_into_its_first_segments():
+    # a growth in shared memory writes every page of a new segment on one sample
+    rng = np.random.default_rng(np.random.SeedSequence(6))
+    rec = WindowRecorder(4, 2, 0.01, 2, shared=True)
+    rec.start(0.0, rng.normal(size=4))
+    store = rec._s
+    for k in range(1, 60001):
+        rec.add(k * 1e-3, rng.normal(size=4), rng.normal(size=2))
+    arrays = (store.t, store.x, store.u, store.windows)
+    assert [len(a._segments) for a in arrays] == [1, 1, 1, 1]
+    assert store.t.size == 60001 and rec.n_windows == 6000
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getscheduler"), reason="Linux scheduling policy")
+def test_the_worker_is_scheduled_as_a_batch_process_below_the_sampling_process():
+    with SolveProcess() as worker:
+        assert worker.submit(partial(abs, -3)).result() == 3  # it has set itself up
+        assert os.sched_getscheduler(worker.pid) == os.SCHED_BATCH
+        assert os.getpriority(os.PRIO_PROCESS, worker.pid) > os.getpriority(os.PRIO_PROCESS, 0)

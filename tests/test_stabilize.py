@@ -335,3 +335,33 @@ def test_stationary_rule_ends_the_stage_at_the_noise_floor():
 def test_same_start_without_noise_ends_by_settling():
     ctl, _ = _noisy_stabilize(0.0)
     assert ctl.events[1].t == pytest.approx(2.0) and "settled" in ctl.events[1].reason
+
+
+def test_square_sums_in_batches_round_as_one_row_at_a_time():
+    from intuitive_control.method.samples import SquareSum
+
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    rows = rng.normal(size=(1000, 3)) * 10.0 ** rng.uniform(-1, 1, size=(1000, 3))
+    batched, one_at_a_time = SquareSum(3, batch=7), np.zeros(3)
+    for k, row in enumerate(rows, 1):
+        batched.add(row)
+        one_at_a_time += row * row
+        if k % 333 == 0:  # a read between batches changes nothing
+            np.testing.assert_array_equal(batched.total, one_at_a_time)
+    assert batched.count == 1000
+    np.testing.assert_array_equal(batched.total, one_at_a_time)  # bit for bit
+    pairwise = np.sum(np.ascontiguousarray((rows * rows).T), axis=1)
+    assert not np.array_equal(pairwise, one_at_a_time)  # the order of the sum matters
+
+
+def test_mrac_keeps_its_gain_negated_and_controls_with_it():
+    ref = ReferenceModel(HARRIER_AM, HARRIER_BM)
+    K0 = np.arange(8.0).reshape(2, 4) - 3.5
+    mrac = MRAC(ref, HARRIER_BM, StabilizeSettings(gamma=10.0), K0=K0)
+    np.testing.assert_array_equal(mrac.K, K0)
+    x = np.array([0.3, -1.2, 2.0, 0.7])
+    np.testing.assert_array_equal(mrac.control(0.0, x), -(K0 @ x))
+    mrac.reset(0.0, x)
+    mrac.advance(1e-3, 1.01 * x)
+    assert not np.array_equal(mrac.K, K0)  # it adapted
+    np.testing.assert_array_equal(mrac.control(1e-3, x), -(mrac.K @ x))
