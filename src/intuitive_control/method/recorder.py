@@ -96,7 +96,10 @@ class WindowRecorder:
 
     def _clear(self):
         # a fresh store, never cleared in place: a frozen view in another thread may hold it
-        self._s = _Store(self.n, self.m, self.shared)
+        # (one that holds no sample yet is kept: no view can read anything of it; a store in
+        # shared memory costs its segments)
+        if getattr(self, "_s", None) is None or self._s.t.size:
+            self._s = _Store(self.n, self.m, self.shared)
         self._upto: int | None = None  # fixed window count of a frozen view
         self._samples: int | None = None  # and its sample count
 
