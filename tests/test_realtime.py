@@ -194,6 +194,32 @@ def test_jittered_sample_intervals_propagate_the_reference_model_exactly():
         assert mrac._disc_dt == 1e-3  # no new discretization for a jitter
 
 
+def test_missed_samples_propagate_the_reference_model_without_a_new_discretization(
+    monkeypatch,
+):
+    from intuitive_control.method import stabilize
+
+    ref = HARRIER.spec.reference
+    r = np.array([1.0, -0.5])
+    mrac = MRAC(ref, ref.Bm, StabilizeSettings(), reference_input=lambda t: r)
+    xm = np.array([0.3, -1.0, 2.0, 0.5])
+    mrac.xm = xm.copy()
+    mrac._propagate_reference(1e-3, r)  # the nominal interval
+    made = []
+    monkeypatch.setattr(
+        stabilize, "zoh_discretize", lambda *a: made.append(a) or zoh_discretize(*a)
+    )
+    for dt in (2e-3, 3e-3 + 2e-5, 7e-3 - 3e-5, 2e-3, 1e-3):
+        mrac.xm = xm.copy()
+        mrac._propagate_reference(dt, r)
+        Phi, Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
+        exact = Phi @ xm + Gam @ r
+        assert np.abs(mrac.xm - exact).max() <= 1e-14 * np.abs(exact).max()
+    assert made == [] and mrac._disc_dt == 1e-3
+    mrac._propagate_reference(1.5e-3, r)  # half a period off every whole number of them
+    assert len(made) == 1
+
+
 def test_an_input_delay_of_one_sample_learns_as_accurately():
     # the input computed at a sample acts from the next one (a rig's loop writing it at the
     # next sample time); the windows pair each interval with the input that acted over it
@@ -300,6 +326,22 @@ def test_the_loop_sets_the_interpreter_for_itself_and_restores_it():
     seen.clear()
     _fake_loop(step=lambda t, x: seen.append(gc.isenabled()), collect_in_slack=False)
     assert set(seen) == {True}
+
+
+def test_the_loop_runs_blas_on_one_thread_and_restores_it():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads():
+        return {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"}
+
+    seen = []
+    with threadpool_limits(2, user_api="blas"):  # as on a machine with two cores
+        _fake_loop(step=lambda t, x: seen.append(blas_threads()))
+        assert blas_threads() == {2}  # restored
+        assert seen and all(s == {1} for s in seen)
+        seen.clear()
+        _fake_loop(step=lambda t, x: seen.append(blas_threads()), blas_threads=None)
+        assert all(s == {2} for s in seen)
 
 
 def test_the_loop_collects_cyclic_garbage_in_the_slack_and_never_fully():

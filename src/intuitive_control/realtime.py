@@ -20,7 +20,11 @@ Two interpreter settings decide how long the sampling thread can be kept from ru
 solve runs in another thread: the thread switch interval, which bounds how long the sampling
 thread waits for the solver thread to give way (``switch_interval``), and the garbage
 collector, whose automatic collections hold every thread, in whichever thread they start, for
-milliseconds (``collect_in_slack``). Both are restored when the loop ends.
+milliseconds (``collect_in_slack``). A third is the BLAS library's threads (``blas_threads``):
+a small LAPACK call (the matrix exponential of a re-discretization after an overrun, an SVD)
+that hands work to a second BLAS thread waits until the scheduler runs that thread, and on a
+busy machine a 6 x 6 exponential took 32 ms at the median with two threads against 22 us
+with one. All are restored when the loop ends.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .checks import ConfigError
 from .method.solver import SOLVE_MODES
@@ -91,6 +96,7 @@ def run_realtime(
     spin: float = 2e-4,
     switch_interval: float | None = 5e-5,
     collect_in_slack: bool = True,
+    blas_threads: int | None = 1,
     solves: str | None = "process",
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], None] = time.sleep,
@@ -128,6 +134,10 @@ def run_realtime(
         collection is due. The objects that exist when the loop starts are frozen out of these
         collections (``gc.freeze``, unless some already are), and full collections wait until
         the loop ends. Nothing changes when the collector is already off.
+    blas_threads : int or None
+        Threads of the BLAS and OpenMP libraries of this process during the loop
+        (``threadpoolctl``); ``None`` keeps them. The default 1 keeps the sampling path's small
+        solves on its own thread.
     solves : str or None
         Where a :class:`~intuitive_control.method.controller.HybridController` that has taken
         no sample yet runs its heavy solves from now on (:data:`~.method.solver.SOLVE_MODES`;
@@ -158,6 +168,7 @@ def run_realtime(
         sys.setswitchinterval(switch_interval)
     collect = collect_in_slack and gc.isenabled()
     freeze = collect and gc.get_freeze_count() == 0
+    limits = None if blas_threads is None else threadpool_limits(blas_threads)
     if collect:
         gc.disable()
     if freeze:
@@ -203,6 +214,8 @@ def run_realtime(
             elif collect and end < t0 + (k - 0.5) * period:
                 _collect_young()
     finally:
+        if limits is not None:
+            limits.restore_original_limits()
         if switched:
             controller.close()
         sys.setswitchinterval(old_interval)

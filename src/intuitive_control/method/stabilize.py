@@ -57,7 +57,7 @@ import numpy as np
 from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
 
-__all__ = ["StabilizeSettings", "MRAC", "MAX_STEP_PHASE"]
+__all__ = ["StabilizeSettings", "MRAC", "MAX_MISSED", "MAX_STEP_PHASE"]
 
 MAX_STEP_PHASE = 0.5
 """Largest advance, in radians, of the adaptive loop over one adaptation step."""
@@ -137,6 +137,11 @@ class StabilizeSettings:
             raise ConfigError("gain_cuts must be >= 0 and gain_cut in (0, 1)")
 
 
+#: Missed samples in a row whose interval the reference model crosses by powers of its
+#: nominal discretization (:meth:`MRAC._propagate_reference`).
+MAX_MISSED = 100
+
+
 class MRAC:
     """Sampled model reference adaptive controller.
 
@@ -194,8 +199,7 @@ class MRAC:
 
     @property
     def K(self) -> np.ndarray:
-        """The adapted feedback gain ``K_hat`` (a copy; kept negated, ``-K_hat``, so that the
-        control is one product)."""
+        """The adapted gain ``K_hat`` (a copy: it is kept negated, the control one product)."""
         return -self._N
 
     @K.setter
@@ -294,16 +298,23 @@ class MRAC:
         corrections are Taylor series applied to vectors: ``e^{A d} xm`` the polynomial of
         degree 5, with ``A, ..., A^5`` stacked in one product (for ``|A d| <= 1e-3`` its first
         term left out is below 1.4e-21), the input's integral summed until a term falls below
-        1e-17 of the sum. An interval more than 1e-3 / |A| away from ``h`` discretizes anew.
+        1e-17 of the sum. An interval within 1e-3 / |A| of ``k h`` (``k`` = 2 to
+        :data:`MAX_MISSED` + 1: missed samples) takes ``Phi^k`` and ``Gam_k``, made once per
+        ``k`` by products; any other interval more than 1e-3 / |A| from ``h`` discretizes anew.
         """
         ref = self.reference
         if self._disc_dt is None:
             self._discretize(dt)
-        delta = dt - self._disc_dt
-        if abs(delta) > 1e-9 * self._disc_dt and self._A_norm * abs(delta) > 1e-3:
-            self._discretize(dt)
-            delta = 0.0
-        jitter = abs(delta) > 1e-9 * self._disc_dt  # else the intervals differ by rounding
+        h = self._disc_dt
+        delta, Phi, Gam = dt - h, self._Phi, self._Gam
+        if abs(delta) > 1e-9 * h and self._A_norm * abs(delta) > 1e-3:
+            k = round(dt / h)
+            if 2 <= k <= MAX_MISSED + 1 and self._A_norm * abs(dt - k * h) <= 1e-3:
+                delta, (Phi, Gam) = dt - k * h, _whole_intervals(self._powers, k)
+            else:
+                self._discretize(dt)
+                delta, Phi, Gam = 0.0, self._Phi, self._Gam
+        jitter = abs(delta) > 1e-9 * h  # else the intervals differ by rounding
         if not jitter:
             xm = self.xm
         else:  # |A d| <= 1e-3: the polynomial is exact
@@ -312,17 +323,18 @@ class MRAC:
             d2 = d * d
             terms = np.array([d, d2 / 2.0, d2 * d / 6.0, d2 * d2 / 24.0, d2 * d2 * d / 120.0])
             xm = self.xm + terms.dot(powers)
-        self.xm = self._Phi.dot(xm)
+        self.xm = Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self.xm = self.xm + self._Gam.dot(r)
+            self.xm = self.xm + Gam.dot(r)
             if jitter:
-                self.xm = self.xm + self._Phi @ self._exp_integral(delta, ref.Bm @ r)
+                self.xm = self.xm + Phi @ self._exp_integral(delta, ref.Bm @ r)
 
     def _discretize(self, dt: float) -> None:
         ref = self.reference
         Bm = np.zeros((ref.n_states, 1)) if ref.Bm is None else ref.Bm
         self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
         self._disc_dt = dt
+        self._powers = {1: (self._Phi, self._Gam)}
 
     def _exp_integral(self, d: float, v: np.ndarray) -> np.ndarray:
         """``integral_0^d e^{A s} ds v`` by its Taylor series."""
@@ -428,3 +440,15 @@ class MRAC:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
         u = self._N.dot(x)
         return u if self._r is None else u + self.L.dot(self._rv)
+
+
+def _whole_intervals(powers: dict, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi^k, Gam_k)``, the reference model over ``k`` nominal intervals, from the cache
+    ``powers`` (``powers[1]``: one interval): ``Gam_k = Gam + Phi Gam_(k-1)``. Before, every
+    missed sample made two matrix exponentials (there and back), which made the next sample
+    late too."""
+    if k not in powers:
+        Phi, Gam = _whole_intervals(powers, k - 1)
+        Phi_1, Gam_1 = powers[1]
+        powers[k] = (Phi_1 @ Phi, Gam_1 + Phi_1 @ Gam)
+    return powers[k]
