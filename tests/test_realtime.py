@@ -209,14 +209,14 @@ def test_missed_samples_propagate_the_reference_model_without_a_new_discretizati
     monkeypatch.setattr(
         stabilize, "zoh_discretize", lambda *a: made.append(a) or zoh_discretize(*a)
     )
-    for dt in (2e-3, 3e-3 + 2e-5, 7e-3 - 3e-5, 2e-3, 1e-3):
+    for dt in (2e-3, 3e-3 + 2e-5, 7e-3 - 3e-5, 1.5e-3, 2e-3, 1e-3 + 4e-4, 1e-3):
         mrac.xm = xm.copy()
         mrac._propagate_reference(dt, r)
         Phi, Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
         exact = Phi @ xm + Gam @ r
         assert np.abs(mrac.xm - exact).max() <= 1e-14 * np.abs(exact).max()
     assert made == [] and mrac._disc_dt == 1e-3
-    mrac._propagate_reference(1.5e-3, r)  # half a period off every whole number of them
+    mrac._propagate_reference(0.2, r)  # a stall of 200 samples is discretized anew
     assert len(made) == 1
 
 

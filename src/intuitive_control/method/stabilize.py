@@ -57,7 +57,7 @@ import numpy as np
 from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
 
-__all__ = ["StabilizeSettings", "MRAC", "MAX_MISSED", "MAX_STEP_PHASE"]
+__all__ = ["StabilizeSettings", "MRAC", "JITTER_REACH", "MAX_MISSED", "MAX_STEP_PHASE"]
 
 MAX_STEP_PHASE = 0.5
 """Largest advance, in radians, of the adaptive loop over one adaptation step."""
@@ -137,6 +137,12 @@ class StabilizeSettings:
             raise ConfigError("gain_cuts must be >= 0 and gain_cut in (0, 1)")
 
 
+#: ``|A d|`` up to which the reference model crosses a sample interval ``d`` longer or shorter
+#: than its nominal one by a polynomial of degree 8 in ``A d`` (its error below 5.4e-18).
+JITTER_REACH = 0.05
+_ORDERS = np.arange(1, 9)
+_FACTORIALS = np.cumprod(_ORDERS).astype(float)
+
 #: Missed samples in a row whose interval the reference model crosses by powers of its
 #: nominal discretization (:meth:`MRAC._propagate_reference`).
 MAX_MISSED = 100
@@ -191,9 +197,9 @@ class MRAC:
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
         powers = [self._A_run]
-        for _ in range(4):
+        for _ in range(_ORDERS.size - 1):
             powers.append(powers[-1] @ self._A_run)
-        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^5 stacked: 5n x n
+        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^8 stacked: 8n x n
         self.t_start = None
         self.diverged = False
 
@@ -296,20 +302,20 @@ class MRAC:
         per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
         ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
         corrections are Taylor series applied to vectors: ``e^{A d} xm`` the polynomial of
-        degree 5, with ``A, ..., A^5`` stacked in one product (for ``|A d| <= 1e-3`` its first
-        term left out is below 1.4e-21), the input's integral summed until a term falls below
-        1e-17 of the sum. An interval within 1e-3 / |A| of ``k h`` (``k`` = 2 to
+        degree 8, with ``A, ..., A^8`` stacked in one product (for ``|A d| <= 0.05`` its first
+        term left out is below 5.4e-18), the input's integral summed until a term falls below
+        1e-17 of the sum. An interval within 0.05 / |A| of ``k h`` (``k`` = 2 to
         :data:`MAX_MISSED` + 1: missed samples) takes ``Phi^k`` and ``Gam_k``, made once per
-        ``k`` by products; any other interval more than 1e-3 / |A| from ``h`` discretizes anew.
+        ``k`` by products; any other interval more than 0.05 / |A| from ``h`` discretizes anew.
         """
         ref = self.reference
         if self._disc_dt is None:
             self._discretize(dt)
         h = self._disc_dt
         delta, Phi, Gam = dt - h, self._Phi, self._Gam
-        if abs(delta) > 1e-9 * h and self._A_norm * abs(delta) > 1e-3:
+        if abs(delta) > 1e-9 * h and self._A_norm * abs(delta) > JITTER_REACH:
             k = round(dt / h)
-            if 2 <= k <= MAX_MISSED + 1 and self._A_norm * abs(dt - k * h) <= 1e-3:
+            if 2 <= k <= MAX_MISSED + 1 and self._A_norm * abs(dt - k * h) <= JITTER_REACH:
                 delta, (Phi, Gam) = dt - k * h, _whole_intervals(self._powers, k)
             else:
                 self._discretize(dt)
@@ -317,12 +323,9 @@ class MRAC:
         jitter = abs(delta) > 1e-9 * h  # else the intervals differ by rounding
         if not jitter:
             xm = self.xm
-        else:  # |A d| <= 1e-3: the polynomial is exact
-            d = delta
-            powers = self._A_powers.dot(self.xm).reshape(5, -1)  # A xm, ..., A^5 xm
-            d2 = d * d
-            terms = np.array([d, d2 / 2.0, d2 * d / 6.0, d2 * d2 / 24.0, d2 * d2 * d / 120.0])
-            xm = self.xm + terms.dot(powers)
+        else:  # |A d| <= JITTER_REACH: the polynomial is exact
+            powers = self._A_powers.dot(self.xm).reshape(_ORDERS.size, -1)  # A^j xm, j = 1..8
+            xm = self.xm + (np.power(delta, _ORDERS) / _FACTORIALS).dot(powers)
         self.xm = Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
             self.xm = self.xm + Gam.dot(r)
