@@ -28,6 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bench_run import Timed  # this folder: first on the path of a script in it
 from intuitive_control.config import load_scenario
 from intuitive_control.experiments import build_controller
 from intuitive_control.method import controller, excitation, recorder, samples, solver, stabilize
@@ -65,19 +66,12 @@ def _tag_events() -> None:
     )
 
 
-class Tagged:
+class Tagged(Timed):
     """Wraps a controller; records ``(stage, microseconds, events)`` of every ``step``."""
 
     def __init__(self, inner):
-        self.inner, self.rows = inner, []
-
-    @property
-    def settings(self):
-        return self.inner.settings
-
-    @property
-    def stage(self):
-        return self.inner.stage
+        super().__init__(inner)
+        self.rows = []
 
     def step(self, t, x):
         stage = self.inner.stage.value
