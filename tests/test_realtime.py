@@ -178,20 +178,29 @@ def test_every_input_respects_the_limits():
         build_controller(replace(HARRIER.spec, input_limits=[[1.0, -1.0], [0.0, 1.0]]))
 
 
-def test_jittered_sample_intervals_propagate_the_reference_model_exactly():
+def test_jittered_and_late_sample_intervals_propagate_the_reference_model_exactly(monkeypatch):
+    from intuitive_control.method import stabilize
+
     ref = HARRIER.spec.reference
     r = np.array([1.0, -0.5])
     mrac = MRAC(ref, ref.Bm, StabilizeSettings(), reference_input=lambda t: r)
     xm = np.array([0.3, -1.0, 2.0, 0.5])
     mrac.xm = xm.copy()
     mrac._propagate_reference(1e-3, r)  # the nominal interval
-    for delta in (1e-6, -3e-6, 4e-5):
+    made = []
+    monkeypatch.setattr(
+        stabilize, "zoh_discretize", lambda *a: made.append(a) or zoh_discretize(*a)
+    )
+    # jitters, then missed samples with jitter, up to half a period off
+    for dt in (1e-3 + 1e-6, 1e-3 - 3e-6, 1e-3 + 4e-5, 2e-3, 3e-3 + 2e-5, 7e-3 - 3e-5, 1.5e-3):
         mrac.xm = xm.copy()
-        mrac._propagate_reference(1e-3 + delta, r)
-        Phi, Gam = zoh_discretize(ref.A_run, ref.Bm, 1e-3 + delta)
+        mrac._propagate_reference(dt, r)
+        Phi, Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
         exact = Phi @ xm + Gam @ r
         assert np.abs(mrac.xm - exact).max() <= 1e-14 * np.abs(exact).max()
-        assert mrac._disc_dt == 1e-3  # no new discretization for a jitter
+    assert made == [] and mrac._disc_dt == 1e-3  # no new discretization
+    mrac._propagate_reference(0.2, r)  # a stall of 200 samples is discretized anew
+    assert len(made) == 1
 
 
 def test_an_input_delay_of_one_sample_learns_as_accurately():
@@ -300,6 +309,22 @@ def test_the_loop_sets_the_interpreter_for_itself_and_restores_it():
     seen.clear()
     _fake_loop(step=lambda t, x: seen.append(gc.isenabled()), collect_in_slack=False)
     assert set(seen) == {True}
+
+
+def test_the_loop_runs_blas_on_one_thread_and_restores_it():
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads():
+        return {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"}
+
+    seen = []
+    with threadpool_limits(2, user_api="blas"):  # as on a machine with two cores
+        _fake_loop(step=lambda t, x: seen.append(blas_threads()))
+        assert blas_threads() == {2}  # restored
+        assert seen and all(s == {1} for s in seen)
+        seen.clear()
+        _fake_loop(step=lambda t, x: seen.append(blas_threads()), blas_threads=None)
+        assert all(s == {2} for s in seen)
 
 
 def test_the_loop_collects_cyclic_garbage_in_the_slack_and_never_fully():

@@ -57,7 +57,7 @@ import numpy as np
 from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
 
-__all__ = ["StabilizeSettings", "MRAC", "MAX_STEP_PHASE"]
+__all__ = ["StabilizeSettings", "MRAC", "JITTER_REACH", "MAX_MISSED", "MAX_STEP_PHASE"]
 
 MAX_STEP_PHASE = 0.5
 """Largest advance, in radians, of the adaptive loop over one adaptation step."""
@@ -137,6 +137,17 @@ class StabilizeSettings:
             raise ConfigError("gain_cuts must be >= 0 and gain_cut in (0, 1)")
 
 
+#: ``|A d|`` up to which the reference model crosses a sample interval ``d`` longer or shorter
+#: than its nominal one by a polynomial of degree 8 in ``A d`` (its error below 5.4e-18).
+JITTER_REACH = 0.05
+_ORDERS = np.arange(1, 9)
+_FACTORIALS = np.cumprod(_ORDERS).astype(float)
+
+#: Missed samples in a row whose interval the reference model crosses by powers of its
+#: nominal discretization (:meth:`MRAC._propagate_reference`).
+MAX_MISSED = 100
+
+
 class MRAC:
     """Sampled model reference adaptive controller.
 
@@ -177,7 +188,7 @@ class MRAC:
         self._bandwidth = float(np.abs(np.linalg.eigvals(reference.A_run)).max())
         self.gamma = settings.gamma
         self.gain_factor = 1.0
-        self.K = np.zeros((m, n)) if K0 is None else np.array(K0, dtype=float)
+        self.K = np.zeros((m, n)) if K0 is None else K0
         self.L = np.zeros((m, m))
         self._r = reference_input
         self._zero = np.zeros(m)
@@ -186,11 +197,20 @@ class MRAC:
         self._A_run = reference.A_run
         self._A_norm = float(np.linalg.norm(self._A_run, 2))
         powers = [self._A_run]
-        for _ in range(4):
+        for _ in range(_ORDERS.size - 1):
             powers.append(powers[-1] @ self._A_run)
-        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^5 stacked: 5n x n
+        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^8 stacked: 8n x n
         self.t_start = None
         self.diverged = False
+
+    @property
+    def K(self) -> np.ndarray:
+        """The adapted gain ``K_hat`` (a copy: it is kept negated, the control one product)."""
+        return -self._N
+
+    @K.setter
+    def K(self, value) -> None:
+        self._N = -np.array(value, dtype=float)
 
     def gain_rates(self, e: np.ndarray, x: np.ndarray, r: np.ndarray):
         """Continuous-time adaptive laws ``(dK_hat/dt, dL_hat/dt)``; ``r = None`` stands for no
@@ -233,6 +253,8 @@ class MRAC:
         m, n = self._GP.shape
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
         self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
+        self._GeT, self._step = self._Ge.T, np.zeros((m, n))  # a view, and the step's buffer
+        self._rows = tuple(zip(self._Ge, self._xs, self._rs, strict=True))  # each end's rows
         self._end = 1
 
     def automatic_gamma(self, e: np.ndarray) -> float:
@@ -280,37 +302,42 @@ class MRAC:
         per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
         ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
         corrections are Taylor series applied to vectors: ``e^{A d} xm`` the polynomial of
-        degree 5, with ``A, ..., A^5`` stacked in one product (for ``|A d| <= 1e-3`` its first
-        term left out is below 1.4e-21), the input's integral summed until a term falls below
-        1e-17 of the sum. An interval more than 1e-3 / |A| away from ``h`` discretizes anew.
+        degree 8, with ``A, ..., A^8`` stacked in one product (for ``|A d| <= 0.05`` its first
+        term left out is below 5.4e-18), the input's integral summed until a term falls below
+        1e-17 of the sum. An interval within 0.05 / |A| of ``k h`` (``k`` = 2 to
+        :data:`MAX_MISSED` + 1: missed samples) takes ``Phi^k`` and ``Gam_k``, made once per
+        ``k`` by products; any other interval more than 0.05 / |A| from ``h`` discretizes anew.
         """
         ref = self.reference
         if self._disc_dt is None:
             self._discretize(dt)
-        delta = dt - self._disc_dt
-        if abs(delta) > 1e-9 * self._disc_dt and self._A_norm * abs(delta) > 1e-3:
-            self._discretize(dt)
-            delta = 0.0
-        jitter = abs(delta) > 1e-9 * self._disc_dt  # else the intervals differ by rounding
+        h = self._disc_dt
+        delta, Phi, Gam = dt - h, self._Phi, self._Gam
+        if abs(delta) > 1e-9 * h and self._A_norm * abs(delta) > JITTER_REACH:
+            k = round(dt / h)
+            if 2 <= k <= MAX_MISSED + 1 and self._A_norm * abs(dt - k * h) <= JITTER_REACH:
+                delta, (Phi, Gam) = dt - k * h, _whole_intervals(self._powers, k)
+            else:
+                self._discretize(dt)
+                delta, Phi, Gam = 0.0, self._Phi, self._Gam
+        jitter = abs(delta) > 1e-9 * h  # else the intervals differ by rounding
         if not jitter:
             xm = self.xm
-        else:  # |A d| <= 1e-3: the polynomial is exact
-            d = delta
-            powers = self._A_powers.dot(self.xm).reshape(5, -1)  # A xm, ..., A^5 xm
-            d2 = d * d
-            terms = np.array([d, d2 / 2.0, d2 * d / 6.0, d2 * d2 / 24.0, d2 * d2 * d / 120.0])
-            xm = self.xm + terms.dot(powers)
-        self.xm = self._Phi.dot(xm)
+        else:  # |A d| <= JITTER_REACH: the polynomial is exact
+            powers = self._A_powers.dot(self.xm).reshape(_ORDERS.size, -1)  # A^j xm, j = 1..8
+            xm = self.xm + (np.power(delta, _ORDERS) / _FACTORIALS).dot(powers)
+        self.xm = Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self.xm = self.xm + self._Gam.dot(r)
+            self.xm = self.xm + Gam.dot(r)
             if jitter:
-                self.xm = self.xm + self._Phi @ self._exp_integral(delta, ref.Bm @ r)
+                self.xm = self.xm + Phi @ self._exp_integral(delta, ref.Bm @ r)
 
     def _discretize(self, dt: float) -> None:
         ref = self.reference
         Bm = np.zeros((ref.n_states, 1)) if ref.Bm is None else ref.Bm
         self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
         self._disc_dt = dt
+        self._powers = {1: (self._Phi, self._Gam)}
 
     def _exp_integral(self, d: float, v: np.ndarray) -> np.ndarray:
         """``integral_0^d e^{A s} ds v`` by its Taylor series."""
@@ -324,11 +351,20 @@ class MRAC:
             if not np.abs(term).max() > 1e-17 * np.abs(total).max():
                 return total
 
-    def advance(self, t: float, x: np.ndarray) -> str | None:
+    def advance(self, t: float, x: np.ndarray, xn: float | None = None) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
 
         A reason starting with ``"failed"`` means the error never settled;
         :attr:`diverged` then says whether it grew ``failure_factor`` times.
+
+        Parameters
+        ----------
+        t : float
+            Sample time.
+        x : ndarray
+            Measured state.
+        xn : float, optional
+            ``|x|``, when the caller has it (the normalizer's regressor is its square).
         """
         dt = t - self._t
         self._propagate_reference(dt, self._rv)
@@ -340,20 +376,21 @@ class MRAC:
         # Over a gap (a real-time loop's missed samples) it would step the gains far along
         # rates known only at its ends, and a few such steps made MRAC diverge within 0.2 s;
         # adapting over at most two nominal periods under-adapts instead.
-        end, Ge = self._end, self._Ge
-        np.dot(self._GP, e, out=Ge[end])
-        self._xs[end] = x
+        end = self._end
+        Ge_end, xs_end, rs_end = self._rows[end]
+        self._GP.dot(e, out=Ge_end)
+        xs_end[:] = x
         self._end = 1 - end
         da = min(dt, self._max_adapt_dt)
-        xx = float(x.dot(x))
+        xx = float(x.dot(x)) if xn is None else xn * xn
         regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
         scale = 0.5 * da * self.gamma / self.normalizer(da, regressor)
-        step = Ge.T.dot(self._xs)
+        step = self._GeT.dot(self._xs, out=self._step)
         step *= scale
-        self.K += step
+        self._N -= step  # K_hat += step
         if self._r is not None:  # without a reference input L stays zero
-            self._rs[end] = r
-            step = Ge.T.dot(self._rs)
+            rs_end[:] = r
+            step = self._GeT.dot(self._rs)
             step *= scale
             self.L -= step
         self._xx = xx
@@ -404,5 +441,17 @@ class MRAC:
 
     def control(self, t: float, x: np.ndarray) -> np.ndarray:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
-        u = -self.K.dot(x)
+        u = self._N.dot(x)
         return u if self._r is None else u + self.L.dot(self._rv)
+
+
+def _whole_intervals(powers: dict, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi^k, Gam_k)``, the reference model over ``k`` nominal intervals, from the cache
+    ``powers`` (``powers[1]``: one interval): ``Gam_k = Gam + Phi Gam_(k-1)``. Before, every
+    missed sample made two matrix exponentials (there and back), which made the next sample
+    late too."""
+    if k not in powers:
+        Phi, Gam = _whole_intervals(powers, k - 1)
+        Phi_1, Gam_1 = powers[1]
+        powers[k] = (Phi_1 @ Phi, Gam_1 + Phi_1 @ Gam)
+    return powers[k]
