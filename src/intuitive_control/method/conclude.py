@@ -17,9 +17,10 @@ import numpy as np
 from .bootstrap import bootstrap_errors
 from .design import is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
-from .identify import Identification, identify, propagate_errors
+from .identify import Identification, propagate_errors
 from .optimize import OptimizeSettings
 from .phase import PhaseLearner, PhaseStatus, learn
+from .scaling import Scales, identify_scaled
 from .settings import WeightPair
 from .stages import PhaseRecord
 from .ties import preferred
@@ -165,7 +166,7 @@ def conclude_phase(
         [p.weights.R for p in phases],
     )
     model = dict(B=B, A=A, shift=shift)
-    ident = identify(*learned, **model)
+    ident = identify_scaled(learned, Scales.measured(all_data), **model)
     informative = most_informative_phase(phase_data, B)
     if all_data.noisy:  # every phase learned from all_data: resample it for all together
         errs = bootstrap_errors(
@@ -272,19 +273,23 @@ def validate_identified(
         ``A`` was told (a rigid body): only ``B`` is checked.
     """
 
+    scales = Scales.measured(data)  # the test weighs every state alike, in any units
+
     def check(A, B, se_A, se_B):
         return validate_model(
-            data,
-            A,
-            B,
-            [p.result.P for p in phases],
-            [p.weights.Q for p in phases],
-            [p.weights.R for p in phases],
+            scales.data(data),
+            scales.state_matrix(A),
+            scales.input_matrix(B),
+            [scales.cost(p.result.P) for p in phases],
+            [scales.cost(p.weights.Q) for p in phases],
+            [scales.input_weight(p.weights.R) for p in phases],
             tol=tol,
             shift=shift,
             known_A=known_A,
-            P_se=[p.result.P_se for p in phases],
-            model_se=None if se_A is None or se_B is None else (se_A, se_B),
+            P_se=[None if p.result.P_se is None else scales.cost(p.result.P_se) for p in phases],
+            model_se=None
+            if se_A is None or se_B is None
+            else (scales.state_matrix(se_A), scales.input_matrix(se_B)),
         )
 
     val, model, source = check(ident.A, ident.B, ident.se_A, ident.se_B), ident, "riccati"

@@ -35,13 +35,22 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, weights: WeightPair, alpha: float = 0
 def is_positive_definite(P: np.ndarray) -> bool:
     """``True`` when the symmetric part of ``P`` has finite, positive eigenvalues.
 
+    The eigenvalues are those of the equilibrated ``D^-1/2 S D^-1/2`` (``D = diag(S)``, a
+    congruence that keeps the signs): the eigenvalues of ``S`` itself are resolved only to
+    rounding of its largest, so the sign of a cost matrix in units spread over ``1e5`` would
+    depend on those units.
+
     Parameters
     ----------
     P : ndarray
         Square matrix.
     """
     S = 0.5 * (P + P.T)
-    lam = np.linalg.eigvalsh(S)
+    d = np.diag(S)
+    if not (np.all(np.isfinite(S)) and np.all(d > 0)):
+        return False
+    r = 1.0 / np.sqrt(d)
+    lam = np.linalg.eigvalsh(S * np.outer(r, r))
     return bool(np.all(np.isfinite(lam)) and lam.min() > 0)
 
 
