@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from .scaling import equilibrated
 from .settings import WeightPair
 
 __all__ = ["extra_weights", "lqr_gain", "is_positive_definite"]
@@ -46,11 +47,9 @@ def is_positive_definite(P: np.ndarray) -> bool:
         Square matrix.
     """
     S = 0.5 * (P + P.T)
-    d = np.diag(S)
-    if not (np.all(np.isfinite(S)) and np.all(d > 0)):
+    if not (np.all(np.isfinite(S)) and np.all(np.diag(S) > 0)):
         return False
-    r = 1.0 / np.sqrt(d)
-    lam = np.linalg.eigvalsh(S * np.outer(r, r))
+    lam = np.linalg.eigvalsh(equilibrated(S, S))
     return bool(np.all(np.isfinite(lam)) and lam.min() > 0)
 
 

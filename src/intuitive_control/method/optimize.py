@@ -29,6 +29,7 @@ import numpy as np
 from ..checks import ConfigError
 from .linalg import thin_svd
 from .regression import batch_covariance
+from .scaling import equilibrated
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
 __all__ = [
@@ -280,6 +281,14 @@ def off_policy_iteration(
     return result
 
 
+def _settled(P: np.ndarray, P_prev: np.ndarray, tol: float) -> bool:
+    """``||P_k - P_k-1||_F <= tol ||P_k||_F`` where ``P_k`` has a unit diagonal
+    (:func:`~.scaling.equilibrated`: the same test in any units)."""
+    return bool(
+        np.linalg.norm(equilibrated(P - P_prev, P)) <= tol * np.linalg.norm(equilibrated(P, P))
+    )
+
+
 def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
     ``P_k`` settles."""
@@ -294,7 +303,7 @@ def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
         result.P_history.append(P)
         result.K_history.append(K.copy())
         result.P, result.K = P, K
-        if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
+        if P_prev is not None and _settled(P, P_prev, tol):
             result.converged = True
             break
         P_prev = P

@@ -32,6 +32,7 @@ from .optimize import (
     policy_evaluation,
 )
 from .recorder import WindowRecorder
+from .scaling import equilibrated
 from .settings import WeightPair
 from .ties import displaces
 from .windows import WindowData
@@ -112,7 +113,8 @@ def learn(
 
 
 def relative_se(P: np.ndarray, se: np.ndarray | None) -> float:
-    """``||se||_F / ||P||_F`` (``inf`` without finite errors or with ``P = 0``).
+    """``||se||_F / ||P||_F`` where ``P`` has a unit diagonal (:func:`~.scaling.equilibrated`:
+    the same figure in any units); ``inf`` without finite errors or with ``P = 0``.
 
     Parameters
     ----------
@@ -121,10 +123,10 @@ def relative_se(P: np.ndarray, se: np.ndarray | None) -> float:
     se : ndarray or None
         Its standard errors, entry by entry.
     """
-    norm = float(np.linalg.norm(P)) if np.all(np.isfinite(P)) else 0.0
+    norm = float(np.linalg.norm(equilibrated(P, P))) if np.all(np.isfinite(P)) else 0.0
     if se is None or not np.all(np.isfinite(se)) or not norm > 0:
         return np.inf
-    return float(np.linalg.norm(se)) / norm
+    return float(np.linalg.norm(equilibrated(se, P))) / norm
 
 
 @dataclass(frozen=True)

@@ -28,13 +28,30 @@ import numpy as np
 from .identify import Identification, identify
 from .windows import WindowData
 
-__all__ = ["Scales", "identify_scaled"]
+__all__ = ["Scales", "equilibrated", "identify_scaled"]
 
 
 def _positive(s: np.ndarray) -> np.ndarray:
     """``s`` with every entry that is not finite and positive replaced by 1."""
     s = np.asarray(s, dtype=float)
     return np.where(np.isfinite(s) & (s > 0), s, 1.0)
+
+
+def equilibrated(M: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """``D^-1/2 M D^-1/2`` with ``D = |diag(P)|`` (an entry of ``D`` that is zero or not
+    finite counts as 1): ``M`` in the coordinates where the cost matrix ``P`` has a unit
+    diagonal, which a change of units does not move. Norms, signs and ratios of cost
+    matrices (and of their errors) are taken there.
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, n)
+        A cost matrix, a difference of two, or their entries' standard errors.
+    P : ndarray, shape (n, n)
+        The cost matrix whose diagonal sets the coordinates.
+    """
+    r = 1.0 / np.sqrt(_positive(np.abs(np.diag(P))))
+    return M * np.outer(r, r)
 
 
 @dataclass(frozen=True)
