@@ -41,8 +41,9 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 from scipy.stats import chi2
 
-from .estimate import integral_least_squares
+from .estimate import LinearEstimate, integral_least_squares
 from .recorder import WindowRecorder
+from .scaling import Scales
 from .windows import WindowData, reduced_coeffs
 
 __all__ = [
@@ -173,6 +174,13 @@ def validate_model(
             target = target - predict(A, np.zeros((n, m)))
         theta = np.linalg.lstsq(H, target, rcond=None)[0]
         determined = is_determined(H)
+        if determined and not known_A and _relative_se(H, target, theta, n) > tol / 3.0:
+            # the quadratic regression does not resolve the tolerance (a lightly excited
+            # plant: condition 1e9, the estimate 60 % off behind residuals of 1e-7); the
+            # linear identity of the same windows may (there 3e-7 off)
+            est = integral_least_squares(data)
+            if _relative_se_of(est) <= tol / 3.0:
+                theta = np.concatenate([est.A.ravel(), est.B.ravel()])
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
@@ -209,6 +217,28 @@ def validate_model(
         + ")"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
+
+
+def _relative_se(H: np.ndarray, target: np.ndarray, theta: np.ndarray, n: int) -> float:
+    """The larger relative standard error (Frobenius) of the ``A`` and ``B`` parts of the
+    fresh regression's ``theta`` (``sigma^2 (H'H)^-1`` from its residuals)."""
+    rows, p = H.shape
+    if rows <= p:
+        return np.inf
+    norms = np.linalg.norm(H, axis=0)
+    _, sv, Vt = np.linalg.svd(H / norms, full_matrices=False)
+    variance = float(np.sum((H @ theta - target) ** 2)) / (rows - p)
+    se = np.sqrt(variance * np.sum((Vt.T / sv) ** 2, axis=1)) / norms
+    parts = [slice(0, n * n), slice(n * n, p)]
+    return max(float(np.linalg.norm(se[k]) / np.linalg.norm(theta[k])) for k in parts)
+
+
+def _relative_se_of(est: LinearEstimate) -> float:
+    """The larger relative standard error (Frobenius) of an estimate's ``A`` and ``B``."""
+    return max(
+        np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
+        np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
+    )
 
 
 def _within_error_bars(A, B, est, model_se) -> bool:
@@ -377,9 +407,11 @@ class ValidateStage:
         recorder = self.recorder
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
-            # clean samples: collect until the fresh regression determines A and B
+            # clean samples: collect until the fresh regression determines A and B, in the
+            # coordinates of the windows' scales (as validate_identified tests them)
             _, m, n = data.Iux.shape
-            if not is_determined(fresh_regression(data, n, m)[0]):
+            scaled = Scales.measured(data).data(data)
+            if not is_determined(fresh_regression(scaled, n, m)[0]):
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each
@@ -388,10 +420,7 @@ class ValidateStage:
             # as validate_model compares them) from enough rows that the residual variance
             # behind those errors is itself reliable
             est = integral_least_squares(data)
-            relative = max(
-                np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
-                np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
-            )
+            relative = _relative_se_of(est)
             rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
             if not (relative <= self.target and est.n_windows >= rows):
                 return None, int(np.ceil(1.25 * n))
