@@ -66,7 +66,7 @@ def _identify(dx, du):
         [w.Q for w in weights],
         [w.R for w in weights],
     )
-    ident = identify_scaled(learned, Scales.measured(data))
+    ident = identify_scaled(learned, Scales.measured(data, weights[0].R))
     phases = [
         PhaseRecord(i + 1, w, K, r, 0.0, 0.8, 80, r.condition)
         for i, (w, r) in enumerate(zip(weights, results, strict=True))

@@ -166,7 +166,7 @@ def conclude_phase(
         [p.weights.R for p in phases],
     )
     model = dict(B=B, A=A, shift=shift)
-    ident = identify_scaled(learned, Scales.measured(all_data), **model)
+    ident = identify_scaled(learned, Scales.measured(all_data, learned[3][0]), **model)
     informative = most_informative_phase(phase_data, B)
     if all_data.noisy:  # every phase learned from all_data: resample it for all together
         errs = bootstrap_errors(
@@ -273,7 +273,7 @@ def validate_identified(
         ``A`` was told (a rigid body): only ``B`` is checked.
     """
 
-    scales = Scales.measured(data)  # the test weighs every state alike, in any units
+    scales = Scales.measured(data, weights.R)  # the test weighs every state alike
 
     def check(A, B, se_A, se_B):
         return validate_model(

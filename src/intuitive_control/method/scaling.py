@@ -1,14 +1,17 @@
-"""Scales of the states and inputs, measured from recorded windows, and the change of units.
+"""Scales of the states and inputs, and the change of units that makes learning scale-free.
 
 A plant written in other units, ``x' = Dx x`` and ``u' = Du u`` with positive diagonal
 ``Dx``, ``Du``, is the same plant: its ``P`` becomes ``Dx^-1 P Dx^-1``, its ``A``
 ``Dx A Dx^-1``, and a regression, a rank test or a relative misfit formed in its units weighs
 the states by their units. The learning steps that compare matrices as a whole (the Kronecker
 least squares of identification, validation's misfit on fresh windows) therefore work in the
-coordinates ``x~ = Sx^-1 x``, ``u~ = Su^-1 u``, where ``Sx`` and ``Su`` are the scales that
-the windows themselves show (:meth:`Scales.measured`), and report in the user's units. The
-measured scales follow any change of units (``Sx' = Dx Sx``), so the scaled coordinates, and
-every decision taken in them, are the same in every set of units up to rounding.
+coordinates ``x~ = Sx^-1 x``, ``u~ = Su^-1 u``, where ``Sx`` holds the states' RMS over the
+windows and ``Su`` the inputs' scales that the cost's ``R`` states (:meth:`Scales.measured`),
+and report in the user's units. Both follow any change of units (``Sx' = Dx Sx``,
+``Su' = Du Su``), so the scaled coordinates, and every decision taken in them, are the same in
+every set of units up to rounding. Tests on a cost matrix alone (its sign, the settling of an
+iteration, its relative standard error) are taken where it has a unit diagonal
+(:func:`equilibrated`).
 
 With ``Sx = diag(sx)`` and ``Su = diag(su)``::
 
@@ -70,25 +73,31 @@ class Scales:
     input: np.ndarray
 
     @classmethod
-    def measured(cls, data: WindowData) -> Scales:
-        """The scales that windows show: each state's RMS over them, and for each input the
-        RMS of its correlation with the states, ``su_k = (sum_j (int u_k x_j / (T sx_j))^2)^(1/2)``.
+    def measured(cls, data: WindowData, R: np.ndarray | None = None) -> Scales:
+        """Each state's RMS over the windows; each input's ``1 / sqrt(R_kk)`` of the first
+        weight pair's ``R`` (ones without it).
 
-        Both follow a change of units (``x' = Dx x``, ``u' = Du u`` give ``Dx sx`` and
-        ``Du su``) and use only what the controller recorded. The windows keep no ``int u u'``;
-        the input's correlation with the states is what the regressions see of it. A scale
-        that is zero or not finite is 1.
+        Both follow a change of units (``x' = Dx x``, ``u' = Du u`` give ``Dx sx`` and, with
+        ``R' = Du^-1 R Du^-1``, ``Du su``). The states' scales are measured (the controller's
+        windows, never the truth). The inputs' are the user's: an input that the gain hardly
+        uses shows an RMS far below its cost's scale (scaled case 40: ``1.4e-8`` where
+        ``R_11 = 6e-6`` says about ``400``), and ``R`` scaled by such an RMS has a condition
+        number of ``1e20`` that no Riccati solver takes. Where only ``Sx`` matters (rank
+        tests of column-scaled regressions) ``R`` may be left out. A scale that is zero or
+        not finite is 1.
 
         Parameters
         ----------
         data : WindowData
-            Recorded windows (their own equations or test-function ones).
+            Recorded windows (their own equations).
+        R : ndarray, shape (m, m), optional
+            The first weight pair's input weight.
         """
         Ixx = np.asarray(data.Ixx)
         length = max(float(data.n_windows) * float(data.window), np.finfo(float).tiny)
         sx = _positive(np.sqrt(np.abs(np.einsum("lii->i", Ixx)) / length))
-        corr = np.asarray(data.Iux).sum(axis=0) / (length * sx[None, :])
-        su = _positive(np.sqrt(np.sum(corr**2, axis=1)))
+        m = data.Iux.shape[1]
+        su = np.ones(m) if R is None else _positive(1.0 / np.sqrt(np.abs(np.diag(R))))
         return cls(sx, su)
 
     @property
