@@ -4,6 +4,9 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_are
 
+from intuitive_control.config import parse_scenario
+from intuitive_control.experiments import run_scenario
+from intuitive_control.experiments.suite import suite_case
 from intuitive_control.method.conclude import validate_identified
 from intuitive_control.method.design import extra_weights, is_positive_definite
 from intuitive_control.method.excitation import SumOfSines
@@ -15,6 +18,7 @@ from intuitive_control.method.scaling import Scales, identify_scaled
 from intuitive_control.method.settings import WeightPair
 from intuitive_control.method.stages import PhaseRecord
 from intuitive_control.plants import HARRIER_A, HARRIER_B
+from intuitive_control.report import result_to_dict
 
 K0 = np.array([[0.0049, 2.1728, 0.3314, 3.1665], [0.2112, 0.5760, -1.9938, 1.9219]])
 W1 = WeightPair(np.eye(4), np.eye(2))
@@ -119,3 +123,16 @@ def test_units_change_no_decision_and_no_error(seed):
     # the same to two or three digits (largest difference 0.33 %, the P errors of 3e-9 and
     # 1e-8 near the rounding of the simulation in other units)
     np.testing.assert_allclose(errors, base_errors, rtol=1e-2)
+
+
+@pytest.mark.parametrize("index", [24, 37, 40])
+def test_scaled_plants_that_units_kept_from_identification(index):
+    # scaled 24 (units spread 6.8e5): "rank(H) = 24 < n^2 = 36" and no weight pair left;
+    # 37: the fresh quadratic regression (condition 1e9) 0.2..1.2 off a model right to 2e-7,
+    # now the linear identity of the same windows; 40: the inputs' RMS scales gave the
+    # Riccati solver an R of condition 1e20 (phase misfit inf). Each is now identified
+    # (relative P 7.5e-9 / 2.8e-7 / 3.2e-6, A 1.4e-6 / 3.2e-6 / 2.7e-5)
+    d = result_to_dict(run_scenario(parse_scenario(suite_case("scaled", 0, index))))
+    assert d["outcome"] == "identified", d["stages"][-1]["reason"]
+    assert max(p["P_error_relative"] for p in d["optimize"]) < 3e-5
+    assert d["identified"]["A_error_relative"] < 3e-4
