@@ -60,7 +60,8 @@ def _record(A, B, K, dx, du, *, windows, seed):
 
 def _identify(dx, du):
     """Learn both weight pairs from one batch, identify, validate on fresh windows; what was
-    decided, and the errors in the plant's own units."""
+    decided, and the errors in the plant's own units (validation's misfit itself is measured
+    in the user's units, docs/method.md "Scale-free numerics")."""
     A, B, K, weights = _plant(dx, du)
     data = _record(A, B, K, dx, du, windows=80, seed=3)
     results = [off_policy_iteration(data, w.Q, w.R, K) for w in weights]
@@ -93,7 +94,6 @@ def _identify(dx, du):
             / np.linalg.norm(HARRIER_A),
             np.linalg.norm(ident.B * du[None, :] / dx[:, None] - HARRIER_B)
             / np.linalg.norm(HARRIER_B),
-            verdict.validation.window_misfit,
         ]
     )
     return decisions, errors, learned

@@ -273,23 +273,19 @@ def validate_identified(
         ``A`` was told (a rigid body): only ``B`` is checked.
     """
 
-    scales = Scales.measured(data, weights.R)  # the test weighs every state alike
-
     def check(A, B, se_A, se_B):
         return validate_model(
-            scales.data(data),
-            scales.state_matrix(A),
-            scales.input_matrix(B),
-            [scales.cost(p.result.P) for p in phases],
-            [scales.cost(p.weights.Q) for p in phases],
-            [scales.input_weight(p.weights.R) for p in phases],
+            data,
+            A,
+            B,
+            [p.result.P for p in phases],
+            [p.weights.Q for p in phases],
+            [p.weights.R for p in phases],
             tol=tol,
             shift=shift,
             known_A=known_A,
-            P_se=[None if p.result.P_se is None else scales.cost(p.result.P_se) for p in phases],
-            model_se=None
-            if se_A is None or se_B is None
-            else (scales.state_matrix(se_A), scales.input_matrix(se_B)),
+            P_se=[p.result.P_se for p in phases],
+            model_se=None if se_A is None or se_B is None else (se_A, se_B),
         )
 
     val, model, source = check(ident.A, ident.B, ident.se_A, ident.se_B), ident, "riccati"

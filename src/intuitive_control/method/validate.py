@@ -168,19 +168,26 @@ def validate_model(
         if model_se is not None and determined:
             within = _within_error_bars(A, B, est, model_se)
     else:
-        H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
-        target = (data.dxx if W is None else data.dxx @ W).ravel()
+        # the fresh estimate from rows in the windows' scales (every state's alike)
+        scales = None if known_A else Scales.measured(data, R_list[0])
+        rows = data if scales is None else scales.data(data)
+        H, predict = fresh_regression(rows, n, m, known_A=known_A, W=W)
+        target = (rows.dxx if W is None else rows.dxx @ W).ravel()
         if known_A:
             target = target - predict(A, np.zeros((n, m)))
         theta = np.linalg.lstsq(H, target, rcond=None)[0]
         determined = is_determined(H)
-        if determined and not known_A and _relative_se(H, target, theta, n) > tol / 3.0:
-            # the quadratic regression does not resolve the tolerance (a lightly excited
-            # plant: condition 1e9, the estimate 60 % off behind residuals of 1e-7); the
-            # linear identity of the same windows may (there 3e-7 off)
-            est = integral_least_squares(data)
-            if _relative_se_of(est) <= tol / 3.0:
-                theta = np.concatenate([est.A.ravel(), est.B.ravel()])
+        if scales is not None:
+            A_w = scales.state_matrix(theta[: n * n].reshape(n, n), back=True)
+            B_w = scales.input_matrix(theta[n * n :].reshape(n, m), back=True)
+            if determined and _relative_se(H, target, theta, n) > tol / 3.0:
+                # the quadratic regression does not resolve the tolerance (a lightly
+                # excited plant: condition 1e9, the estimate 60 % off behind residuals of
+                # 1e-7); the linear identity of the same windows may (there 3e-7 off)
+                est = integral_least_squares(data)
+                if _relative_se_of(est) <= tol / 3.0:
+                    A_w, B_w = est.A, est.B
+            theta = np.concatenate([A_w.ravel(), B_w.ravel()])
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
