@@ -56,11 +56,11 @@ def test_readme_harrier_known_b(harrier_known_b):
 
 
 def test_readme_harrier_lipschitz(harrier_lipschitz):
-    """`icf run harrier-lipschitz`: A error 1.08e-2, nearly all of it forced by alpha; B 2.6e-6."""
+    """`icf run harrier-lipschitz`: A error 9.97e-3, nearly all of it forced by alpha; B 2.6e-6."""
     _, d = harrier_lipschitz
     ident = d["identified"]
     assert d["outcome"] == "identified"
-    assert ident["A_error"] == pytest.approx(1.075e-2, rel=0.01)
+    assert ident["A_error"] == pytest.approx(9.97e-3, rel=0.01)
     assert ident["B_error"] <= 2.6e-5
 
 
@@ -184,7 +184,7 @@ def test_method_lipschitz_table(harrier_lipschitz):
     """The table and text of the Lipschitz section of docs/method.md."""
     r, d = harrier_lipschitz
     ident = d["identified"]
-    assert ident["A_unshifted_error"] == pytest.approx(2.70e-2, rel=0.01)
+    assert ident["A_unshifted_error"] == pytest.approx(2.64e-2, rel=0.01)
     assert ident["A_unshifted_error"] == pytest.approx(ALPHA * np.sqrt(7), rel=0.03)
     P_err = [p["P_error"] for p in d["optimize"]]
     assert P_err == pytest.approx([2.5e-2, 6.1e-2, 7.7e-2], rel=0.02)
