@@ -168,26 +168,22 @@ def validate_model(
         if model_se is not None and determined:
             within = _within_error_bars(A, B, est, model_se)
     else:
-        # the fresh estimate from rows in the windows' scales (every state's alike)
-        scales = None if known_A else Scales.measured(data, R_list[0])
-        rows = data if scales is None else scales.data(data)
-        H, predict = fresh_regression(rows, n, m, known_A=known_A, W=W)
-        target = (rows.dxx if W is None else rows.dxx @ W).ravel()
+        H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
+        target = (data.dxx if W is None else data.dxx @ W).ravel()
         if known_A:
             target = target - predict(A, np.zeros((n, m)))
         theta = np.linalg.lstsq(H, target, rcond=None)[0]
-        determined = is_determined(H)
-        if scales is not None:
-            A_w = scales.state_matrix(theta[: n * n].reshape(n, n), back=True)
-            B_w = scales.input_matrix(theta[n * n :].reshape(n, m), back=True)
-            if determined and _relative_se(H, target, theta, n) > tol / 3.0:
-                # the quadratic regression does not resolve the tolerance (a lightly
-                # excited plant: condition 1e9, the estimate 60 % off behind residuals of
-                # 1e-7); the linear identity of the same windows may (there 3e-7 off)
-                est = integral_least_squares(data)
-                if _relative_se_of(est) <= tol / 3.0:
-                    A_w, B_w = est.A, est.B
-            theta = np.concatenate([A_w.ravel(), B_w.ravel()])
+        if known_A:
+            determined = is_determined(H)
+        else:  # determined with every state's rows alike (the windows' scales)
+            determined = is_determined(_scaled_regression(data, n, m))
+        if determined and not known_A and _relative_se(H, target, theta, n) > tol / 3.0:
+            # the quadratic regression does not resolve the tolerance (a lightly excited
+            # plant: condition 1e9, the estimate 60 % off behind residuals of 1e-7); the
+            # linear identity of the same windows may (there 3e-7 off)
+            est = integral_least_squares(data)
+            if _relative_se_of(est) <= tol / 3.0:
+                theta = np.concatenate([est.A.ravel(), est.B.ravel()])
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
@@ -224,6 +220,12 @@ def validate_model(
         + ")"
     )
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
+
+
+def _scaled_regression(data: WindowData, n: int, m: int) -> np.ndarray:
+    """:func:`fresh_regression`'s ``H`` of the windows in their own scales (the rows of every
+    state alike: a row weighting that a change of units does not move)."""
+    return fresh_regression(Scales.measured(data).data(data), n, m)[0]
 
 
 def _relative_se(H: np.ndarray, target: np.ndarray, theta: np.ndarray, n: int) -> float:
@@ -415,10 +417,9 @@ class ValidateStage:
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B, in the
-            # coordinates of the windows' scales (as validate_identified tests them)
+            # coordinates of the windows' scales (as validate_model tests them)
             _, m, n = data.Iux.shape
-            scaled = Scales.measured(data).data(data)
-            if not is_determined(fresh_regression(scaled, n, m)[0]):
+            if not is_determined(_scaled_regression(data, n, m)):
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each
