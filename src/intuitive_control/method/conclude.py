@@ -17,9 +17,10 @@ import numpy as np
 from .bootstrap import bootstrap_errors
 from .design import is_positive_definite, lqr_gain
 from .estimate import LinearEstimate, integral_least_squares
-from .identify import Identification, identify, propagate_errors
+from .identify import Identification, propagate_errors
 from .optimize import OptimizeSettings
 from .phase import PhaseLearner, PhaseStatus, learn
+from .scaling import Scales, identify_scaled
 from .settings import WeightPair
 from .stages import PhaseRecord
 from .ties import preferred
@@ -165,7 +166,7 @@ def conclude_phase(
         [p.weights.R for p in phases],
     )
     model = dict(B=B, A=A, shift=shift)
-    ident = identify(*learned, **model)
+    ident = identify_scaled(learned, Scales.measured(all_data, learned[3][0]), **model)
     informative = most_informative_phase(phase_data, B)
     if all_data.noisy:  # every phase learned from all_data: resample it for all together
         errs = bootstrap_errors(
