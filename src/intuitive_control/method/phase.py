@@ -290,9 +290,7 @@ class PhaseLearner:
 
     def _decide(self) -> PhaseStatus:
         recorder, opt = self.recorder, self.settings
-        rank, cond = recorder.condition(with_input=self.B is None, limit=opt.max_condition)
         n_windows = recorder.n_windows
-        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
         clean = None  # the noise estimate only once it can matter
 
         def is_clean():
@@ -301,11 +299,17 @@ class PhaseLearner:
                 clean = recorder.relative_noise() < NOISE_FLOOR
             return clean
 
-        ready = conditioned and is_clean()
         cap = self.noisy_max_windows
         full = n_windows >= opt.max_windows or (
             cap is not None and n_windows >= cap and not is_clean()
         )
+        with_input, limit = self.B is None, opt.max_condition
+        if not full and n_windows < self._next_se_check:
+            if recorder.exceeds(with_input=with_input, limit=limit):
+                return _GO_ON  # what the condition number below would answer, without it
+        rank, cond = recorder.condition(with_input=with_input, limit=limit)
+        conditioned = rank == self.n_unknowns and cond <= limit
+        ready = conditioned and is_clean()
         if not ready and not full:
             if n_windows < self._next_se_check:
                 return _GO_ON

@@ -12,6 +12,7 @@ from ..checks import ConfigError
 from .noise import covariance_from_moments, noise_to_signal, second_difference_moments
 from .quadrature import window_integrals
 from .rates import derived_states
+from .rayleigh import ConditionBound
 from .regression import (
     GRAM_RESOLVED,
     gram_condition,
@@ -22,7 +23,12 @@ from .regression import (
 from .samples import GrowingArray
 from .windows import WindowData
 
-__all__ = ["WindowRecorder", "recorder_for"]
+__all__ = ["KEEP_BOUND", "WindowRecorder", "recorder_for"]
+
+#: :meth:`WindowRecorder.condition` keeps the Gram matrix's extreme eigenvectors for
+#: :meth:`WindowRecorder.exceeds` when it finds a condition number beyond this factor times
+#: the limit: nearer the limit the kept vectors would prove nothing at the next window.
+KEEP_BOUND = 2.0
 
 
 class WindowRecorder:
@@ -292,10 +298,33 @@ class WindowRecorder:
         k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
         rank, cond = gram_condition(self._s.gram[:k, :k])
         if (rank == k and cond <= GRAM_RESOLVED) or limit <= GRAM_RESOLVED:
+            if KEEP_BOUND * limit < cond and limit <= GRAM_RESOLVED:
+                self._s.bound(k).keep(self._s.gram[:k, :k])
             return rank, cond
         if (self.n_windows if upto is None else min(upto, self.n_windows)) != self._s.done:
             return regression_condition(self.data(upto), with_input=with_input)
         return singular_condition(self._s.triangular()[:k, :k], self._s.done)
+
+    def exceeds(self, *, with_input: bool = True, limit: float) -> bool:
+        """Whether the running Gram matrix of every closed window proves, without an
+        eigenvalue problem, that :meth:`condition` would exceed ``limit``
+        (:class:`~.rayleigh.ConditionBound`, from the eigenvectors kept by the last
+        :meth:`condition` that found the data beyond ``KEEP_BOUND`` times a limit);
+        ``False`` when it proves nothing or ``limit`` lies beyond the Gram matrix's
+        resolution (:data:`~.regression.GRAM_RESOLVED`).
+
+        Parameters
+        ----------
+        with_input : bool
+            Include the ``I_xu`` columns.
+        limit : float
+            The condition limit.
+        """
+        if limit > GRAM_RESOLVED:
+            return False
+        self._integrate(None)
+        k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
+        return self._s.bound(k).exceeds(self._s.gram[:k, :k], limit)
 
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
@@ -381,6 +410,11 @@ class _Store:
         self.gram = np.zeros((nr + n * m, nr + n * m))
         self.tri = np.zeros((0, nr + n * m))  # triangular factor of the first tri_rows rows
         self.tri_rows = 0
+        self.bounds: dict[int, ConditionBound] = {}  # by the Gram block's size
+
+    def bound(self, k: int) -> ConditionBound:
+        """The kept eigenvectors of the Gram matrix's leading ``k x k`` block."""
+        return self.bounds.setdefault(k, ConditionBound())
 
     def triangular(self) -> np.ndarray:
         """Triangular factor ``R`` of ``[I_xx, I_xu]`` over every integrated window, updated
