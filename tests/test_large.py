@@ -50,3 +50,43 @@ def test_condition_bound_proves_nothing_without_vectors_or_beyond_the_gram():
     assert bound.exceeds(G, 1e4)
     assert not bound.exceeds(np.diag([1.0, 0.0]), 1e4)  # a zero column: the full test
     assert not bound.exceeds(np.eye(3), 1e4)  # another size
+
+
+def _fresh_windows(rng, n, m, l, apart):
+    """Windows whose integrals look like a plant's (Ixx positive semidefinite); the last
+    state differs from the first by ``apart`` of its size."""
+    from intuitive_control.method.validate import fresh_regression
+
+    X = rng.standard_normal((l, n, 3 * n)) * np.geomspace(1.0, 10.0, n)[:, None]
+    X[:, -1] = X[:, 0] + apart * rng.standard_normal((l, 3 * n))
+    Ixx = X @ np.swapaxes(X, 1, 2)
+    Iux = rng.standard_normal((l, m, 3 * n)) @ np.swapaxes(X, 1, 2)
+    A, B = rng.standard_normal((n, n)), rng.standard_normal((n, m))
+
+    class Data:
+        pass
+
+    data = Data()
+    data.Ixx, data.Iux = Ixx, Iux
+    H, predict = fresh_regression(data, n, m)
+    rows = predict(A, B)
+    data.dxx = (rows * (1 + 1e-6 * rng.standard_normal(rows.size))).reshape(l, -1)
+    return data, H
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_structured_fresh_estimate_is_the_full_least_squares(seed):
+    from intuitive_control.method.fresh import gram_determines, structured_estimate
+    from intuitive_control.method.validate import is_determined
+
+    rng = np.random.default_rng(np.random.SeedSequence(2113, spawn_key=(seed,)))
+    n, m = 4 + seed, 1 + seed % 3
+    data, H = _fresh_windows(rng, n, m, 3 * n, 1.0)
+    theta = np.linalg.lstsq(H, data.dxx.ravel(), rcond=None)[0]
+    A, B = structured_estimate(data)
+    assert gram_determines(data) and is_determined(H)
+    scale = np.linalg.norm(theta)
+    assert np.linalg.norm(np.concatenate([A.ravel(), B.ravel()]) - theta) <= 1e-12 * scale
+    # two states 1e-7 apart: the Gram matrix cannot resolve it, the full regression decides
+    data, H = _fresh_windows(rng, n, m, 3 * n, 1e-7)
+    assert structured_estimate(data) is None and not gram_determines(data)

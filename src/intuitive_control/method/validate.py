@@ -42,6 +42,7 @@ from scipy.linalg import solve_continuous_are
 from scipy.stats import chi2
 
 from .estimate import integral_least_squares
+from .fresh import gram_determines, structured_estimate
 from .recorder import WindowRecorder
 from .windows import WindowData, reduced_coeffs
 
@@ -166,6 +167,9 @@ def validate_model(
         determined = bool(np.all(np.isfinite(theta)))
         if model_se is not None and determined:
             within = _within_error_bars(A, B, est, model_se)
+    elif (structured := None if known_A else structured_estimate(data)) is not None:
+        theta = np.concatenate([structured[0].ravel(), structured[1].ravel()])
+        determined = True
     else:
         H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
         target = (data.dxx if W is None else data.dxx @ W).ravel()
@@ -378,8 +382,10 @@ class ValidateStage:
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B
-            _, m, n = data.Iux.shape
-            if not is_determined(fresh_regression(data, n, m)[0]):
+            _, m, states = data.Iux.shape
+            if not gram_determines(data) and not is_determined(
+                fresh_regression(data, states, m)[0]
+            ):
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each

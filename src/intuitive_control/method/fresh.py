@@ -1,0 +1,117 @@
+"""The fresh regression of validation from its Kronecker structure.
+
+Validation regresses every fresh window's change of ``x x'`` on ``(A, B)``
+(:func:`~.validate.fresh_regression`): with ``Theta = [A B]`` and ``Z = [I_xx; I_xu]`` of a
+window, its rows are the upper triangle of ``L = X + X'``, ``X = Theta Z``. That matrix has
+``n(n+1)/2`` rows per window and ``n(n+m)`` columns (for ``n = 30``, ``m = 4``: 465 rows a
+window, 1020 columns), and its singular values cost far more than the windows' sampling.
+Its Gram matrix needs only the sum over windows of ``vec Z vec Z'``: with ``T[c,j,c',j'] =
+sum Z[c,j] Z[c',j']``, ``sum_{i<=j} L_ij^2 = |X|^2 + tr(X X) + 2 sum_i X_ii^2`` gives ::
+
+    G[(a,c),(a',c')] = delta_aa' (sum_j T[c,j,c',j] + 2 T[c,a,c',a]) + T[c,a',c',a]
+
+and the regression's right side is ``2 sum Y Z'`` for the symmetric ``Y`` whose upper
+triangle holds the rows' targets (off the diagonal halved). Where the Gram matrix resolves
+the column-scaled condition number (:data:`~.regression.GRAM_RESOLVED`, 1e6, far inside
+:data:`~.validate.DETERMINED`'s 1e10) it decides that the fresh windows determine ``(A, B)``
+and its normal equations, refined twice on the residuals of the structured rows (each step
+shrinks the error by about ``cond^2 eps``), give their least-squares estimate; elsewhere the
+caller builds the full regression.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .regression import GRAM_RESOLVED, gram_condition
+from .windows import WindowData
+
+__all__ = ["REFINEMENTS", "gram_determines", "structured_estimate"]
+
+#: Refinement steps of the normal equations' solution on the structured residuals.
+REFINEMENTS = 2
+
+
+def _factors(data: WindowData) -> np.ndarray:
+    """``Z = [I_xx; I_xu]`` of every window, shape ``(l, n + m, n)``."""
+    return np.concatenate([data.Ixx, data.Iux], axis=1)
+
+
+def _gram(Z: np.ndarray) -> np.ndarray:
+    """Gram matrix of the fresh regression in the order of ``vec Theta`` (row by row)."""
+    l, N, n = Z.shape
+    Y = Z.reshape(l, N * n)
+    T = (Y.T @ Y).reshape(N, n, N, n)
+    G = np.ascontiguousarray(T.transpose(3, 0, 1, 2))  # [a, c, a', c'] = T[c, a', c', a]
+    S = np.einsum("cjdj->cd", T)
+    D = np.einsum("cada->acd", T)
+    idx = np.arange(n)
+    G[idx, :, idx, :] += S[None] + 2.0 * D
+    return G.reshape(n * N, n * N)
+
+
+def _rows(Z: np.ndarray, Theta: np.ndarray) -> np.ndarray:
+    """The rows ``L[triu]`` that ``Theta = [A B]`` predicts, shape ``(l, n(n+1)/2)``."""
+    X = Theta @ Z
+    iu = np.triu_indices(Z.shape[-1])
+    return (X + np.swapaxes(X, 1, 2))[:, iu[0], iu[1]]
+
+
+def _transposed(Z: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``H' r`` for rows ``r`` of shape ``(l, n(n+1)/2)``, as a matrix like ``Theta``."""
+    n = Z.shape[-1]
+    iu = np.triu_indices(n)
+    Y = np.zeros((r.shape[0], n, n))
+    Y[:, iu[0], iu[1]] = np.where(iu[0] == iu[1], 1.0, 0.5) * r
+    Y = Y + np.swapaxes(np.triu(Y, 1), 1, 2)
+    return 2.0 * np.einsum("lij,lcj->ic", Y, Z)
+
+
+def _resolved(data: WindowData):
+    """``(Z, G)`` when the Gram matrix resolves the regression as determined, else ``None``."""
+    Z = _factors(data)
+    l, N, n = Z.shape
+    finite = np.all(np.isfinite(Z)) and np.all(np.isfinite(data.dxx))
+    if l * n * (n + 1) // 2 < n * N or not finite:
+        return None
+    G = _gram(Z)
+    rank, cond = gram_condition(G)
+    return (Z, G) if rank == G.shape[0] and cond <= GRAM_RESOLVED else None
+
+
+def gram_determines(data: WindowData) -> bool:
+    """Whether the Gram matrix of the fresh windows' regression shows ``(A, B)`` determined
+    (column-scaled condition within :data:`~.regression.GRAM_RESOLVED`); ``False`` also
+    where it cannot tell (the caller asks the full regression's singular values).
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows, as learned from (clean: their own rows).
+    """
+    return _resolved(data) is not None
+
+
+def structured_estimate(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+    """The fresh windows' least-squares ``(A, B)`` where :func:`gram_determines` holds, else
+    ``None``.
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows, as learned from (clean: their own rows).
+    """
+    resolved = _resolved(data)
+    if resolved is None:
+        return None
+    Z, G = resolved
+    n, N = Z.shape[2], Z.shape[1]
+    d = np.sqrt(np.diag(G))
+    Gs = G / np.outer(d, d)
+    Theta = np.zeros((n, N))
+    r = data.dxx
+    for _ in range(REFINEMENTS + 1):
+        step = np.linalg.solve(Gs, _transposed(Z, r).ravel() / d) / d
+        Theta = Theta + step.reshape(n, N)
+        r = data.dxx - _rows(Z, Theta)
+    return Theta[:, :n], Theta[:, n:]
