@@ -175,8 +175,7 @@ def validate_model(
         target = (data.dxx if W is None else data.dxx @ W).ravel()
         if known_A:
             target = target - predict(A, np.zeros((n, m)))
-        theta = np.linalg.lstsq(H, target, rcond=None)[0]
-        determined = is_determined(H)
+        theta, determined = _determined_solution(H, target)
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
@@ -266,6 +265,18 @@ def fresh_regression(
         E[k] = 1.0
         basis.append(predict(np.zeros((n, n)), E.reshape(n, m)))
     return np.array(basis).T, predict
+
+
+def _determined_solution(H: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(least-squares solution, is_determined(H))`` from one SVD of the column-scaled
+    ``H``; the solution is NaN where ``H`` is not determined (nothing reads it then)."""
+    norms = np.linalg.norm(H, axis=0)
+    if H.shape[0] < H.shape[1] or not (np.all(np.isfinite(H)) and np.all(norms > 0)):
+        return np.full(H.shape[1], np.nan), False
+    U, s, Vt = np.linalg.svd(H / norms, full_matrices=False)
+    if not s[-1] > DETERMINED * s[0]:
+        return np.full(H.shape[1], np.nan), False
+    return (Vt.T @ ((U.T @ target) / s)) / norms, True
 
 
 def is_determined(H: np.ndarray) -> bool:
