@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
+from .compressed import CompressedOffPolicy
 from .linalg import thin_svd
 from .regression import batch_covariance
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
@@ -275,29 +276,41 @@ def off_policy_iteration(
     def step(K):
         return _off_policy_step(rows, dxx, Q, R, K)
 
-    result = _iterate(step, K0, tol, max_iterations)
+    if CompressedOffPolicy.worthwhile(rows):  # many windows: steps on the triangular factor
+        compressed = CompressedOffPolicy(rows, dxx)
+        result = _iterate(lambda K: compressed.step(Q, R, K), K0, tol, max_iterations, step)
+    else:
+        result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
     return result
 
 
-def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
+def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
-    ``P_k`` settles."""
+    ``P_k`` settles; with ``last``, ``step`` gives no errors (``None``) and the last step is
+    made again by ``last``, which does."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     P_prev = None
     for k in range(max_iterations):
-        P, K, cond, (result.P_se, result.K_se, result.covariance) = step(K)
+        K_in = K
+        P, K, cond, errors = step(K)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)
         result.K_history.append(K.copy())
         result.P, result.K = P, K
+        if errors is not None:
+            result.P_se, result.K_se, result.covariance = errors
         if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
             result.converged = True
             break
         P_prev = P
+    if last is not None and result.P_history:
+        P, K, _, (result.P_se, result.K_se, result.covariance) = last(K_in)
+        result.P_history[-1], result.K_history[-1] = P, K.copy()
+        result.P, result.K = P, K
     return result
 
 
