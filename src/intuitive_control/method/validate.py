@@ -268,15 +268,17 @@ def fresh_regression(
 
 
 def _determined_solution(H: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, bool]:
-    """``(least-squares solution, is_determined(H))`` from one SVD of the column-scaled
-    ``H``; the solution is NaN where ``H`` is not determined (nothing reads it then)."""
+    """``(least-squares solution, is_determined(H))`` from one least-squares solve of the
+    column-scaled ``H`` (LAPACK's SVD-based ``gelsd``, which gives the singular values and
+    never forms the left singular vectors); the solution is NaN where ``H`` is not
+    determined (nothing reads it then)."""
     norms = np.linalg.norm(H, axis=0)
     if H.shape[0] < H.shape[1] or not (np.all(np.isfinite(H)) and np.all(norms > 0)):
         return np.full(H.shape[1], np.nan), False
-    U, s, Vt = np.linalg.svd(H / norms, full_matrices=False)
+    z, _, _, s = np.linalg.lstsq(H / norms, target, rcond=None)
     if not s[-1] > DETERMINED * s[0]:
         return np.full(H.shape[1], np.nan), False
-    return (Vt.T @ ((U.T @ target) / s)) / norms, True
+    return z / norms, True
 
 
 def is_determined(H: np.ndarray) -> bool:
