@@ -90,3 +90,22 @@ def test_structured_fresh_estimate_is_the_full_least_squares(seed):
     # two states 1e-7 apart: the Gram matrix cannot resolve it, the full regression decides
     data, H = _fresh_windows(rng, n, m, 3 * n, 1e-7)
     assert structured_estimate(data) is None and not gram_determines(data)
+
+
+@pytest.mark.parametrize("apart", [1e-3, 1e-7, 1e-13])
+def test_full_fresh_solution_is_lstsq_and_its_determination(apart):
+    from intuitive_control.method.validate import _determined_solution, is_determined
+
+    rng = np.random.default_rng(np.random.SeedSequence(2114))
+    data, H = _fresh_windows(rng, 5, 2, 12, apart)
+    theta, determined = _determined_solution(H, data.dxx.ravel())
+    assert determined == is_determined(H) == (apart > 1e-10)
+    if determined:
+        expected = np.linalg.lstsq(H, data.dxx.ravel(), rcond=None)[0]
+        norms = np.linalg.norm(H, axis=0)
+        s = np.linalg.svd(H / norms, compute_uv=False)
+        # the two solves agree to their rounding, about cond * eps (4.6e3 and 4.6e7 here)
+        bound = 30 * s[0] / s[-1] * np.finfo(float).eps
+        assert np.linalg.norm(theta - expected) <= bound * np.linalg.norm(expected)
+    else:
+        assert np.all(np.isnan(theta))
