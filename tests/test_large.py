@@ -109,3 +109,20 @@ def test_full_fresh_solution_is_lstsq_and_its_determination(apart):
         assert np.linalg.norm(theta - expected) <= bound * np.linalg.norm(expected)
     else:
         assert np.all(np.isnan(theta))
+
+
+def test_condition_bound_survives_new_rows_while_the_spectrum_has_small_eigenvalues():
+    rng = np.random.default_rng(np.random.SeedSequence(2115))
+    s = np.r_[np.ones(25), np.full(15, 1e-6)]  # 15 directions barely excited
+    U, _ = np.linalg.qr(rng.standard_normal((400, 40)))
+    V, _ = np.linalg.qr(rng.standard_normal((40, 40)))
+    M = (U * s) @ V.T
+    bound = ConditionBound()
+    bound.keep(M.T @ M)
+    for rows in range(1, 15):
+        more = np.vstack([M, 0.05 * rng.standard_normal((rows, 40))])
+        G = more.T @ more
+        assert gram_condition(G)[1] > 1e4
+        assert bound.exceeds(G, 1e4)  # up to 14 new rows: 15 - 14 small eigenvalues left
+    more = np.vstack([M, 0.05 * rng.standard_normal((15, 40))])
+    assert not bound.exceeds(more.T @ more, 1e4)  # every small direction lifted
