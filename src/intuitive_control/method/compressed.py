@@ -1,50 +1,70 @@
-"""The off-policy iteration's regressions compressed to one triangular factor.
+"""The iterations' regressions compressed to one triangular factor: pseudo-windows.
 
-Every step of :func:`~.optimize.off_policy_iteration` solves a least-squares problem over all
-windows whose matrix depends on the gain ``K``: ``Theta(K) = [dxx, -2 C(K)]`` with
-``C_l = R (I_ux,l + K I_xx,l)`` and right side ``Xi(K) = -<Q + K'RK, I_xx,l>``. Both are
-linear maps of one row per window, ``z_l = [dxx_l, vec I_ux,l, I_xx,l (upper triangle)]``:
-``Theta(K) = Z T(K)`` and ``Xi(K) = Z t(K)`` for the ``l x q`` matrix ``Z`` of those rows
-(``q = n(n+1) + mn``). With ``Z = Q_Z R_Z`` (one QR per iteration), ``Theta = Q_Z (R_Z T)``
-and ``Xi = Q_Z (R_Z t)``, and ``Q_Z`` has orthonormal columns, so ``R_Z T(K)`` has the same
-singular values, column norms and least-squares solution as ``Theta(K)``: each step solves a
-``q x p`` problem instead of an ``l x p`` one (``p = n(n+1)/2 + mn``; 5000 windows against
+Every step of :func:`~.optimize.off_policy_iteration` and of
+:func:`~.optimize.known_b_iteration` solves a least-squares problem over all windows whose
+matrix depends on the gain ``K`` (``Theta(K) = [dxx, -2 R (I_ux + K I_xx)]`` without ``B``,
+``dxx - 2 sym((I_ux' + I_xx K') B')`` with it) and whose right side is ``-<Q + K'RK, I_xx>``.
+Both are linear in one row per window, ``z_l = [dxx_l, vec I_ux,l, I_xx,l (upper
+triangle)]``: ``Theta(K) = Z T(K)`` and ``Xi(K) = Z t(K)`` for the ``l x q`` matrix ``Z`` of
+those rows (``q = n(n+1) + mn``). With ``Z = Q_Z R_Z`` (one QR per iteration), ``Q_Z`` has
+orthonormal columns, so the ``q`` rows of ``R_Z T(K)`` and ``R_Z t(K)`` have the same
+singular values, column norms and least-squares solution as the ``l`` rows of the windows.
+Read as the integrals of ``q`` pseudo-windows (:class:`CompressedRows`), the rows of
+``R_Z`` give those compressed rows through the very formulas of the windows: each step
+solves a ``q x p`` problem instead of an ``l x p`` one (``p`` unknowns; 5000 windows against
 ``q = 1050`` for ``n = 30``, ``m = 4``). The steps' standard errors need the windows' own
-residuals (a batch sandwich): the iteration asks them of its last step only, from the full
-regression (:func:`~.optimize.off_policy_iteration`).
+residuals (a batch sandwich): the iterations ask them of their last step only, from the
+windows themselves.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .linalg import thin_svd
-from .windows import WindowData, sym_from_reduced
+from .windows import WindowData
 
-__all__ = ["CompressedOffPolicy"]
+__all__ = ["CompressedRows"]
 
 
-class CompressedOffPolicy:
-    """The windows' off-policy regressions through the triangular factor of their rows.
+class CompressedRows:
+    """Pseudo-windows whose regressions are those of a batch of windows, compressed.
 
     Parameters
     ----------
     data : WindowData
         The rows learned from (:meth:`~.windows.WindowData.learning`).
-    dxx : ndarray, shape (l, n(n+1)/2)
-        Their regressor of ``P`` (``dxx``, with any shift's term added).
+
+    Attributes
+    ----------
+    dxx, Ixx, Iux : ndarray
+        The pseudo-windows' integrals (``q`` of them), as :class:`~.windows.WindowData`'s.
+    rows : int
+        Windows of ``data``: the regression's rows, for its rank rule.
+    span : int
+        ``data.span`` (``0`` for windows' own rows).
     """
 
-    def __init__(self, data: WindowData, dxx: np.ndarray):
+    def __init__(self, data: WindowData):
         l, m, n = data.Iux.shape
-        self.n, self.m, self.rows = n, m, l
-        self.iu = np.triu_indices(n)
-        Z = np.hstack([dxx, data.Iux.reshape(l, m * n), data.Ixx[:, self.iu[0], self.iu[1]]])
-        self.R = np.linalg.qr(Z, mode="r")
+        i, j = np.triu_indices(n)
+        nr = i.size
+        Z = np.hstack([data.dxx, data.Iux.reshape(l, m * n), data.Ixx[:, i, j]])
+        Rz = np.linalg.qr(Z, mode="r")
+        self.rows, self.span = l, data.span
+        self.dxx = Rz[:, :nr]
+        self.Iux = Rz[:, nr : nr + m * n].reshape(-1, m, n)
+        self.Ixx = np.zeros((Rz.shape[0], n, n))
+        self.Ixx[:, i, j] = Rz[:, nr + m * n :]
+        self.Ixx[:, j, i] = Rz[:, nr + m * n :]
+
+    @property
+    def n_windows(self) -> int:
+        """Number of pseudo-windows."""
+        return self.dxx.shape[0]
 
     @staticmethod
     def worthwhile(data: WindowData) -> bool:
-        """Whether the windows outnumber the compressed rows ``n(n+1) + mn``.
+        """Whether the windows outnumber the pseudo-windows ``n(n+1) + mn``.
 
         Parameters
         ----------
@@ -53,44 +73,3 @@ class CompressedOffPolicy:
         """
         l, m, n = data.Iux.shape
         return l > n * (n + 1) + m * n
-
-    def step(self, Q: np.ndarray, R: np.ndarray, K: np.ndarray):
-        """One evaluation of ``K``: ``(P, K_next, condition, None)`` (no standard errors).
-
-        Parameters
-        ----------
-        Q, R : ndarray
-            LQR weights.
-        K : ndarray, shape (m, n)
-            The gain evaluated.
-        """
-        n, m, (i, j) = self.n, self.m, self.iu
-        nr = i.size
-        RK = R @ K
-        # C = R I_ux + (R K) I_xx, column (a, j) of vec C
-        T_ux = np.kron(R.T, np.eye(n))  # rows (b, j'), columns (a, j)
-        T_xx = np.zeros((nr, m, n))  # rows: upper-triangle entries (s, t) of I_xx
-        r = np.arange(nr)
-        T_xx[r, :, j] += RK[:, i].T  # entry (s, t) at (i = s, column j = t)
-        off = i != j
-        T_xx[r[off], :, i[off]] += RK[:, j[off]].T  # and at (i = t, column j = s)
-        Rz = self.R
-        C = Rz[:, nr : nr + m * n] @ T_ux + Rz[:, nr + m * n :] @ T_xx.reshape(nr, m * n)
-        M = np.hstack([Rz[:, :nr], -2.0 * C])
-        Qk = Q + K.T @ R @ K
-        xi = -Rz[:, nr + m * n :] @ (np.where(off, 2.0, 1.0) * Qk[i, j])
-        sol, cond = _solve(M, xi, self.rows)
-        return sym_from_reduced(sol[:nr], n), sol[nr:].reshape(m, n), cond, None
-
-
-def _solve(M: np.ndarray, xi: np.ndarray, rows: int) -> tuple[np.ndarray, float]:
-    """Column-scaled least squares of :func:`~.optimize._lstsq` on the compressed rows of a
-    regression with ``rows`` rows: the same truncation, solution and condition number."""
-    cols = M.shape[1]
-    norms = np.linalg.norm(M, axis=0)
-    norms[norms == 0] = 1.0
-    U, sv, Vt = thin_svd(M / norms)
-    keep = sv > sv[0] * max(rows, cols) * np.finfo(float).eps
-    z = Vt[keep].T @ ((U[:, keep].T @ xi) / sv[keep])
-    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
-    return z / norms, cond

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
-from .compressed import CompressedOffPolicy
+from .compressed import CompressedRows
 from .linalg import thin_svd
 from .regression import batch_covariance
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
@@ -163,11 +163,13 @@ class IterationResult:
 
 
 def _lstsq(
-    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True
-) -> tuple[np.ndarray, float, np.ndarray]:
+    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True, rows: int | None = None
+) -> tuple[np.ndarray, float, np.ndarray | None]:
     """Column-scaled least squares ``min |Theta p - Xi|``.
 
-    Returns ``(solution, condition, covariance of the solution)``.
+    Returns ``(solution, condition, covariance of the solution)``. With ``rows``, ``Theta``
+    and ``Xi`` are the compressed rows of a regression with that many rows
+    (:mod:`~.compressed`): its rank rule counts them, and there is no covariance (``None``).
 
     With ``windows`` (rows that are the windows' own equations) the covariance is the batch
     sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
@@ -179,15 +181,19 @@ def _lstsq(
     intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
     (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
     """
-    rows, cols = Theta.shape
+    compressed = rows is not None
+    rows, cols = (Theta.shape[0] if rows is None else rows), Theta.shape[1]
     if rows == 0:
         return np.full(cols, np.nan), np.inf, np.full((cols, cols), np.inf)
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
     A = Theta / norms
     U, sv, Vt = thin_svd(A)
-    keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
+    keep = sv > sv[0] * max(rows, cols) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
+    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
+    if compressed:
+        return z / norms, cond, None
     resid = Theta @ (z / norms) - Xi
     dof = rows - int(keep.sum())
     W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
@@ -195,7 +201,6 @@ def _lstsq(
         cov = batch_covariance(U[:, keep], resid, W, dof)
     else:
         cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
-    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
     return z / norms, cond, cov / np.outer(norms, norms)
 
 
@@ -276,9 +281,14 @@ def off_policy_iteration(
     def step(K):
         return _off_policy_step(rows, dxx, Q, R, K)
 
-    if CompressedOffPolicy.worthwhile(rows):  # many windows: steps on the triangular factor
-        compressed = CompressedOffPolicy(rows, dxx)
-        result = _iterate(lambda K: compressed.step(Q, R, K), K0, tol, max_iterations, step)
+    if CompressedRows.worthwhile(rows):  # many windows: steps on their triangular factor
+        pseudo = CompressedRows(rows)
+        dxx_p = pseudo.dxx + 2.0 * shift * reduced_coeffs(pseudo.Ixx) if shift else pseudo.dxx
+
+        def compressed(K):
+            return _off_policy_step(pseudo, dxx_p, Q, R, K, rows=pseudo.rows)
+
+        result = _iterate(compressed, K0, tol, max_iterations, step)
     else:
         result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
@@ -359,22 +369,36 @@ def known_b_iteration(
         # independent entries: var(K_ij) = sum_k G_ik^2 var(P_kj)
         return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2), cov)
 
-    result = _iterate(step, K0, tol, max_iterations)
+    if CompressedRows.worthwhile(rows):  # many windows: steps on their triangular factor
+        pseudo = CompressedRows(rows)
+
+        def compressed(K):
+            sol, cond, _ = _known_b_regression(pseudo, Q, R, K, B, shift, rows=pseudo.rows)
+            P = sym_from_reduced(sol, B.shape[0])
+            return P, G @ P, cond, None
+
+        result = _iterate(compressed, K0, tol, max_iterations, step)
+    else:
+        result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
     return result
 
 
-def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
-    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``."""
+def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, rows: int | None = None):
+    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``
+    (errors ``None`` for compressed rows, ``rows`` of :func:`_lstsq`)."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     Qk = Q + K.T @ R @ K
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span)
-    se, nr = _se(cov), n * (n + 1) // 2
+    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span, rows=rows)
+    nr = n * (n + 1) // 2
     P = sym_from_reduced(sol[:nr], n)
+    if cov is None:
+        return P, sol[nr:].reshape(m, n), cond, None
+    se = _se(cov)
     errors = (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
     return P, sol[nr:].reshape(m, n), cond, errors
 
@@ -457,11 +481,12 @@ def policy_evaluation(
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
 
 
-def _known_b_regression(data: WindowData, Q, R, K, B, shift: float):
-    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`."""
+def _known_b_regression(data: WindowData, Q, R, K, B, shift: float, rows: int | None = None):
+    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation` (``rows`` of
+    :func:`_lstsq`)."""
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    return _lstsq(Theta, Xi, windows=not data.span)
+    return _lstsq(Theta, Xi, windows=not data.span, rows=rows)
