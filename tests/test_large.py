@@ -126,3 +126,33 @@ def test_condition_bound_survives_new_rows_while_the_spectrum_has_small_eigenval
         assert bound.exceeds(G, 1e4)  # up to 14 new rows: 15 - 14 small eigenvalues left
     more = np.vstack([M, 0.05 * rng.standard_normal((15, 40))])
     assert not bound.exceeds(more.T @ more, 1e4)  # every small direction lifted
+
+
+@pytest.mark.parametrize("n, m", [(4, 2), (9, 3)])
+def test_compressed_rows_give_the_windows_least_squares(n, m):
+    from intuitive_control.method.compressed import CompressedRows
+    from intuitive_control.method.optimize import _known_b_regression, _off_policy_step
+
+    rng = np.random.default_rng(np.random.SeedSequence(2116, spawn_key=(n,)))
+    l = 4 * (n * (n + 1) + m * n)
+
+    class Data:
+        span = 0
+
+    data = Data()
+    X = rng.standard_normal((l, n, 2 * n))
+    data.Ixx, data.Iux = X @ np.swapaxes(X, 1, 2), rng.standard_normal((l, m, n))
+    data.dxx, data.n_windows = rng.standard_normal((l, n * (n + 1) // 2)), l
+    Q, R = np.eye(n), np.diag(rng.uniform(0.5, 2.0, m))
+    K, B = rng.standard_normal((m, n)), rng.standard_normal((n, m))
+    assert CompressedRows.worthwhile(data)
+    pseudo = CompressedRows(data)
+    assert pseudo.n_windows == n * (n + 1) + m * n
+    full = _off_policy_step(data, data.dxx, Q, R, K)
+    fast = _off_policy_step(pseudo, pseudo.dxx, Q, R, K, rows=l)
+    assert fast[3] is None and fast[2] == pytest.approx(full[2], rel=1e-12)
+    for a, b in zip(full[:2], fast[:2]):
+        assert np.linalg.norm(a - b) <= 1e-12 * np.linalg.norm(a)
+    full = _known_b_regression(data, Q, R, K, B, 0.3)
+    fast = _known_b_regression(pseudo, Q, R, K, B, 0.3, rows=l)
+    assert np.linalg.norm(full[0] - fast[0]) <= 1e-12 * np.linalg.norm(full[0])
