@@ -52,15 +52,15 @@ def test_condition_bound_proves_nothing_without_vectors_or_beyond_the_gram():
     assert not bound.exceeds(np.eye(3), 1e4)  # another size
 
 
-def _fresh_windows(rng, n, m, l, apart):
+def _fresh_windows(rng, n, m, count, apart):
     """Windows whose integrals look like a plant's (Ixx positive semidefinite); the last
     state differs from the first by ``apart`` of its size."""
     from intuitive_control.method.validate import fresh_regression
 
-    X = rng.standard_normal((l, n, 3 * n)) * np.geomspace(1.0, 10.0, n)[:, None]
-    X[:, -1] = X[:, 0] + apart * rng.standard_normal((l, 3 * n))
+    X = rng.standard_normal((count, n, 3 * n)) * np.geomspace(1.0, 10.0, n)[:, None]
+    X[:, -1] = X[:, 0] + apart * rng.standard_normal((count, 3 * n))
     Ixx = X @ np.swapaxes(X, 1, 2)
-    Iux = rng.standard_normal((l, m, 3 * n)) @ np.swapaxes(X, 1, 2)
+    Iux = rng.standard_normal((count, m, 3 * n)) @ np.swapaxes(X, 1, 2)
     A, B = rng.standard_normal((n, n)), rng.standard_normal((n, m))
 
     class Data:
@@ -70,7 +70,7 @@ def _fresh_windows(rng, n, m, l, apart):
     data.Ixx, data.Iux = Ixx, Iux
     H, predict = fresh_regression(data, n, m)
     rows = predict(A, B)
-    data.dxx = (rows * (1 + 1e-6 * rng.standard_normal(rows.size))).reshape(l, -1)
+    data.dxx = (rows * (1 + 1e-6 * rng.standard_normal(rows.size))).reshape(count, -1)
     return data, H
 
 
@@ -134,25 +134,25 @@ def test_compressed_rows_give_the_windows_least_squares(n, m):
     from intuitive_control.method.optimize import _known_b_regression, _off_policy_step
 
     rng = np.random.default_rng(np.random.SeedSequence(2116, spawn_key=(n,)))
-    l = 4 * (n * (n + 1) + m * n)
+    count = 4 * (n * (n + 1) + m * n)
 
     class Data:
         span = 0
 
     data = Data()
-    X = rng.standard_normal((l, n, 2 * n))
-    data.Ixx, data.Iux = X @ np.swapaxes(X, 1, 2), rng.standard_normal((l, m, n))
-    data.dxx, data.n_windows = rng.standard_normal((l, n * (n + 1) // 2)), l
+    X = rng.standard_normal((count, n, 2 * n))
+    data.Ixx, data.Iux = X @ np.swapaxes(X, 1, 2), rng.standard_normal((count, m, n))
+    data.dxx, data.n_windows = rng.standard_normal((count, n * (n + 1) // 2)), count
     Q, R = np.eye(n), np.diag(rng.uniform(0.5, 2.0, m))
     K, B = rng.standard_normal((m, n)), rng.standard_normal((n, m))
     assert CompressedRows.worthwhile(data)
     pseudo = CompressedRows(data)
     assert pseudo.n_windows == n * (n + 1) + m * n
     full = _off_policy_step(data, data.dxx, Q, R, K)
-    fast = _off_policy_step(pseudo, pseudo.dxx, Q, R, K, rows=l)
+    fast = _off_policy_step(pseudo, pseudo.dxx, Q, R, K, rows=count)
     assert fast[3] is None and fast[2] == pytest.approx(full[2], rel=1e-12)
-    for a, b in zip(full[:2], fast[:2]):
+    for a, b in zip(full[:2], fast[:2], strict=True):
         assert np.linalg.norm(a - b) <= 1e-12 * np.linalg.norm(a)
     full = _known_b_regression(data, Q, R, K, B, 0.3)
-    fast = _known_b_regression(pseudo, Q, R, K, B, 0.3, rows=l)
+    fast = _known_b_regression(pseudo, Q, R, K, B, 0.3, rows=count)
     assert np.linalg.norm(full[0] - fast[0]) <= 1e-12 * np.linalg.norm(full[0])

@@ -45,12 +45,12 @@ class CompressedRows:
     """
 
     def __init__(self, data: WindowData):
-        l, m, n = data.Iux.shape
+        windows, m, n = data.Iux.shape
         i, j = np.triu_indices(n)
         nr = i.size
-        Z = np.hstack([data.dxx, data.Iux.reshape(l, m * n), data.Ixx[:, i, j]])
+        Z = np.hstack([data.dxx, data.Iux.reshape(windows, m * n), data.Ixx[:, i, j]])
         Rz = np.linalg.qr(Z, mode="r")
-        self.rows, self.span = l, data.span
+        self.rows, self.span = windows, data.span
         self.dxx = Rz[:, :nr]
         self.Iux = Rz[:, nr : nr + m * n].reshape(-1, m, n)
         self.Ixx = np.zeros((Rz.shape[0], n, n))
@@ -71,5 +71,5 @@ class CompressedRows:
         data : WindowData
             The rows learned from.
         """
-        l, m, n = data.Iux.shape
-        return l > n * (n + 1) + m * n
+        windows, m, n = data.Iux.shape
+        return windows > n * (n + 1) + m * n

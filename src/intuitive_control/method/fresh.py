@@ -39,8 +39,8 @@ def _factors(data: WindowData) -> np.ndarray:
 
 def _gram(Z: np.ndarray) -> np.ndarray:
     """Gram matrix of the fresh regression in the order of ``vec Theta`` (row by row)."""
-    l, N, n = Z.shape
-    Y = Z.reshape(l, N * n)
+    windows, N, n = Z.shape
+    Y = Z.reshape(windows, N * n)
     T = (Y.T @ Y).reshape(N, n, N, n)
     G = np.ascontiguousarray(T.transpose(3, 0, 1, 2))  # [a, c, a', c'] = T[c, a', c', a]
     S = np.einsum("cjdj->cd", T)
@@ -70,9 +70,9 @@ def _transposed(Z: np.ndarray, r: np.ndarray) -> np.ndarray:
 def _resolved(data: WindowData):
     """``(Z, G)`` when the Gram matrix resolves the regression as determined, else ``None``."""
     Z = _factors(data)
-    l, N, n = Z.shape
+    windows, N, n = Z.shape
     finite = np.all(np.isfinite(Z)) and np.all(np.isfinite(data.dxx))
-    if l * n * (n + 1) // 2 < n * N or not finite:
+    if windows * n * (n + 1) // 2 < n * N or not finite:
         return None
     G = _gram(Z)
     rank, cond = gram_condition(G)

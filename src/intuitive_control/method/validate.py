@@ -38,11 +38,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
+from scipy.linalg import solve_continuous_are, solve_triangular
 from scipy.stats import chi2
 
 from .estimate import integral_least_squares
-from .fresh import gram_determines, structured_estimate
+from .fresh import structured_estimate
 from .recorder import WindowRecorder
 from .windows import WindowData, reduced_coeffs
 
@@ -53,6 +53,7 @@ __all__ = [
     "Validation",
     "ValidateStage",
     "fresh_regression",
+    "full_estimate",
     "is_determined",
     "validate_model",
 ]
@@ -167,14 +168,17 @@ def validate_model(
         determined = bool(np.all(np.isfinite(theta)))
         if model_se is not None and determined:
             within = _within_error_bars(A, B, est, model_se)
-    elif (structured := None if known_A else structured_estimate(data)) is not None:
-        theta = np.concatenate([structured[0].ravel(), structured[1].ravel()])
-        determined = True
+    elif not known_A:
+        full = full_estimate(data)
+        determined = full is not None
+        theta = (
+            np.concatenate([f.ravel() for f in full])
+            if determined
+            else np.full(n * n + n * m, np.nan)
+        )
     else:
         H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
-        target = (data.dxx if W is None else data.dxx @ W).ravel()
-        if known_A:
-            target = target - predict(A, np.zeros((n, m)))
+        target = (data.dxx @ W).ravel() - predict(A, np.zeros((n, m)))
         theta, determined = _determined_solution(H, target)
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
@@ -279,6 +283,48 @@ def _determined_solution(H: np.ndarray, target: np.ndarray) -> tuple[np.ndarray,
     if not s[-1] > DETERMINED * s[0]:
         return np.full(H.shape[1], np.nan), False
     return z / norms, True
+
+
+def full_estimate(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+    """The fresh windows' least-squares ``(A, B)`` where the Gram matrix
+    (:func:`~.fresh.structured_estimate`) or else the full regression (:func:`is_determined`)
+    shows them determined, else ``None``.
+
+    The full regression ``H`` (:func:`fresh_regression`) is factored once, by a QR of
+    ``[H / norms, target]``, whose ``p x p`` triangle has the singular values of the
+    column-scaled ``H`` and solves the least-squares problem; the factor is kept with
+    ``data``: validation asks twice of the same windows, whether to stop collecting and then
+    for the estimate.
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows, as learned from (clean: their own rows).
+    """
+    if data._fresh is None:
+        estimate = structured_estimate(data)
+        data._fresh = (estimate if estimate is not None else _full_solution(data),)
+    return data._fresh[0]
+
+
+def _full_solution(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`full_estimate` from the full regression: ``None`` where it has fewer rows than
+    columns, a zero column, a value that is not finite (as :func:`is_determined` refuses) or
+    a singular value ratio within :data:`DETERMINED`."""
+    _, m, n = data.Iux.shape
+    H, _ = fresh_regression(data, n, m)
+    norms = np.linalg.norm(H, axis=0)
+    target = data.dxx.ravel()
+    finite = np.all(np.isfinite(H)) and np.all(np.isfinite(target))
+    if H.shape[0] < H.shape[1] or not (finite and np.all(norms > 0)):
+        return None
+    R = np.linalg.qr(np.column_stack([H / norms, target]), mode="r")
+    s = np.linalg.svd(R[:, :-1], compute_uv=False)
+    if not s[-1] > DETERMINED * s[0]:
+        return None
+    p = R.shape[1] - 1
+    theta = solve_triangular(R[:p, :p], R[:p, p]) / norms
+    return theta[: n * n].reshape(n, n), theta[n * n :].reshape(n, m)
 
 
 def is_determined(H: np.ndarray) -> bool:
@@ -395,10 +441,7 @@ class ValidateStage:
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B
-            _, m, states = data.Iux.shape
-            if not gram_determines(data) and not is_determined(
-                fresh_regression(data, states, m)[0]
-            ):
+            if full_estimate(data) is None:
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each

@@ -102,6 +102,8 @@ class WindowData:
     duration: np.ndarray | None = None
     span: int = 0
     _rows: WindowData | None = field(default=None, init=False, repr=False, compare=False)
+    # validation's estimate from these windows (validate.full_estimate), made once
+    _fresh: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def n_windows(self) -> int:
