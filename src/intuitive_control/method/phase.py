@@ -31,7 +31,7 @@ from .optimize import (
     off_policy_iteration,
     policy_evaluation,
 )
-from .recorder import WindowRecorder
+from .recorder import WindowRecorder, exceeds
 from .settings import WeightPair
 from .ties import displaces
 from .windows import WindowData
@@ -305,7 +305,7 @@ class PhaseLearner:
         )
         with_input, limit = self.B is None, opt.max_condition
         if not full and n_windows < self._next_se_check:
-            if recorder.exceeds(with_input=with_input, limit=limit):
+            if exceeds(recorder, with_input=with_input, limit=limit):
                 return _GO_ON  # what the condition number below would answer, without it
         rank, cond = recorder.condition(with_input=with_input, limit=limit)
         conditioned = rank == self.n_unknowns and cond <= limit

@@ -23,10 +23,10 @@ from .regression import (
 from .samples import GrowingArray
 from .windows import WindowData
 
-__all__ = ["KEEP_BOUND", "WindowRecorder", "recorder_for"]
+__all__ = ["KEEP_BOUND", "WindowRecorder", "exceeds", "recorder_for"]
 
 #: :meth:`WindowRecorder.condition` keeps the Gram matrix's extreme eigenvectors for
-#: :meth:`WindowRecorder.exceeds` when it finds a condition number beyond this factor times
+#: :func:`exceeds` when it finds a condition number beyond this factor times
 #: the limit: nearer the limit the kept vectors would prove nothing at the next window.
 KEEP_BOUND = 2.0
 
@@ -305,27 +305,6 @@ class WindowRecorder:
             return regression_condition(self.data(upto), with_input=with_input)
         return singular_condition(self._s.triangular()[:k, :k], self._s.done)
 
-    def exceeds(self, *, with_input: bool = True, limit: float) -> bool:
-        """Whether the running Gram matrix of every closed window proves, without an
-        eigenvalue problem, that :meth:`condition` would exceed ``limit``
-        (:class:`~.rayleigh.ConditionBound`, from the eigenvectors kept by the last
-        :meth:`condition` that found the data beyond ``KEEP_BOUND`` times a limit);
-        ``False`` when it proves nothing or ``limit`` lies beyond the Gram matrix's
-        resolution (:data:`~.regression.GRAM_RESOLVED`).
-
-        Parameters
-        ----------
-        with_input : bool
-            Include the ``I_xu`` columns.
-        limit : float
-            The condition limit.
-        """
-        if limit > GRAM_RESOLVED:
-            return False
-        self._integrate(None)
-        k = self._s.gram.shape[0] if with_input else self.n * (self.n + 1) // 2
-        return self._s.bound(k).exceeds(self._s.gram[:k, :k], limit)
-
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
 
@@ -350,6 +329,31 @@ class WindowRecorder:
             cols[10],
             cols[11],
         )
+
+
+def exceeds(recorder: WindowRecorder, *, with_input: bool = True, limit: float) -> bool:
+    """Whether the running Gram matrix of every window ``recorder`` has closed proves,
+    without an eigenvalue problem, that :meth:`WindowRecorder.condition` would exceed
+    ``limit`` (:class:`~.rayleigh.ConditionBound`, from the eigenvectors kept by the last
+    :meth:`~WindowRecorder.condition` that found the data beyond :data:`KEEP_BOUND` times a
+    limit); ``False`` when it proves nothing or ``limit`` lies beyond the Gram matrix's
+    resolution (:data:`~.regression.GRAM_RESOLVED`).
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        The recorder (or a frozen view of it).
+    with_input : bool
+        Include the ``I_xu`` columns.
+    limit : float
+        The condition limit.
+    """
+    if limit > GRAM_RESOLVED:
+        return False
+    recorder._integrate(None)
+    s = recorder._s
+    k = s.gram.shape[0] if with_input else recorder.n * (recorder.n + 1) // 2
+    return s.bound(k).exceeds(s.gram[:k, :k], limit)
 
 
 def recorder_for(settings, n: int, m: int, hold: int) -> WindowRecorder:

@@ -28,7 +28,7 @@ from .settings import ControllerSettings, WeightPair
 from .solver import Solver
 from .stages import Stage
 from .supervisor import Supervisor
-from .validate import ValidateStage, Validation
+from .validate import ValidateStage, Validation, first_check
 from .watch import Watch
 
 __all__ = ["MAX_SOLVE_FAILURES", "StageSequence"]
@@ -381,9 +381,10 @@ def _validation_stage(
     # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
     chosen = optimize.phases[concluded.informative]
     optimize.restore_exploration(chosen.index)
+    m, n = chosen.K_start.shape
     stage = ValidateStage(
         rec,
-        max(10, optimize.min_windows // 2),
+        first_check(n, m, optimize.min_windows),
         chosen.K_start.copy(),
         tol=settings.supervisor.validation_tol,
         max_windows=settings.optimize.max_windows,

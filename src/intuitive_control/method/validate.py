@@ -52,6 +52,8 @@ __all__ = [
     "FRESH_RATIO",
     "Validation",
     "ValidateStage",
+    "FRESH_ROWS",
+    "first_check",
     "fresh_regression",
     "full_estimate",
     "is_determined",
@@ -71,6 +73,31 @@ FALSE_REJECTION = 1e-3
 #: own (:class:`ValidateStage`): the test then sees errors of a few of the model's standard
 #: errors, from about a quarter of the model's data.
 FRESH_RATIO = 2.0
+
+#: Rows of the clean fresh regression per unknown entry of ``(A, B)`` at which validation
+#: checks first, where that is fewer windows than half the phases' first attempt
+#: (:func:`first_check`): a window gives ``n(n+1)/2`` rows, so the phases' count (one row a
+#: window) collects 585 windows, 272 000 rows for 1020 unknowns, before the first check of a
+#: 30-state plant with 4 inputs; 32 rows per unknown is 71 windows there, and every plant with
+#: ``n <= 8`` keeps the phases' count.
+FRESH_ROWS = 32
+
+
+def first_check(n: int, m: int, phase_windows: int) -> int:
+    """Fresh windows collected before validation's first check: half the phases' first
+    attempt, at least 10, at most those that give :data:`FRESH_ROWS` rows of the fresh
+    regression per unknown.
+
+    Parameters
+    ----------
+    n, m : int
+        States and inputs.
+    phase_windows : int
+        Windows before a phase's first attempt (:attr:`~.phases.OptimizeStage.min_windows`).
+    """
+    rows = int(np.ceil(FRESH_ROWS * (n * n + n * m) / (n * (n + 1) // 2)))
+    return max(10, min(phase_windows // 2, rows))
+
 
 #: Rows per regressor that the fresh estimate of noisy windows needs before its standard
 #: errors may end collection: with a few rows, stopping at the first small residual variance
