@@ -33,6 +33,7 @@ from .regression import batch_covariance
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
 __all__ = [
+    "STALLED",
     "OptimizeSettings",
     "IterationResult",
     "known_b_iteration",
@@ -167,9 +168,8 @@ def _lstsq(
 ) -> tuple[np.ndarray, float, np.ndarray | None]:
     """Column-scaled least squares ``min |Theta p - Xi|``.
 
-    Returns ``(solution, condition, covariance of the solution)``. With ``rows``, ``Theta``
-    and ``Xi`` are the compressed rows of a regression with that many rows
-    (:mod:`~.compressed`): its rank rule counts them, and there is no covariance (``None``).
+    Returns ``(solution, condition, covariance of the solution)``; with ``rows``, of the
+    compressed rows of a regression of that many (:mod:`~.compressed`), without covariance.
 
     With ``windows`` (rows that are the windows' own equations) the covariance is the batch
     sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
@@ -295,14 +295,20 @@ def off_policy_iteration(
     return result
 
 
+#: Steps without a new smallest change of ``P`` that end an iteration, unconverged as at
+#: ``max_iterations``: Newton's steps shrink the change until the data's precision stops it
+#: above ``tol``, and the further steps only move ``P`` within that precision.
+STALLED = 5
+
+
 def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
-    ``P_k`` settles; with ``last``, ``step`` gives no errors (``None``) and the last step is
-    made again by ``last``, which does."""
+    ``P_k`` settles (or its change stalls, :data:`STALLED`); with ``last``, ``step`` gives no
+    errors (``None``) and the last step is made again by ``last``, which does."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
-    P_prev = None
+    P_prev, smallest, since = None, np.inf, 0
     for k in range(max_iterations):
         K_in = K
         P, K, cond, errors = step(K)
@@ -313,9 +319,14 @@ def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationR
         result.P, result.K = P, K
         if errors is not None:
             result.P_se, result.K_se, result.covariance = errors
-        if P_prev is not None and np.linalg.norm(P - P_prev) <= tol * np.linalg.norm(P):
-            result.converged = True
-            break
+        if P_prev is not None:
+            change = np.linalg.norm(P - P_prev)
+            if change <= tol * np.linalg.norm(P):
+                result.converged = True
+                break
+            smallest, since = (change, 0) if change < smallest else (smallest, since + 1)
+            if since >= STALLED:
+                break  # at the precision of the data: more steps only move P by rounding
         P_prev = P
     if last is not None and result.P_history:
         P, K, _, (result.P_se, result.K_se, result.covariance) = last(K_in)
@@ -394,13 +405,9 @@ def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, rows: int | Non
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
     sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span, rows=rows)
-    nr = n * (n + 1) // 2
-    P = sym_from_reduced(sol[:nr], n)
-    if cov is None:
-        return P, sol[nr:].reshape(m, n), cond, None
-    se = _se(cov)
-    errors = (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
-    return P, sol[nr:].reshape(m, n), cond, errors
+    nr, se = n * (n + 1) // 2, None if cov is None else _se(cov)
+    errors = None if se is None else (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
+    return sym_from_reduced(sol[:nr], n), sol[nr:].reshape(m, n), cond, errors
 
 
 def off_policy_evaluation(
@@ -482,8 +489,8 @@ def policy_evaluation(
 
 
 def _known_b_regression(data: WindowData, Q, R, K, B, shift: float, rows: int | None = None):
-    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation` (``rows`` of
-    :func:`_lstsq`)."""
+    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`; ``rows``: see
+    :func:`_lstsq`."""
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
