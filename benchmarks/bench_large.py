@@ -17,7 +17,9 @@ and CPU time as ratios to the baseline's. A run that reaches the budget stops at
 sample; its ratio compares the simulated time it reached.
 
 Usage: ``python benchmarks/bench_large.py [--cases 49 20 34] [--budget 300] [--baseline REV]``;
-``--baseline none`` times this checkout alone. Cases 49, 20 and 34 of seed 0 have
+``--baseline none`` times this checkout alone. ``--profile INDEX`` instead runs case ``INDEX``
+with this checkout's code under ``cProfile`` (in this process, one BLAS thread) and prints
+the functions that took the most time, cumulative and own. Cases 49, 20 and 34 of seed 0 have
 ``n = 10, 20, 30``; the figures measured are in docs/method.md, "Solves that scale with n".
 """
 
@@ -101,13 +103,38 @@ def _row(label: str, r: dict, base: dict | None) -> list[str]:
     ]
 
 
+def profile(index: int, seed: int, budget: float) -> None:
+    """Run case ``index`` under ``cProfile`` and print its costliest functions."""
+    import cProfile
+    import pstats
+
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # before NumPy loads its BLAS
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from bench_robustness import run_case
+
+    profiler = cProfile.Profile()
+    start = time.perf_counter()
+    summary = profiler.runcall(run_case, "large", index, seed, None, budget)
+    wall = time.perf_counter() - start
+    print(f"case {index}: {summary['description']}")
+    print(f"{summary['class']}, simulated {summary['t_end']} s in {wall:.1f} s of wall time")
+    stats = pstats.Stats(profiler)
+    stats.sort_stats("cumulative").print_stats(40)
+    stats.sort_stats("tottime").print_stats(20)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", type=int, nargs="+", default=[49, 20, 34])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--budget", type=float, default=300.0)
     ap.add_argument("--baseline", default=BASELINE, help="git revision, or 'none'")
+    ap.add_argument("--profile", type=int, default=None, metavar="INDEX")
     args = ap.parse_args(argv)
+    if args.profile is not None:
+        profile(args.profile, args.seed, args.budget)
+        return
     header = ["case", "plant", "code", "outcome", "simulated [s]", "wall [s]", "wall / simulated"]
     header += ["CPU [s]", "wall vs baseline", "CPU vs baseline"]
     rows = []
