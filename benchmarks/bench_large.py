@@ -31,10 +31,11 @@ import os
 import resource
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
 from pathlib import Path
+
+from bench_sweep import _extract  # the package source at a git revision
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,16 +48,6 @@ sys.path.insert(0, {bench!r})
 from bench_robustness import run_case
 print(json.dumps(run_case("large", {index}, {seed}, None, {budget})))
 """
-
-
-def _extract(rev: str, into: Path) -> Path:
-    """The package source at ``rev``, extracted under ``into``."""
-    archive = into / "src.tar"
-    with open(archive, "wb") as out:
-        subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], stdout=out, check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(into, filter="data")
-    return into / "src"
 
 
 def _run(src: Path, index: int, seed: int, budget: float) -> dict:
