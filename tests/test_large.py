@@ -156,3 +156,35 @@ def test_compressed_rows_give_the_windows_least_squares(n, m):
     full = _known_b_regression(data, Q, R, K, B, 0.3)
     fast = _known_b_regression(pseudo, Q, R, K, B, 0.3, rows=count)
     assert np.linalg.norm(full[0] - fast[0]) <= 1e-12 * np.linalg.norm(full[0])
+
+
+def test_first_fresh_check_keeps_small_plants_and_caps_large_ones():
+    from intuitive_control.method.validate import first_check
+
+    for n in range(1, 9):  # the built-ins and the default class keep half the phases' count
+        for m in range(1, 5):
+            unknowns = n * (n + 1) // 2 + n * m
+            assert first_check(n, m, 2 * unknowns) == max(10, unknowns)
+    # 30 states, 4 inputs: 71 windows (33 000 rows for 1020 unknowns), not 585
+    assert first_check(30, 4, 2 * 585) == 71
+    assert first_check(20, 2, 2 * 250) == 68
+
+
+def test_iteration_that_stalls_at_its_precision_ends_unconverged():
+    from intuitive_control.method.optimize import STALLED, _iterate
+
+    rng = np.random.default_rng(np.random.SeedSequence(2117))
+    P_star = np.diag([2.0, 3.0])
+    steps = []
+
+    def step(K):  # converges to 1e-6 of P, then moves by rounding-like noise of that size
+        k = len(steps)
+        noise = 1e-6 * rng.standard_normal((2, 2)) if k > 3 else 10.0 ** -(k + 1)
+        steps.append(k)
+        P = P_star + (noise + np.transpose(noise)) / 2
+        return P, K, 1.0, (np.zeros((2, 2)), np.zeros_like(K), np.eye(3))
+
+    result = _iterate(step, np.zeros((1, 2)), 1e-8, 50)
+    assert not result.converged
+    assert 4 + STALLED <= result.iterations < 4 + 4 * STALLED
+    assert np.linalg.norm(result.P - P_star) <= 3e-6 * np.linalg.norm(P_star)
