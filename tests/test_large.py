@@ -168,6 +168,8 @@ def test_first_fresh_check_keeps_small_plants_and_caps_large_ones():
     # 30 states, 4 inputs: 71 windows (33 000 rows for 1020 unknowns), not 585
     assert first_check(30, 4, 2 * 585) == 71
     assert first_check(20, 2, 2 * 250) == 68
+    # windows the settings ask for (the seed's N of the helicopter) keep their half
+    assert first_check(2, 1, 2000, 2000) == 1000 and first_check(30, 4, 2000, 2000) == 1000
 
 
 def test_iteration_that_stalls_at_its_precision_ends_unconverged():

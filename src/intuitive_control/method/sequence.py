@@ -384,7 +384,7 @@ def _validation_stage(
     m, n = chosen.K_start.shape
     stage = ValidateStage(
         rec,
-        first_check(n, m, optimize.min_windows),
+        first_check(n, m, optimize.min_windows, settings.optimize.min_windows),
         chosen.K_start.copy(),
         tol=settings.supervisor.validation_tol,
         max_windows=settings.optimize.max_windows,

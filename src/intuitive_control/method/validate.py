@@ -79,14 +79,14 @@ FRESH_RATIO = 2.0
 #: (:func:`first_check`): a window gives ``n(n+1)/2`` rows, so the phases' count (one row a
 #: window) collects 585 windows, 272 000 rows for 1020 unknowns, before the first check of a
 #: 30-state plant with 4 inputs; 32 rows per unknown is 71 windows there, and every plant with
-#: ``n <= 8`` keeps the phases' count.
+#: ``n <= 8`` keeps the phases' count of its unknowns.
 FRESH_ROWS = 32
 
 
-def first_check(n: int, m: int, phase_windows: int) -> int:
+def first_check(n: int, m: int, phase_windows: int, asked: int | None = None) -> int:
     """Fresh windows collected before validation's first check: half the phases' first
     attempt, at least 10, at most those that give :data:`FRESH_ROWS` rows of the fresh
-    regression per unknown.
+    regression per unknown unless the settings asked for more windows.
 
     Parameters
     ----------
@@ -94,9 +94,11 @@ def first_check(n: int, m: int, phase_windows: int) -> int:
         States and inputs.
     phase_windows : int
         Windows before a phase's first attempt (:attr:`~.phases.OptimizeStage.min_windows`).
+    asked : int, optional
+        The settings' ``min_windows`` (the seed's ``N``), whose half is kept.
     """
     rows = int(np.ceil(FRESH_ROWS * (n * n + n * m) / (n * (n + 1) // 2)))
-    return max(10, min(phase_windows // 2, rows))
+    return max(10, min(phase_windows // 2, max(rows, (asked or 0) // 2)))
 
 
 #: Rows per regressor that the fresh estimate of noisy windows needs before its standard
