@@ -24,7 +24,8 @@ from .scaling import Scales, identify_scaled
 from .settings import WeightPair
 from .stages import PhaseRecord
 from .ties import preferred
-from .validate import ValidateStage, Validation, validate_model
+from .validate import Validation, validate_model
+from .validate_stage import ValidateStage
 from .windows import WindowData
 
 __all__ = [
@@ -450,7 +451,7 @@ def validation_solve(
     callable
         ``solve() -> (verdict, next_check)``: the :class:`Verdict`, or ``None`` while the
         fresh windows are not enough, and the window count of the next check
-        (:meth:`~.validate.ValidateStage.decided`). It touches no state of the controller
+        (:meth:`~.validate_stage.ValidateStage.decided`). It touches no state of the controller
         and pickles (a worker process runs it).
     """
     return partial(

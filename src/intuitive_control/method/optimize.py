@@ -27,12 +27,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..checks import ConfigError
+from .compressed import CompressedRows
 from .linalg import thin_svd
 from .regression import batch_covariance
 from .scaling import equilibrated
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
 __all__ = [
+    "STALLED",
     "OptimizeSettings",
     "IterationResult",
     "known_b_iteration",
@@ -163,11 +165,12 @@ class IterationResult:
 
 
 def _lstsq(
-    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True
-) -> tuple[np.ndarray, float, np.ndarray]:
+    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True, rows: int | None = None
+) -> tuple[np.ndarray, float, np.ndarray | None]:
     """Column-scaled least squares ``min |Theta p - Xi|``.
 
-    Returns ``(solution, condition, covariance of the solution)``.
+    Returns ``(solution, condition, covariance of the solution)``; with ``rows``, of the
+    compressed rows of a regression of that many (:mod:`~.compressed`), without covariance.
 
     With ``windows`` (rows that are the windows' own equations) the covariance is the batch
     sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
@@ -179,15 +182,19 @@ def _lstsq(
     intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
     (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
     """
-    rows, cols = Theta.shape
+    compressed = rows is not None
+    rows, cols = (Theta.shape[0] if rows is None else rows), Theta.shape[1]
     if rows == 0:
         return np.full(cols, np.nan), np.inf, np.full((cols, cols), np.inf)
     norms = np.linalg.norm(Theta, axis=0)
     norms[norms == 0] = 1.0
     A = Theta / norms
     U, sv, Vt = thin_svd(A)
-    keep = sv > sv[0] * max(Theta.shape) * np.finfo(float).eps
+    keep = sv > sv[0] * max(rows, cols) * np.finfo(float).eps
     z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
+    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
+    if compressed:
+        return z / norms, cond, None
     resid = Theta @ (z / norms) - Xi
     dof = rows - int(keep.sum())
     W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
@@ -195,7 +202,6 @@ def _lstsq(
         cov = batch_covariance(U[:, keep], resid, W, dof)
     else:
         cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
-    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
     return z / norms, cond, cov / np.outer(norms, norms)
 
 
@@ -276,37 +282,57 @@ def off_policy_iteration(
     def step(K):
         return _off_policy_step(rows, dxx, Q, R, K)
 
-    result = _iterate(step, K0, tol, max_iterations)
+    if CompressedRows.worthwhile(rows):  # many windows: steps on their triangular factor
+        pseudo = CompressedRows(rows)
+        dxx_p = pseudo.dxx + 2.0 * shift * reduced_coeffs(pseudo.Ixx) if shift else pseudo.dxx
+
+        def compressed(K):
+            return _off_policy_step(pseudo, dxx_p, Q, R, K, rows=pseudo.rows)
+
+        result = _iterate(compressed, K0, tol, max_iterations, step)
+    else:
+        result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
     return result
 
 
-def _settled(P: np.ndarray, P_prev: np.ndarray, tol: float) -> bool:
-    """``||P_k - P_k-1||_F <= tol ||P_k||_F`` where ``P_k`` has a unit diagonal
-    (:func:`~.scaling.equilibrated`: the same test in any units)."""
-    return bool(
-        np.linalg.norm(equilibrated(P - P_prev, P)) <= tol * np.linalg.norm(equilibrated(P, P))
-    )
+#: Steps without a new smallest change of ``P`` that end an iteration, unconverged as at
+#: ``max_iterations``: Newton's steps shrink the change until the data's precision stops it
+#: above ``tol``, and the further steps only move ``P`` within that precision.
+STALLED = 5
 
 
-def _iterate(step, K0, tol: float, max_iterations: int) -> IterationResult:
+def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
-    ``P_k`` settles."""
+    ``P_k`` settles (or its change stalls, :data:`STALLED`); with ``last``, ``step`` gives no
+    errors (``None``) and the last step is made again by ``last``, which does."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
-    P_prev = None
+    P_prev, smallest, since = None, np.inf, 0
     for k in range(max_iterations):
-        P, K, cond, (result.P_se, result.K_se, result.covariance) = step(K)
+        K_in = K
+        P, K, cond, errors = step(K)
         if k == 0:
             result.condition = cond
         result.P_history.append(P)
         result.K_history.append(K.copy())
         result.P, result.K = P, K
-        if P_prev is not None and _settled(P, P_prev, tol):
-            result.converged = True
-            break
+        if errors is not None:
+            result.P_se, result.K_se, result.covariance = errors
+        if P_prev is not None:  # the change with P at a unit diagonal: the same in any units
+            change = float(np.linalg.norm(equilibrated(P - P_prev, P)))
+            if change <= tol * np.linalg.norm(equilibrated(P, P)):
+                result.converged = True
+                break
+            smallest, since = (change, 0) if change < smallest else (smallest, since + 1)
+            if since >= STALLED:
+                break  # at the precision of the data: more steps only move P by rounding
         P_prev = P
+    if last is not None and result.P_history:
+        P, K, _, (result.P_se, result.K_se, result.covariance) = last(K_in)
+        result.P_history[-1], result.K_history[-1] = P, K.copy()
+        result.P, result.K = P, K
     return result
 
 
@@ -355,24 +381,34 @@ def known_b_iteration(
         # independent entries: var(K_ij) = sum_k G_ik^2 var(P_kj)
         return P, G @ P, cond, (se, np.sqrt((G**2) @ se**2), cov)
 
-    result = _iterate(step, K0, tol, max_iterations)
+    if CompressedRows.worthwhile(rows):  # many windows: steps on their triangular factor
+        pseudo = CompressedRows(rows)
+
+        def compressed(K):
+            sol, cond, _ = _known_b_regression(pseudo, Q, R, K, B, shift, rows=pseudo.rows)
+            P = sym_from_reduced(sol, B.shape[0])
+            return P, G @ P, cond, None
+
+        result = _iterate(compressed, K0, tol, max_iterations, step)
+    else:
+        result = _iterate(step, K0, tol, max_iterations)
     result.modulated = rows is not data
     return result
 
 
-def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K):
-    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``."""
+def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, rows: int | None = None):
+    """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``
+    (errors ``None`` for compressed rows, ``rows`` of :func:`_lstsq`)."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     Qk = Q + K.T @ R @ K
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span)
-    se, nr = _se(cov), n * (n + 1) // 2
-    P = sym_from_reduced(sol[:nr], n)
-    errors = (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
-    return P, sol[nr:].reshape(m, n), cond, errors
+    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span, rows=rows)
+    nr, se = n * (n + 1) // 2, None if cov is None else _se(cov)
+    errors = None if se is None else (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
+    return sym_from_reduced(sol[:nr], n), sol[nr:].reshape(m, n), cond, errors
 
 
 def off_policy_evaluation(
@@ -453,11 +489,12 @@ def policy_evaluation(
     return sym_from_reduced(sol, n), cond, _frobenius_se(se, n)
 
 
-def _known_b_regression(data: WindowData, Q, R, K, B, shift: float):
-    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`."""
+def _known_b_regression(data: WindowData, Q, R, K, B, shift: float, rows: int | None = None):
+    """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`; ``rows``: see
+    :func:`_lstsq`."""
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    return _lstsq(Theta, Xi, windows=not data.span)
+    return _lstsq(Theta, Xi, windows=not data.span, rows=rows)

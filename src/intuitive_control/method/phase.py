@@ -31,7 +31,7 @@ from .optimize import (
     off_policy_iteration,
     policy_evaluation,
 )
-from .recorder import WindowRecorder
+from .recorder import WindowRecorder, exceeds
 from .scaling import equilibrated
 from .settings import WeightPair
 from .ties import displaces
@@ -292,9 +292,7 @@ class PhaseLearner:
 
     def _decide(self) -> PhaseStatus:
         recorder, opt = self.recorder, self.settings
-        rank, cond = recorder.condition(with_input=self.B is None, limit=opt.max_condition)
         n_windows = recorder.n_windows
-        conditioned = rank == self.n_unknowns and cond <= opt.max_condition
         clean = None  # the noise estimate only once it can matter
 
         def is_clean():
@@ -303,11 +301,17 @@ class PhaseLearner:
                 clean = recorder.relative_noise() < NOISE_FLOOR
             return clean
 
-        ready = conditioned and is_clean()
         cap = self.noisy_max_windows
         full = n_windows >= opt.max_windows or (
             cap is not None and n_windows >= cap and not is_clean()
         )
+        with_input, limit = self.B is None, opt.max_condition
+        if not full and n_windows < self._next_se_check:
+            if exceeds(recorder, with_input=with_input, limit=limit):
+                return _GO_ON  # what the condition number below would answer, without it
+        rank, cond = recorder.condition(with_input=with_input, limit=limit)
+        conditioned = rank == self.n_unknowns and cond <= limit
+        ready = conditioned and is_clean()
         if not ready and not full:
             if n_windows < self._next_se_check:
                 return _GO_ON

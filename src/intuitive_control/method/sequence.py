@@ -4,7 +4,7 @@
 :class:`StageSequence`, which runs the stage the controller is in: MRAC until its gain is
 certified (:class:`~.handoff.StabilizeStage`), the optimize phases
 (:class:`~.phases.OptimizeStage`), the fresh windows that validate the identified model
-(:class:`~.validate.ValidateStage`) and the final gain -- the LQR of the verified model
+(:class:`~.validate_stage.ValidateStage`) and the final gain -- the LQR of the verified model
 (``identified``), watched on fresh windows (:class:`~.watch.WatchStage`), or the last learned
 gain (``unverified``). A watch that finds the plant changed learns again from the model's gain
 (after stabilizing, when the change drove the state out of the envelope). The heavy decisions
@@ -28,7 +28,8 @@ from .settings import ControllerSettings, WeightPair
 from .solver import Solver
 from .stages import Stage
 from .supervisor import Supervisor
-from .validate import ValidateStage, Validation
+from .validate import Validation, first_check
+from .validate_stage import ValidateStage
 from .watch import Watch
 
 __all__ = ["MAX_SOLVE_FAILURES", "StageSequence"]
@@ -381,9 +382,10 @@ def _validation_stage(
     # 3-17 % off after 2000 windows; on the noisy Harrier the learned gains are the better)
     chosen = optimize.phases[concluded.informative]
     optimize.restore_exploration(chosen.index)
+    m, n = chosen.K_start.shape
     stage = ValidateStage(
         rec,
-        max(10, optimize.min_windows // 2),
+        first_check(n, m, optimize.min_windows, settings.optimize.min_windows),
         chosen.K_start.copy(),
         tol=settings.supervisor.validation_tol,
         max_windows=settings.optimize.max_windows,

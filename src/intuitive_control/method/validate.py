@@ -33,17 +33,15 @@ Two tests, both needing only measurements:
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_are
+from scipy.linalg import solve_continuous_are, solve_triangular
 
 from .chisquare import chi2_quantile
 from .estimate import LinearEstimate, integral_least_squares
-from .recorder import WindowRecorder
-from .scaling import Scales
+from .fresh import structured_estimate
 from .windows import WindowData, reduced_coeffs
 
 __all__ = [
@@ -51,9 +49,12 @@ __all__ = [
     "FALSE_REJECTION",
     "FRESH_RATIO",
     "Validation",
-    "ValidateStage",
+    "FRESH_ROWS",
+    "first_check",
     "fresh_regression",
+    "full_estimate",
     "is_determined",
+    "estimate_relative_se",
     "validate_model",
 ]
 
@@ -70,6 +71,33 @@ FALSE_REJECTION = 1e-3
 #: own (:class:`ValidateStage`): the test then sees errors of a few of the model's standard
 #: errors, from about a quarter of the model's data.
 FRESH_RATIO = 2.0
+
+#: Rows of the clean fresh regression per unknown entry of ``(A, B)`` at which validation
+#: checks first, where that is fewer windows than half the phases' first attempt
+#: (:func:`first_check`): a window gives ``n(n+1)/2`` rows, so the phases' count (one row a
+#: window) collects 585 windows, 272 000 rows for 1020 unknowns, before the first check of a
+#: 30-state plant with 4 inputs; 32 rows per unknown is 71 windows there, and every plant with
+#: ``n <= 8`` keeps the phases' count of its unknowns.
+FRESH_ROWS = 32
+
+
+def first_check(n: int, m: int, phase_windows: int, asked: int | None = None) -> int:
+    """Fresh windows collected before validation's first check: half the phases' first
+    attempt, at least 10, at most those that give :data:`FRESH_ROWS` rows of the fresh
+    regression per unknown unless the settings asked for more windows.
+
+    Parameters
+    ----------
+    n, m : int
+        States and inputs.
+    phase_windows : int
+        Windows before a phase's first attempt (:attr:`~.phases.OptimizeStage.min_windows`).
+    asked : int, optional
+        The settings' ``min_windows`` (the seed's ``N``), whose half is kept.
+    """
+    rows = int(np.ceil(FRESH_ROWS * (n * n + n * m) / (n * (n + 1) // 2)))
+    return max(10, min(phase_windows // 2, max(rows, (asked or 0) // 2)))
+
 
 #: Rows per regressor that the fresh estimate of noisy windows needs before its standard
 #: errors may end collection: with a few rows, stopping at the first small residual variance
@@ -167,23 +195,27 @@ def validate_model(
         determined = bool(np.all(np.isfinite(theta)))
         if model_se is not None and determined:
             within = _within_error_bars(A, B, est, model_se)
+    elif not known_A:
+        full = full_estimate(data)
+        determined = full is not None
+        theta = (
+            np.concatenate([f.ravel() for f in full])
+            if determined
+            else np.full(n * n + n * m, np.nan)
+        )
+        if determined:
+            # the quadratic regression may not resolve the tolerance (a lightly excited
+            # plant: condition 1e9, its estimate 60 % off behind residuals of 1e-7); the
+            # linear identity of the same windows may (there 3e-7 off): where that one is
+            # precise to a third of the tolerance and the two differ by more, it is kept
+            est = integral_least_squares(data)
+            linear = np.concatenate([est.A.ravel(), est.B.ravel()])
+            if estimate_relative_se(est) <= tol / 3.0 and _differ(theta, linear, n, tol / 3.0):
+                theta = linear
     else:
         H, predict = fresh_regression(data, n, m, known_A=known_A, W=W)
-        target = (data.dxx if W is None else data.dxx @ W).ravel()
-        if known_A:
-            target = target - predict(A, np.zeros((n, m)))
-        theta = np.linalg.lstsq(H, target, rcond=None)[0]
-        if known_A:
-            determined = is_determined(H)
-        else:  # determined with every state's rows alike (the windows' scales)
-            determined = is_determined(_scaled_regression(data, n, m))
-        if determined and not known_A and _relative_se(H, target, theta, n) > tol / 3.0:
-            # the quadratic regression does not resolve the tolerance (a lightly excited
-            # plant: condition 1e9, the estimate 60 % off behind residuals of 1e-7); the
-            # linear identity of the same windows may (there 3e-7 off)
-            est = integral_least_squares(data)
-            if _relative_se_of(est) <= tol / 3.0:
-                theta = np.concatenate([est.A.ravel(), est.B.ravel()])
+        target = (data.dxx @ W).ravel() - predict(A, np.zeros((n, m)))
+        theta, determined = _determined_solution(H, target)
     pairs = [(B.ravel(), theta[-n * m :])]
     if not known_A:
         pairs.append((A.ravel(), theta[: n * n]))
@@ -222,28 +254,21 @@ def validate_model(
     return Validation(passed, window_misfit, tuple(misfits), data.n_windows, reason)
 
 
-def _scaled_regression(data: WindowData, n: int, m: int) -> np.ndarray:
-    """:func:`fresh_regression`'s ``H`` of the windows in their own scales (the rows of every
-    state alike: a row weighting that a change of units does not move)."""
-    return fresh_regression(Scales.measured(data).data(data), n, m)[0]
+def _differ(theta: np.ndarray, other: np.ndarray, n: int, tol: float) -> bool:
+    """Whether the ``A`` or the ``B`` part of two estimates ``theta`` differ by more than
+    ``tol`` relative to ``other``'s (Frobenius)."""
+    parts = [slice(0, n * n), slice(n * n, theta.size)]
+    return any(np.linalg.norm(theta[k] - other[k]) > tol * np.linalg.norm(other[k]) for k in parts)
 
 
-def _relative_se(H: np.ndarray, target: np.ndarray, theta: np.ndarray, n: int) -> float:
-    """The larger relative standard error (Frobenius) of the ``A`` and ``B`` parts of the
-    fresh regression's ``theta`` (``sigma^2 (H'H)^-1`` from its residuals)."""
-    rows, p = H.shape
-    if rows <= p:
-        return np.inf
-    norms = np.linalg.norm(H, axis=0)
-    _, sv, Vt = np.linalg.svd(H / norms, full_matrices=False)
-    variance = float(np.sum((H @ theta - target) ** 2)) / (rows - p)
-    se = np.sqrt(variance * np.sum((Vt.T / sv) ** 2, axis=1)) / norms
-    parts = [slice(0, n * n), slice(n * n, p)]
-    return max(float(np.linalg.norm(se[k]) / np.linalg.norm(theta[k])) for k in parts)
+def estimate_relative_se(est: LinearEstimate) -> float:
+    """The larger relative standard error (Frobenius norm) of an estimate's ``A`` and ``B``.
 
-
-def _relative_se_of(est: LinearEstimate) -> float:
-    """The larger relative standard error (Frobenius) of an estimate's ``A`` and ``B``."""
+    Parameters
+    ----------
+    est : LinearEstimate
+        An estimate with its standard errors.
+    """
     return max(
         np.linalg.norm(est.se_A) / np.linalg.norm(est.A),
         np.linalg.norm(est.se_B) / np.linalg.norm(est.B),
@@ -303,6 +328,62 @@ def fresh_regression(
     return np.array(basis).T, predict
 
 
+def _determined_solution(H: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(least-squares solution, is_determined(H))`` from one least-squares solve of the
+    column-scaled ``H`` (LAPACK's SVD-based ``gelsd``, which gives the singular values and
+    never forms the left singular vectors); the solution is NaN where ``H`` is not
+    determined (nothing reads it then)."""
+    norms = np.linalg.norm(H, axis=0)
+    if H.shape[0] < H.shape[1] or not (np.all(np.isfinite(H)) and np.all(norms > 0)):
+        return np.full(H.shape[1], np.nan), False
+    z, _, _, s = np.linalg.lstsq(H / norms, target, rcond=None)
+    if not s[-1] > DETERMINED * s[0]:
+        return np.full(H.shape[1], np.nan), False
+    return z / norms, True
+
+
+def full_estimate(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+    """The fresh windows' least-squares ``(A, B)`` where the Gram matrix
+    (:func:`~.fresh.structured_estimate`) or else the full regression (:func:`is_determined`)
+    shows them determined, else ``None``.
+
+    The full regression ``H`` (:func:`fresh_regression`) is factored once, by a QR of
+    ``[H / norms, target]``, whose ``p x p`` triangle has the singular values of the
+    column-scaled ``H`` and solves the least-squares problem; the factor is kept with
+    ``data``: validation asks twice of the same windows, whether to stop collecting and then
+    for the estimate.
+
+    Parameters
+    ----------
+    data : WindowData
+        The fresh windows, as learned from (clean: their own rows).
+    """
+    if data._fresh is None:
+        estimate = structured_estimate(data)
+        data._fresh = (estimate if estimate is not None else _full_solution(data),)
+    return data._fresh[0]
+
+
+def _full_solution(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`full_estimate` from the full regression: ``None`` where it has fewer rows than
+    columns, a zero column, a value that is not finite (as :func:`is_determined` refuses) or
+    a singular value ratio within :data:`DETERMINED`."""
+    _, m, n = data.Iux.shape
+    H, _ = fresh_regression(data, n, m)
+    norms = np.linalg.norm(H, axis=0)
+    target = data.dxx.ravel()
+    finite = np.all(np.isfinite(H)) and np.all(np.isfinite(target))
+    if H.shape[0] < H.shape[1] or not (finite and np.all(norms > 0)):
+        return None
+    R = np.linalg.qr(np.column_stack([H / norms, target]), mode="r")
+    s = np.linalg.svd(R[:, :-1], compute_uv=False)
+    if not s[-1] > DETERMINED * s[0]:
+        return None
+    p = R.shape[1] - 1
+    theta = solve_triangular(R[:p, :p], R[:p, p]) / norms
+    return theta[: n * n].reshape(n, n), theta[n * n :].reshape(n, m)
+
+
 def is_determined(H: np.ndarray) -> bool:
     """Whether the column-scaled ``H`` has a smallest singular value above
     :data:`DETERMINED` times its largest (a rank decision that rounding cannot flip).
@@ -317,119 +398,3 @@ def is_determined(H: np.ndarray) -> bool:
         return False
     s = np.linalg.svd(H / norms, compute_uv=False)
     return bool(s[-1] > DETERMINED * s[0])
-
-
-class ValidateStage:
-    """Collect fresh windows under a stabilizing gain plus exploration, then validate.
-
-    Parameters
-    ----------
-    recorder : WindowRecorder
-        Fresh recorder (its hold fixes the input blocks), started at the first sample.
-    n_windows : int
-        Windows to collect.
-    K : ndarray, shape (m, n)
-        The gain applied while collecting (that of the most informative phase,
-        :func:`~intuitive_control.method.conclude.most_informative_phase`).
-    tol : float
-        Validation tolerance; with noisy samples collection goes on until the relative
-        standard errors of the fresh estimates of ``A`` and of ``B`` are a third of it, with
-        clean ones until the fresh regression determines them (:func:`is_determined`).
-    max_windows : int
-        Most windows to collect.
-    model_se : float
-        The larger relative standard error (Frobenius norm) of the model's ``A`` and ``B``;
-        noisy samples are collected until the fresh ones are within
-        ``max(tol / 3, FRESH_RATIO * model_se)``.
-    """
-
-    def __init__(
-        self,
-        recorder: WindowRecorder,
-        n_windows: int,
-        K: np.ndarray,
-        *,
-        tol: float = 1e-2,
-        max_windows: int = 5000,
-        model_se: float = 0.0,
-    ):
-        self.recorder = recorder
-        self.n_windows = n_windows
-        self.K = K
-        self.tol = tol
-        self.max_windows = max_windows
-        self.target = max(tol / 3.0, FRESH_RATIO * model_se)
-        self._next_check = n_windows
-
-    def input(self, t: float, x: np.ndarray, exploration: np.ndarray) -> np.ndarray | None:
-        """``-K x + exploration`` at the start of an input block, ``None`` inside one.
-
-        Parameters
-        ----------
-        t : float
-            Sample time.
-        x : ndarray
-            Measured state.
-        exploration : ndarray
-            Exploration input at ``t``.
-        """
-        return -self.K.dot(x) + exploration if self.recorder.block_start else None
-
-    def add(self, t: float, x: np.ndarray, u_held: np.ndarray) -> bool:
-        """Record the sample; ``True`` when a window closed and :meth:`decide` is due.
-
-        Parameters
-        ----------
-        t : float
-            Sample time.
-        x : ndarray
-            Measured state.
-        u_held : ndarray
-            Input applied since the previous sample.
-        """
-        closed = self.recorder.add(t, x, u_held)
-        return closed and self.recorder.n_windows >= self._next_check
-
-    def decide(self) -> Callable[[], tuple[WindowData | None, int]]:
-        """The windows closed so far once they are enough (else ``None``), as a solve.
-
-        The returned function may run in another thread or, pickled, in another process while
-        samples keep arriving: it is a method of a copy of the stage that reads a frozen view
-        of the recorder. It answers ``(data, next_check)``; hand ``next_check`` to
-        :meth:`decided` when the answer is used.
-        """
-        snapshot = copy.copy(self)
-        snapshot.recorder = self.recorder.frozen()
-        return snapshot._decide
-
-    def decided(self, next_check: int) -> None:
-        """Check again once ``next_check`` windows are closed (from :meth:`decide`'s answer).
-
-        Parameters
-        ----------
-        next_check : int
-            Window count.
-        """
-        self._next_check = next_check
-
-    def _decide(self) -> tuple[WindowData | None, int]:
-        recorder = self.recorder
-        n, data = recorder.n_windows, recorder.data()
-        if n < self.max_windows and not data.noisy:
-            # clean samples: collect until the fresh regression determines A and B, in the
-            # coordinates of the windows' scales (as validate_model tests them)
-            _, m, n = data.Iux.shape
-            if not is_determined(_scaled_regression(data, n, m)):
-                return None, int(np.ceil(1.25 * n))
-        elif n < self.max_windows:
-            # noisy samples: collect until the fresh estimates of A and of B are each
-            # precise to a third of the tolerance or FRESH_RATIO times the model's own
-            # standard error (their standard errors relative to them, in the Frobenius norm,
-            # as validate_model compares them) from enough rows that the residual variance
-            # behind those errors is itself reliable
-            est = integral_least_squares(data)
-            relative = _relative_se_of(est)
-            rows = ROWS_PER_REGRESSOR * (est.A.shape[1] + est.B.shape[1])
-            if not (relative <= self.target and est.n_windows >= rows):
-                return None, int(np.ceil(1.25 * n))
-        return data, self._next_check

@@ -144,8 +144,10 @@ class DisturbanceStream:
         n = self._D.shape[0]
         if A is not None:
             exact = self._exact
-            if exact is None or exact[1] != h or (
-                exact[0] is not A and exact[3] != np.asarray(A, dtype=float).tobytes()
+            if (
+                exact is None
+                or exact[1] != h
+                or (exact[0] is not A and exact[3] != np.asarray(A, dtype=float).tobytes())
             ):
                 A = np.asarray(A, dtype=float)
                 factor = _factor(discrete_covariance(A, self._W, h))

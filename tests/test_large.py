@@ -1,0 +1,192 @@
+"""Solves that scale with the state count: the cheap condition proof of the phases and the
+structured fresh regression of validation give what the full computations give."""
+
+import numpy as np
+import pytest
+
+from intuitive_control.method.rayleigh import ConditionBound
+from intuitive_control.method.regression import gram_condition
+
+
+def _data_matrix(rng, rows, cols, cond):
+    """A data matrix with unit-norm-ish columns and about the given condition number."""
+    U, _ = np.linalg.qr(rng.standard_normal((rows, cols)))
+    V, _ = np.linalg.qr(rng.standard_normal((cols, cols)))
+    s = np.geomspace(1.0, 1.0 / cond, cols)
+    return (U * s) @ V.T * rng.uniform(0.1, 10.0, cols)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_condition_bound_never_contradicts_the_eigenvalues(seed):
+    rng = np.random.default_rng(np.random.SeedSequence(2112, spawn_key=(seed,)))
+    limit, later = 1e4, 0
+    for cond in np.geomspace(1e3, 1e6, 13):
+        M = _data_matrix(rng, 400, 40, cond)
+        G = M.T @ M
+        bound = ConditionBound()
+        bound.keep(G)
+        _, exact = gram_condition(G)
+        # on the matrix it was kept from, the proof holds from sqrt(MARGIN) times the limit
+        if not 1.3 * limit < exact < 1.6 * limit:
+            assert bound.exceeds(G, limit) == (exact > 1.45 * limit)
+        # more rows, as the windows that arrive after the eigenvectors were kept
+        more = M + 1e-9 * rng.standard_normal(M.shape) * np.linalg.norm(M, axis=0)
+        G2 = G + more.T @ more
+        _, exact = gram_condition(G2)
+        if bound.exceeds(G2, limit):
+            later += 1
+            assert exact > limit
+        else:
+            assert exact < 10 * limit
+    assert later >= 4
+
+
+def test_condition_bound_proves_nothing_without_vectors_or_beyond_the_gram():
+    M = np.array([[1.0, 1.0], [0.0, 1e-6]])  # nearly parallel columns: cond 2e6
+    G = M.T @ M
+    bound = ConditionBound()
+    assert not bound.exceeds(G, 1e4)
+    bound.keep(G)
+    assert bound.exceeds(G, 1e4)
+    assert not bound.exceeds(np.diag([1.0, 0.0]), 1e4)  # a zero column: the full test
+    assert not bound.exceeds(np.eye(3), 1e4)  # another size
+
+
+def _fresh_windows(rng, n, m, count, apart):
+    """Windows whose integrals look like a plant's (Ixx positive semidefinite); the last
+    state differs from the first by ``apart`` of its size."""
+    from intuitive_control.method.validate import fresh_regression
+
+    X = rng.standard_normal((count, n, 3 * n)) * np.geomspace(1.0, 10.0, n)[:, None]
+    X[:, -1] = X[:, 0] + apart * rng.standard_normal((count, 3 * n))
+    Ixx = X @ np.swapaxes(X, 1, 2)
+    Iux = rng.standard_normal((count, m, 3 * n)) @ np.swapaxes(X, 1, 2)
+    A, B = rng.standard_normal((n, n)), rng.standard_normal((n, m))
+
+    class Data:
+        pass
+
+    data = Data()
+    data.Ixx, data.Iux = Ixx, Iux
+    H, predict = fresh_regression(data, n, m)
+    rows = predict(A, B)
+    data.dxx = (rows * (1 + 1e-6 * rng.standard_normal(rows.size))).reshape(count, -1)
+    return data, H
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_structured_fresh_estimate_is_the_full_least_squares(seed):
+    from intuitive_control.method.fresh import gram_determines, structured_estimate
+    from intuitive_control.method.validate import is_determined
+
+    rng = np.random.default_rng(np.random.SeedSequence(2113, spawn_key=(seed,)))
+    n, m = 4 + seed, 1 + seed % 3
+    data, H = _fresh_windows(rng, n, m, 3 * n, 1.0)
+    theta = np.linalg.lstsq(H, data.dxx.ravel(), rcond=None)[0]
+    A, B = structured_estimate(data)
+    assert gram_determines(data) and is_determined(H)
+    scale = np.linalg.norm(theta)
+    assert np.linalg.norm(np.concatenate([A.ravel(), B.ravel()]) - theta) <= 1e-12 * scale
+    # two states 1e-7 apart: the Gram matrix cannot resolve it, the full regression decides
+    data, H = _fresh_windows(rng, n, m, 3 * n, 1e-7)
+    assert structured_estimate(data) is None and not gram_determines(data)
+
+
+@pytest.mark.parametrize("apart", [1e-3, 1e-7, 1e-13])
+def test_full_fresh_solution_is_lstsq_and_its_determination(apart):
+    from intuitive_control.method.validate import _determined_solution, is_determined
+
+    rng = np.random.default_rng(np.random.SeedSequence(2114))
+    data, H = _fresh_windows(rng, 5, 2, 12, apart)
+    theta, determined = _determined_solution(H, data.dxx.ravel())
+    assert determined == is_determined(H) == (apart > 1e-10)
+    if determined:
+        expected = np.linalg.lstsq(H, data.dxx.ravel(), rcond=None)[0]
+        norms = np.linalg.norm(H, axis=0)
+        s = np.linalg.svd(H / norms, compute_uv=False)
+        # the two solves agree to their rounding, about cond * eps (4.6e3 and 4.6e7 here)
+        bound = 30 * s[0] / s[-1] * np.finfo(float).eps
+        assert np.linalg.norm(theta - expected) <= bound * np.linalg.norm(expected)
+    else:
+        assert np.all(np.isnan(theta))
+
+
+def test_condition_bound_survives_new_rows_while_the_spectrum_has_small_eigenvalues():
+    rng = np.random.default_rng(np.random.SeedSequence(2115))
+    s = np.r_[np.ones(25), np.full(15, 1e-6)]  # 15 directions barely excited
+    U, _ = np.linalg.qr(rng.standard_normal((400, 40)))
+    V, _ = np.linalg.qr(rng.standard_normal((40, 40)))
+    M = (U * s) @ V.T
+    bound = ConditionBound()
+    bound.keep(M.T @ M)
+    for rows in range(1, 15):
+        more = np.vstack([M, 0.05 * rng.standard_normal((rows, 40))])
+        G = more.T @ more
+        assert gram_condition(G)[1] > 1e4
+        assert bound.exceeds(G, 1e4)  # up to 14 new rows: 15 - 14 small eigenvalues left
+    more = np.vstack([M, 0.05 * rng.standard_normal((15, 40))])
+    assert not bound.exceeds(more.T @ more, 1e4)  # every small direction lifted
+
+
+@pytest.mark.parametrize("n, m", [(4, 2), (9, 3)])
+def test_compressed_rows_give_the_windows_least_squares(n, m):
+    from intuitive_control.method.compressed import CompressedRows
+    from intuitive_control.method.optimize import _known_b_regression, _off_policy_step
+
+    rng = np.random.default_rng(np.random.SeedSequence(2116, spawn_key=(n,)))
+    count = 4 * (n * (n + 1) + m * n)
+
+    class Data:
+        span = 0
+
+    data = Data()
+    X = rng.standard_normal((count, n, 2 * n))
+    data.Ixx, data.Iux = X @ np.swapaxes(X, 1, 2), rng.standard_normal((count, m, n))
+    data.dxx, data.n_windows = rng.standard_normal((count, n * (n + 1) // 2)), count
+    Q, R = np.eye(n), np.diag(rng.uniform(0.5, 2.0, m))
+    K, B = rng.standard_normal((m, n)), rng.standard_normal((n, m))
+    assert CompressedRows.worthwhile(data)
+    pseudo = CompressedRows(data)
+    assert pseudo.n_windows == n * (n + 1) + m * n
+    full = _off_policy_step(data, data.dxx, Q, R, K)
+    fast = _off_policy_step(pseudo, pseudo.dxx, Q, R, K, rows=count)
+    assert fast[3] is None and fast[2] == pytest.approx(full[2], rel=1e-12)
+    for a, b in zip(full[:2], fast[:2], strict=True):
+        assert np.linalg.norm(a - b) <= 1e-12 * np.linalg.norm(a)
+    full = _known_b_regression(data, Q, R, K, B, 0.3)
+    fast = _known_b_regression(pseudo, Q, R, K, B, 0.3, rows=count)
+    assert np.linalg.norm(full[0] - fast[0]) <= 1e-12 * np.linalg.norm(full[0])
+
+
+def test_first_fresh_check_keeps_small_plants_and_caps_large_ones():
+    from intuitive_control.method.validate import first_check
+
+    for n in range(1, 9):  # the built-ins and the default class keep half the phases' count
+        for m in range(1, 5):
+            unknowns = n * (n + 1) // 2 + n * m
+            assert first_check(n, m, 2 * unknowns) == max(10, unknowns)
+    # 30 states, 4 inputs: 71 windows (33 000 rows for 1020 unknowns), not 585
+    assert first_check(30, 4, 2 * 585) == 71
+    assert first_check(20, 2, 2 * 250) == 68
+    # windows the settings ask for (the seed's N of the helicopter) keep their half
+    assert first_check(2, 1, 2000, 2000) == 1000 and first_check(30, 4, 2000, 2000) == 1000
+
+
+def test_iteration_that_stalls_at_its_precision_ends_unconverged():
+    from intuitive_control.method.optimize import STALLED, _iterate
+
+    rng = np.random.default_rng(np.random.SeedSequence(2117))
+    P_star = np.diag([2.0, 3.0])
+    steps = []
+
+    def step(K):  # converges to 1e-6 of P, then moves by rounding-like noise of that size
+        k = len(steps)
+        noise = 1e-6 * rng.standard_normal((2, 2)) if k > 3 else 10.0 ** -(k + 1)
+        steps.append(k)
+        P = P_star + (noise + np.transpose(noise)) / 2
+        return P, K, 1.0, (np.zeros((2, 2)), np.zeros_like(K), np.eye(3))
+
+    result = _iterate(step, np.zeros((1, 2)), 1e-8, 50)
+    assert not result.converged
+    assert 4 + STALLED <= result.iterations < 4 + 4 * STALLED
+    assert np.linalg.norm(result.P - P_star) <= 3e-6 * np.linalg.norm(P_star)
