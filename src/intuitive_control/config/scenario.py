@@ -67,6 +67,7 @@ import numpy as np
 
 from ..checks import ConfigError, as_vector
 from ..method.settings import ControllerSettings
+from ..method.timescale import TimeScale
 from ..plants.linear import LinearPlant
 from ..sim.changes import PlantChange, plant_in_force
 from ..sim.disturbance import DisturbanceModel
@@ -114,8 +115,11 @@ class Simulation:
         sees), or ``None`` when it sees the state itself.
     t_final : float or None
         Fixed duration, or ``None`` to stop ``settle_time`` after the final stage.
-    t_max, settle_time : float
-        Longest run, and time simulated after the final stage.
+    t_max : float or None
+        Longest run; ``None`` runs as long as the controller asks for: its time scale's run
+        (:attr:`Scenario.longest_run`).
+    settle_time : float
+        Time simulated after the final stage.
     substeps : int
         Runge-Kutta steps per sample for nonlinear plants.
     disturbance : DisturbanceModel or None
@@ -130,7 +134,7 @@ class Simulation:
     x0: np.ndarray
     measure: Callable | None = None
     t_final: float | None = None
-    t_max: float = 120.0
+    t_max: float | None = None
     settle_time: float = 2.0
     substeps: int = 2
     disturbance: DisturbanceModel | None = None
@@ -183,6 +187,16 @@ class Scenario:
             if not isinstance(self.simulation, Simulation):
                 raise TypeError("Scenario.simulation must be a Simulation or None")
             _check_run(self.spec, self.simulation)
+
+    @property
+    def longest_run(self) -> float:
+        """The longest simulated run in seconds: ``simulation.t_max`` when given, else the
+        run the controller asks for (:attr:`~..method.timescale.TimeScale.run_length` of its
+        reference model's time scale; 120 s on loops of the defaults' time scale)."""
+        sim = self.require_simulation()
+        if sim.t_max is not None:
+            return sim.t_max
+        return TimeScale.of(self.spec.settings, self.spec.reference.Am).run_length
 
     def require_simulation(self) -> Simulation:
         """The simulated plant and run.
@@ -412,9 +426,18 @@ def _check_run(spec: ControllerSpec, sim: Simulation) -> None:
             f"{'known.B' if spec.known_B is not None else 'reference.Bm'})"
         )
     rate = spec.settings.sample_rate
-    duration = sim.t_final if sim.t_final is not None else sim.t_max
+    scale = TimeScale.of(spec.settings, spec.reference.Am)
+    longest = sim.t_max if sim.t_max is not None else scale.run_length
+    duration = sim.t_final if sim.t_final is not None else longest
     samples = duration * rate
     if samples > LIMITS.max_samples:
+        if sim.t_final is None and sim.t_max is None:
+            raise ConfigError(
+                f"the plant is slower than the run allows: needs t_final >= {duration:.4g} s "
+                f"(its reference model's slowest mode is {scale.rate:.3g} rad/s), "
+                f"{samples:.3g} samples at {rate:g} Hz; at most {LIMITS.max_samples:g} are "
+                "supported"
+            )
         raise ConfigError(
             f"{'t_final' if sim.t_final is not None else 'simulation.t_max'} = "
             f"{duration:g} s at {rate:g} Hz is {samples:.3g} samples; at most "
@@ -428,8 +451,8 @@ def _check_run(spec: ControllerSpec, sim: Simulation) -> None:
             f"{LIMITS.max_series_bytes / 1024**3:g} GiB"
         )
     window = spec.settings.optimize.window
-    if window > sim.t_max:
+    if window > longest:
         raise ConfigError(
             f"optimize.window = {window:g} s is longer than the longest run "
-            f"(simulation.t_max = {sim.t_max:g} s)"
+            f"(simulation.t_max = {longest:g} s)"
         )

@@ -9,6 +9,7 @@ import numpy as np
 from ..checks import ConfigError, as_matrix, as_vector
 from ..method.reference import ReferenceModel
 from ..method.settings import (
+    TIME_SCALED,
     ControllerSettings,
     ExcitationSettings,
     OptimizeSettings,
@@ -126,6 +127,9 @@ def parse_spec_tables(data: dict, top: dict, sim: dict, source: str) -> Controll
         input_units=_strings(inputs, "inputs", "units", m),
     )
     settings_kw = _loop(read_table(data.get("loop", {}), "loop"), sim)
+    given = {f"stabilize.{k}" for k in stab_kw} | {f"optimize.{k}" for k in opt_kw}
+    given |= {f"excitation.{k}" for k in ex_kw}  # values given keep them
+    settings_kw["time_scaled"] = tuple(name for name in TIME_SCALED if name not in given)
     derived = _strings(states, "states", "derivative_of", n)
     if derived is not None:
         settings_kw["derivatives"] = _derivatives(derived, names.states)

@@ -103,7 +103,7 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
         controller,
         sim.x0,
         t_final=sim.t_final,
-        t_max=sim.t_max,
+        t_max=sim.t_max if sim.t_max is not None else controller.time_scale.run_length,
         settle_time=sim.settle_time,
         substeps=sim.substeps,
         measure=None if sim.measure is None else sim.measure(),

@@ -49,6 +49,7 @@ from .solver import Solver
 from .stabilize import MRAC
 from .stages import FINAL_STAGES, PhaseRecord, Stage, StageEvent
 from .supervisor import Supervisor
+from .timescale import TimeScale
 
 __all__ = ["FINAL_STAGES", "Stage", "StageEvent", "PhaseRecord", "HybridController"]
 
@@ -63,7 +64,8 @@ class HybridController:
     weights : sequence of WeightPair or (Q, R)
         One pair per optimize phase, in order.
     settings : ControllerSettings, optional
-        Tuning; defaults work on plants of different scales.
+        Tuning; defaults work on plants of different scales, and those of its
+        ``time_scaled`` list follow the reference model's time scale (:attr:`time_scale`).
     B : array_like, optional
         The input matrix when it is known (seed Ch. 3). Without it the controller treats A and
         B as unknown (Ch. 4) and uses only ``Bm`` and ``sign_L``.
@@ -118,7 +120,8 @@ class HybridController:
             self._listeners: list[Callable] = []
         else:
             self._listeners = [on_event] if callable(on_event) else list(on_event)
-        self.settings = s = settings or ControllerSettings()
+        self.time_scale = TimeScale.of(settings or ControllerSettings(), reference.Am)
+        self.settings = s = self.time_scale.settings
         n = reference.n_states
         self.known_B = None if B is None else as_matrix(B, "B", (n, None))
         self.known_A = None if known_A is None else as_matrix(known_A, "known A", (n, n))
@@ -202,7 +205,8 @@ class HybridController:
             (:data:`~intuitive_control.method.solver.SOLVE_MODES`).
         """
         if solves is not None:
-            self._arguments["settings"] = replace(self.settings, solves=solves)
+            given = self._arguments["settings"] or ControllerSettings()  # not time-scaled
+            self._arguments["settings"] = replace(given, solves=solves)
         listeners = self._listeners
         self._solver.close()
         self.__init__(**self._arguments)
@@ -311,7 +315,8 @@ class HybridController:
         elif self._t is None:
             self.supervisor.accept(x)
             self._stab.restart(t, x)
-            self._log(t, Stage.STABILIZE, None, "start: adapting the gain (MRAC)")
+            why = "start: adapting the gain (MRAC)" + self.time_scale.note
+            self._log(t, Stage.STABILIZE, None, why)
             u = self._stab.input(t, x)
         else:
             self.supervisor.accept(x)

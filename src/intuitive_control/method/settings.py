@@ -17,6 +17,7 @@ from .stabilize import StabilizeSettings
 from .watch import WatchSettings
 
 __all__ = [
+    "TIME_SCALED",
     "ControllerSettings",
     "ExcitationSettings",
     "OptimizeSettings",
@@ -26,6 +27,13 @@ __all__ = [
     "WeightPair",
     "weight_pairs",
 ]
+
+
+#: The settings that follow the closed loop's measured time scale unless given
+#: (:mod:`~intuitive_control.method.timescale`), each with the power of the factor that
+#: multiplies it: windows and the time to certify a gain grow with the time scale, the
+#: exploration's frequencies shrink.
+TIME_SCALED = {"optimize.window": 1, "stabilize.max_time": 1, "excitation.max_frequency": -1}
 
 
 @dataclass(frozen=True)
@@ -208,6 +216,12 @@ class ControllerSettings:
     derivative_span : float
         Half-width in seconds of the fit behind each derived rate. Windows close this much
         later; a longer span averages more noise and smooths more of the fast motion.
+    time_scaled : tuple of str
+        The settings, of :data:`TIME_SCALED`, that follow the time scale of the closed loop
+        measured while stabilizing (:mod:`~intuitive_control.method.timescale`): on a loop
+        slower than :data:`~.timescale.REFERENCE_RATE` they are scaled from their values
+        here; the others keep them. A scenario file leaves out those it sets; ``()`` keeps
+        every value as given.
     """
 
     sample_rate: float = 1000.0
@@ -223,6 +237,7 @@ class ControllerSettings:
     input_delay: int = 0
     derivatives: tuple = ()
     derivative_span: float = 0.03
+    time_scaled: tuple = tuple(TIME_SCALED)
 
     def __post_init__(self):
         if not self.sample_rate > 0:
@@ -247,3 +262,10 @@ class ControllerSettings:
             )
         if not self.derivative_span > 0:
             raise ConfigError("derivative_span must be > 0 seconds")
+        object.__setattr__(self, "time_scaled", tuple(self.time_scaled))
+        unknown = [name for name in self.time_scaled if name not in TIME_SCALED]
+        if unknown:
+            raise ConfigError(
+                f"time_scaled names settings that do not follow the time scale: "
+                f"{', '.join(unknown)} (they are {', '.join(TIME_SCALED)})"
+            )

@@ -282,7 +282,7 @@ def _check_runs(spec: SweepSpec) -> None:
                 f"a whole number of input blocks (optimize.hold = {hold})"
             )
         run = scenario.require_simulation()
-        duration = run.t_final if run.t_final is not None else run.t_max
+        duration = run.t_final if run.t_final is not None else scenario.longest_run
         total += spec.runs * duration * rate
     if total > MAX_SAMPLES:
         raise ConfigError(

@@ -26,8 +26,9 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "max_time": Field(
             "number",
-            "seconds after which a still-growing error means failure (>= T)",
-            "60",
+            "seconds after which a still-growing error means failure (>= T); omitted, it "
+            "follows the time scale",
+            "60 x factor",
             low=0,
             low_open=True,
             high=1e7,
@@ -44,8 +45,9 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
     "optimize": {
         "window": Field(
             "number",
-            "length of one data window in seconds (at least `hold` samples, at most `t_max`)",
-            "0.01",
+            "length of one data window in seconds (at least `hold` samples, at most `t_max`); "
+            "omitted, it follows the time scale",
+            "0.01 x factor",
             low=0,
             low_open=True,
         ),
@@ -117,8 +119,9 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "max_frequency": Field(
             "number",
-            "frequencies drawn in `[-max_frequency, max_frequency]` Hz",
-            "25",
+            "frequencies drawn in `[-max_frequency, max_frequency]` Hz; omitted, it follows "
+            "the time scale",
+            "25 / factor",
             low=0,
             low_open=True,
             high=1e9,
