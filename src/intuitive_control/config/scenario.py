@@ -430,20 +430,21 @@ def _check_run(spec: ControllerSpec, sim: Simulation) -> None:
     longest = sim.t_max if sim.t_max is not None else scale.run_length
     duration = sim.t_final if sim.t_final is not None else longest
     samples = duration * rate
+    width = 2 * n + m + 2 + m * n  # time, true state, measured state, input, stage, gain
+    too_long = samples > LIMITS.max_samples or samples * width * 8 > LIMITS.max_series_bytes
+    if too_long and sim.t_final is None and sim.t_max is None:
+        raise ConfigError(
+            f"the plant is slower than the run allows: needs t_final >= {duration:.4g} s "
+            f"(its reference model's slowest mode is {scale.rate:.3g} rad/s): "
+            f"{samples:.3g} samples at {rate:g} Hz, beyond the limits of "
+            f"{LIMITS.max_samples:g} samples and {LIMITS.max_series_bytes / 1024**3:g} GiB"
+        )
     if samples > LIMITS.max_samples:
-        if sim.t_final is None and sim.t_max is None:
-            raise ConfigError(
-                f"the plant is slower than the run allows: needs t_final >= {duration:.4g} s "
-                f"(its reference model's slowest mode is {scale.rate:.3g} rad/s), "
-                f"{samples:.3g} samples at {rate:g} Hz; at most {LIMITS.max_samples:g} are "
-                "supported"
-            )
         raise ConfigError(
             f"{'t_final' if sim.t_final is not None else 'simulation.t_max'} = "
             f"{duration:g} s at {rate:g} Hz is {samples:.3g} samples; at most "
             f"{LIMITS.max_samples:g} are supported"
         )
-    width = 2 * n + m + 2 + m * n  # time, true state, measured state, input, stage, gain
     if samples * width * 8 > LIMITS.max_series_bytes:
         raise ConfigError(
             f"the time series of {samples:.3g} samples of {n} states would need "
