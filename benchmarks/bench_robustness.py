@@ -31,8 +31,10 @@ has an ``outcome`` key, the outcome is cross-tabulated with the class.
 A run that reaches its wall-time budget stops at the next sample (the record then holds the
 run so far); a solve that does not return within twice the budget is interrupted by a timer
 and the run counts as failed without a record. Runs that stay unfinished simulate the whole
-``t_max`` (120 s by default, 40 to 65 s of wall time each at 1 kHz); on two shared cores the
-200 default plants took about 17 minutes (2000 CPU seconds), over half of it in those runs.
+``t_max`` (120 s by default, 40 to 65 s of wall time each at 1 kHz; on a reference model
+slower than 0.01 rad/s, 120 s times its time factor, ``method/timescale.py``); on two shared
+cores the 200 default plants took about 17 minutes (2000 CPU seconds), over half of it in
+those runs.
 ``--t-max`` shortens them but also turns the runs that identify late (up to 107 s, when the
 data windows run to ``max_windows``) into unfinished ones, so compare only runs made with the
 same value.
