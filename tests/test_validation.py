@@ -169,3 +169,34 @@ def test_stabilizability_does_not_depend_on_units():
             worst = pbh_singular_values(A2, B2, lams[lams.real > 0]).min()
             old_refusals += worst <= 1e-9 * max(np.linalg.norm(A2), np.linalg.norm(B2), 1.0)
     assert old_refusals > 0  # an absolute tolerance would refuse some of them
+
+
+def test_fresh_error_is_the_standard_error_of_the_fresh_estimate():
+    """Clean rows give a rounding-level error; noisy ones an error that follows the noise,
+    near the spread of the estimates over seeded draws."""
+    from intuitive_control.method.validate import fresh_error
+
+    rng = np.random.default_rng(np.random.SeedSequence(21))
+    n, m = 2, 1
+    H = rng.standard_normal((400, n * n + n * m)) * [1.0, 10.0, 0.1, 1.0, 5.0, 0.5]
+    theta = rng.standard_normal(n * n + n * m)
+    exact = H @ theta
+    assert fresh_error(H, exact, n) < 1e-13
+    errors, spread = [], []
+    for sigma in (1e-3, 1e-2):
+        errors.append(fresh_error(H, exact + sigma * rng.standard_normal(exact.size), n))
+        draws = [
+            np.linalg.lstsq(H, exact + sigma * rng.standard_normal(exact.size), rcond=None)[0]
+            for _ in range(200)
+        ]
+        dev = np.array(draws) - theta
+        spread.append(
+            max(
+                np.sqrt(np.mean(np.sum(dev[:, : n * n] ** 2, axis=1))) / np.linalg.norm(theta[:4]),
+                np.sqrt(np.mean(np.sum(dev[:, n * n :] ** 2, axis=1))) / np.linalg.norm(theta[4:]),
+            )
+        )
+    assert errors[1] / errors[0] == pytest.approx(10.0, rel=0.15)
+    for err, sd in zip(errors, spread, strict=True):
+        assert err == pytest.approx(sd, rel=0.25)
+    assert fresh_error(H[:6], exact[:6], n) == np.inf  # no spare rows

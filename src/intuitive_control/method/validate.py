@@ -52,6 +52,7 @@ __all__ = [
     "Validation",
     "ValidateStage",
     "fresh_regression",
+    "fresh_error",
     "is_determined",
     "validate_model",
 ]
@@ -280,6 +281,44 @@ def is_determined(H: np.ndarray) -> bool:
     return bool(s[-1] > DETERMINED * s[0])
 
 
+def fresh_error(H: np.ndarray, target: np.ndarray, n: int) -> float:
+    """The larger relative standard error (Frobenius norm) of the fresh estimate's ``A`` and
+    ``B`` from the residuals of the regression ``target = H theta`` (``inf`` without spare
+    rows or with a zero block).
+
+    A determined regression (:func:`is_determined`) can still leave its estimate far from
+    the plant: on slow plants the clean fresh estimate of 150 to 500 windows was 11 to 16 %
+    off while the model was right to 3e-5. Clean windows are therefore also collected until
+    this is a third of the tolerance, a threshold far above the 1e-13..1e-9 that clean
+    windows' rounding leaves.
+
+    Parameters
+    ----------
+    H : ndarray
+        The fresh regression (:func:`fresh_regression`), columns for ``A`` then ``B``.
+    target : ndarray
+        Its left side.
+    n : int
+        States: the first ``n * n`` columns are ``A``'s.
+    """
+    rows, cols = H.shape
+    norms = np.linalg.norm(H, axis=0)
+    if rows <= cols or not np.all(norms > 0):
+        return np.inf
+    U, s, Vt = np.linalg.svd(H / norms, full_matrices=False)
+    theta = Vt.T @ ((U.T @ target) / s)
+    sigma2 = float(np.sum((target - (H / norms) @ theta) ** 2)) / (rows - cols)
+    se = np.sqrt(sigma2 * np.sum((Vt.T / s) ** 2, axis=1)) / norms
+    theta = theta / norms
+    worst = 0.0
+    for block in (slice(0, n * n), slice(n * n, cols)):
+        size = float(np.linalg.norm(theta[block]))
+        if size == 0.0:
+            return np.inf
+        worst = max(worst, float(np.linalg.norm(se[block])) / size)
+    return worst
+
+
 class ValidateStage:
     """Collect fresh windows under a stabilizing gain plus exploration, then validate.
 
@@ -295,7 +334,8 @@ class ValidateStage:
     tol : float
         Validation tolerance; with noisy samples collection goes on until the relative
         standard errors of the fresh estimates of ``A`` and of ``B`` are a third of it, with
-        clean ones until the fresh regression determines them (:func:`is_determined`).
+        clean ones until the fresh regression determines them (:func:`is_determined`) and
+        the fresh estimate's standard error is a third of it (:func:`fresh_error`).
     max_windows : int
         Most windows to collect.
     model_se : float
@@ -379,7 +419,8 @@ class ValidateStage:
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B
             _, m, n = data.Iux.shape
-            if not is_determined(fresh_regression(data, n, m)[0]):
+            H = fresh_regression(data, n, m)[0]
+            if not is_determined(H) or fresh_error(H, data.dxx.ravel(), n) > self.tol / 3.0:
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each
