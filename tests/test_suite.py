@@ -136,7 +136,8 @@ def test_weights_known_b_share_and_defaults(suite):
         assert set(d["plant"]) == {"A", "B", "x0"}
         assert set(d["reference"]) == {"Am", "Bm", "sign_L"}
         sc = parse_scenario(d)
-        assert sc.spec.case == d["case"] and sc.simulation.t_max == 120.0
+        assert sc.spec.case == d["case"] and sc.simulation.t_max is None
+        assert sc.longest_run == 120.0  # the default time scale's run
         assert len(sc.spec.weights) == 2
     assert 2 <= known_b <= 15
 
@@ -328,7 +329,8 @@ def _check_construction(d, margin, margin_floor=PBH_MARGIN):
         assert d["simulation"] == {"sample_rate": rate}
         assert rate >= SAMPLES_PER_RADIAN * fastest_mode(A, B, Am, d["weights"]) > 1000
     sc = parse_scenario(d)
-    assert sc.spec.case == d["case"] and sc.simulation.t_max == 120.0
+    assert sc.spec.case == d["case"] and sc.simulation.t_max is None
+    assert sc.longest_run >= 120.0  # 120 s at the defaults' time scale, longer on slow plants
 
 
 def test_stiff_class_spans_1e3_to_1e4_and_keeps_the_rules(stiff):
