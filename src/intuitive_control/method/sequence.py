@@ -331,8 +331,8 @@ class StageSequence:
             reason += f" (worst case A + {self._shift:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
         opt, watched = self.optimize, (self.identification, self.K_final, self.model_source)
-        explore = lambda s: opt.explore * opt.excitation(s)  # noqa: E731 - halved as it is
-        return self.watch.verified(t, x, *watched, opt.recorder(), explore)
+        scale = lambda: opt.explore  # noqa: E731 - halved as it is
+        return self.watch.verified(t, x, *watched, opt.recorder(), scale, opt.excitation)
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

@@ -33,6 +33,7 @@ import numpy as np
 from scipy import special, stats
 
 from ..checks import ConfigError
+from .excitation import SampledSines, SumOfSines
 from .linalg import thin_svd
 from .recorder import WindowRecorder
 from .windows import WindowData
@@ -40,6 +41,7 @@ from .windows import WindowData
 __all__ = [
     "CALIBRATION_MARGIN",
     "MAX_SCORE",
+    "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
     "WatchSettings",
@@ -58,6 +60,10 @@ MAX_SCORE = 40.0
 CALIBRATION_MARGIN = 4.0
 
 
+#: Sines per input of the watch's exploration.
+WATCH_SINES = 50
+
+
 @dataclass(frozen=True)
 class WatchSettings:
     """The watch after identification (:class:`WatchStage`).
@@ -71,13 +77,17 @@ class WatchSettings:
         Exploration while watching, relative to the optimize stage's (each input's scale
         times the same sum of sines); 0 watches without exploring (a model can then be
         refuted only by what the feedback excites).
+    max_frequency : float
+        Largest frequency of the watch's exploration in hertz: the test's rows average over
+        ``span``, so its evidence lies in the slow part of the input.
     false_alarm_rate : float
         False alarms per hour of watching that the threshold allows at most (under white
         residuals; see the module docstring).
     block : float
-        Seconds of rows per tested block (at least three rows per regressor).
+        Seconds of rows per tested block (at least three rows beyond the regressors).
     span : float
-        Seconds of windows summed into one row of the test (whole windows, at least one).
+        Seconds of each test function of the test (a hat over an even number of windows, at
+        least two); the rows are disjoint hats.
     reference : float
         The CUSUM's drift ``k`` in normal scores: it is tuned to blocks whose score rises by
         ``2 k``.
@@ -91,9 +101,10 @@ class WatchSettings:
 
     enabled: bool = True
     excitation: float = 0.001
+    max_frequency: float = 3.0
     false_alarm_rate: float = 0.01
     block: float = 1.5
-    span: float = 0.05
+    span: float = 0.16
     reference: float = 1.0
     floor: float = 3e-3
     calibration: float = 3.0
@@ -101,6 +112,8 @@ class WatchSettings:
     def __post_init__(self):
         if not (np.isfinite(self.excitation) and self.excitation >= 0):
             raise ConfigError("watch excitation must be a finite number >= 0")
+        if not (np.isfinite(self.max_frequency) and self.max_frequency > 0):
+            raise ConfigError("watch max_frequency must be a finite number > 0 Hz")
         if not 0 < self.false_alarm_rate < 3600:
             raise ConfigError("watch false_alarm_rate must lie in (0, 3600) per hour")
         if not self.block > 0 or not self.span > 0:
@@ -159,72 +172,89 @@ def block_score(
     A: np.ndarray,
     B: np.ndarray,
     floor: float,
-    group: int = 1,
+    span: int,
+    pooled: tuple | None = None,
     baseline: np.ndarray | None = None,
-    bias: np.ndarray | None = None,
 ) -> tuple:
-    """The block's statistic ``c`` and its normal score ``w`` (module docstring).
+    """The block's statistic ``c``, its normal score ``w`` and its noise evidence (module
+    docstring).
 
     Parameters
     ----------
     data : WindowData
-        The block's windows, consecutive.
+        The block's windows, consecutive, with their moments.
     A, B : ndarray
         The model watched.
     floor : float
         Relative model error counted as the null mean on clean samples.
-    group : int
-        Consecutive windows summed into one row (a last incomplete group is left out).
+    span : int
+        Windows per test function (even, >= 2); the rows are disjoint hats.
+    pooled : tuple, optional
+        ``(rss, dof)``: each state's residual sum of squares beyond the regressors, and its
+        degrees of freedom, summed over earlier blocks that looked unchanged; without them
+        the block's own.
     baseline : ndarray, shape (n,), optional
         A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
-    bias : ndarray, shape (n + m, n), optional
-        ``E[z r']`` per row under the null, removed from the rows' cross products: the noise of
-        a row's first sample enters both its ``dx`` and, through the feedback, its ``I_u``.
 
     Returns
     -------
     tuple
-        ``(c, w, energy)``: the statistic, its normal score and each state's explained sum of
-        squares per regressor; ``(0, -MAX_SCORE, None)`` for a block that determines nothing.
+        ``(c, w, energy, rss, dof)``: the statistic, its normal score, each state's explained
+        sum of squares per regressor, and this block's residual sums of squares beyond the
+        regressors and their degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
+        that determines nothing.
 
     Notes
     -----
-    Under white measurement noise the residual of a row is ``e(end) - e(start)`` plus the
-    noise in its integrals, and neighbouring rows share an end sample (correlation -1/2). The
-    regressors vary slowly from row to row, where that differenced noise has little power, so
-    ``E_i`` is smaller than under white residuals and the test errs on the safe side.
+    A change moves the residuals by ``dA int phi x + dB int phi u``, which lies in the span of
+    the regressors; the residual beyond them is the noise alone, so ``rss / dof`` estimates
+    each state's noise per row, for measurement noise and process disturbance alike. Only a
+    block that a change enters midway puts some of its effect there, so the caller pools the
+    blocks that looked unchanged.
     """
-    rows = data.dx.shape[0] // group * group
-    Z, dx = (
-        np.add.reduceat(v[:rows], np.arange(0, rows, group), axis=0) if rows else v[:0]
-        for v in (np.hstack([data.Ix, data.Iu]), data.dx)
-    )
-    N = Z.shape[0]
+    none = 0.0, -MAX_SCORE, None, 0.0, 0
+    if data.n_windows < span:
+        return none
+    rows = data.modulated(span)
+    first = _disjoint(rows.t0, rows.duration)
+    Z = np.hstack([rows.Ix, rows.Iu])[first]
     pred = Z @ np.hstack([A, B]).T
-    resid = dx - pred
-    if N <= Z.shape[1]:
-        return 0.0, -MAX_SCORE, None
+    resid = rows.dx[first] - pred
+    N = Z.shape[0]
+    if N <= Z.shape[1] + 1:
+        return none
     norms = np.linalg.norm(Z, axis=0)
     norms[norms == 0] = 1.0
-    U, sv, Vt = thin_svd(Z / norms)
+    U, sv, _ = thin_svd(Z / norms)
     keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
     p = int(np.sum(keep))
     if p == 0:
-        return 0.0, -MAX_SCORE, None
+        return none
     proj = U[:, keep].T @ resid
-    if bias is not None:  # U' r = S^-1 V' (Z / norms)' r, less its expectation
-        proj = proj - (Vt[keep] @ (N * bias / norms[:, None])) / sv[keep][:, None]
     explained = (proj**2).sum(axis=0)
-    # a row's dx differences two noisy samples: twice the noise variance estimated from the
-    # block's second differences (model-free, so a change inside the block does not inflate
-    # it), at least the floor's share of the model's prediction
-    scale = np.maximum(2.0 * np.diag(data.noise), floor**2 * (pred**2).sum(axis=0) / p)
+    rss = ((resid - U[:, keep] @ proj) ** 2).sum(axis=0)
+    dof = N - p
+    rss_all, dof_all = (rss, dof) if pooled is None else pooled
+    # each state's noise per row, from the residuals beyond the regressors (a change does not
+    # enter them), at least the floor's share of the model's prediction
+    scale = np.maximum(rss_all / dof_all, floor**2 * (pred**2).sum(axis=0) / p)
     scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
     n = resid.shape[1]
     c = float((explained / scale).sum() / (n * p))
-    logsf = float(stats.chi2.logsf(c * n * p, n * p))
+    logsf = float(stats.f.logsf(c, n * p, dof_all))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
-    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p
+    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p, rss, dof
+
+
+def _disjoint(t0: np.ndarray, duration: np.ndarray) -> np.ndarray:
+    """Indices of half-overlapping hats that keep every other one: supports that only touch,
+    so that the rows' noises are independent."""
+    picked, end = [], -np.inf
+    for i, (a, d) in enumerate(zip(t0, duration, strict=True)):
+        if a >= end - 1e-6 * d:
+            picked.append(i)
+            end = a + d
+    return np.array(picked, dtype=int)
 
 
 class WatchStage:
@@ -240,8 +270,6 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
-    sample_interval : float, optional
-        Seconds between samples (for the feedback's noise correlation, :meth:`_bias`).
 
     Attributes
     ----------
@@ -255,25 +283,19 @@ class WatchStage:
         Each state's scale from the calibration, when the model already misfit then.
     """
 
-    def __init__(
-        self,
-        recorder: WindowRecorder,
-        model: IdentifiedModel,
-        exploration,
-        settings,
-        sample_interval: float | None = None,
-    ):
+    def __init__(self, recorder: WindowRecorder, model: IdentifiedModel, exploration, settings):
         self.recorder, self.model, self._exploration = recorder, model, exploration
-        self.settings, self.sample_interval = settings, sample_interval
+        self.settings = settings
         n, m = model.B.shape
-        self._group = max(1, int(round(settings.span / recorder.window)))
-        rows = max(3 * (n + m), int(round(settings.block / settings.span)))
-        self._windows = rows * self._group
+        self._span = 2 * max(1, int(round(settings.span / recorder.window / 2)))
+        rows = max(n + m + 3, int(round(settings.block / settings.span)))
+        self._windows = rows * self._span
         self.statistic, self.threshold = 0.0, cusum_threshold(settings)
         self.blocks = 0
         self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
         self.baseline: np.ndarray | None = None
         self._calibration: list = []
+        self._pooled: tuple | None = None  # residual sums of squares beyond the regressors
         self._u = np.zeros(m)
 
     def start(self, t: float, x: np.ndarray) -> None:
@@ -288,17 +310,16 @@ class WatchStage:
         """
         self.recorder.start(t, x)
 
-    def _bias(self, data: WindowData) -> np.ndarray | None:
-        """``E[z r']`` of a row under white noise ``S``: without an input delay the input of a
-        row's first block is ``-K y`` of its first sample, whose noise ``e`` is also in ``dx``
-        (``-e``), so ``E[I_u r'] = hold h K S``; ``I_x`` weighs both end samples alike and
-        adds nothing. With a delay no input sees an end sample."""
-        rec = self.recorder
-        if rec.delay or self.sample_interval is None:
-            return None
-        n = self.model.A.shape[0]
-        KS = rec.hold * self.sample_interval * self.model.K @ data.noise
-        return np.vstack([np.zeros((n, n)), KS])
+    def _calibrated(self) -> np.ndarray:
+        """Each state's noise per row plus :data:`CALIBRATION_MARGIN` times the calibration
+        blocks' explained energy per regressor beyond it, where that excess is significant
+        (beyond three standard deviations of the noise's own mean energy)."""
+        rss, dof = self._pooled
+        noise = rss / dof
+        energy = np.mean(self._calibration, axis=0)
+        p = (self.model.A.shape[0] + self.model.B.shape[1]) * len(self._calibration)
+        excess = energy - noise * (1.0 + 3.0 * math.sqrt(2.0 / p))
+        return noise + CALIBRATION_MARGIN * np.maximum(excess, 0.0)
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """``-K x`` plus the exploration, updated at the start of each input block.
@@ -331,17 +352,25 @@ class WatchStage:
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
             data = rec.data()
             rec.start(t, x)  # the next block begins where this one closed
-            floor, group = self.settings.floor, self._group
-            c, w, energy = block_score(
-                data, self.model.A, self.model.B, floor, group, self.baseline, self._bias(data)
+            c, w, energy, rss, dof = block_score(
+                data,
+                self.model.A,
+                self.model.B,
+                self.settings.floor,
+                self._span,
+                self._pooled,
+                self.baseline,
             )
             self.blocks += 1
-            if self.blocks <= self._calibrating:
+            calibrating = self.blocks <= self._calibrating
+            if dof and (calibrating or self.statistic + w - self.settings.reference <= 0):
+                p = self._pooled  # the noise of blocks that look unchanged
+                self._pooled = (rss, dof) if p is None else (p[0] + rss, p[1] + dof)
+            if calibrating:
                 if energy is not None:  # the model's own misfit, not a change
-                    self._calibration.append((energy, 2.0 * np.diag(data.noise)))
+                    self._calibration.append(energy)
                 if self.blocks == self._calibrating and self._calibration:
-                    energy, noise = np.mean(self._calibration, axis=0)
-                    self.baseline = noise + CALIBRATION_MARGIN * np.maximum(energy - noise, 0.0)
+                    self.baseline = self._calibrated()
                 return self.input(t, x), ""
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:
@@ -380,7 +409,7 @@ class Watch:
         self.models: list[IdentifiedModel] = []
         self.stage: WatchStage | None = None
 
-    def verified(self, t, x, ident, K, source, recorder, exploration) -> np.ndarray:
+    def verified(self, t, x, ident, K, source, recorder, scale, excitation) -> np.ndarray:
         """Record a verified model and begin watching it; return the input at ``(t, x)``.
 
         Parameters
@@ -397,18 +426,28 @@ class Watch:
             Where the model comes from.
         recorder : WindowRecorder
             A fresh recorder for the watch.
-        exploration : callable
-            ``exploration(t)``, the optimize stage's exploration: the watch adds
-            ``settings.excitation`` times it.
+        scale : callable
+            ``scale()``: each input's exploration scale of the optimize stage, as it is when
+            asked (the supervisor may halve it).
+        excitation : SumOfSines or SampledSines
+            The optimize stage's sum of sines: the watch explores with :data:`WATCH_SINES`
+            sines of the same seed and root mean square times ``settings.excitation``, their
+            frequencies within ``settings.max_frequency``.
         """
         model = IdentifiedModel(float(t), ident.A, ident.B, K, source)
         self.models.append(model)
         if not (self.settings.enabled and self._linear):
             return -K @ x
-        size = self.settings.excitation
-        self.stage = WatchStage(
-            recorder, model, lambda s: size * exploration(s), self.settings, self._h
+        sines = getattr(excitation, "sines", excitation)
+        own = SumOfSines(
+            sines.n_channels,
+            amplitude=self.settings.excitation * sines.rms / math.sqrt(WATCH_SINES / 2),
+            n_sines=WATCH_SINES,
+            max_frequency=self.settings.max_frequency,
+            seed=sines.seed,
         )
+        signal = SampledSines(own, 1.0 / self._h)
+        self.stage = WatchStage(recorder, model, lambda s: scale() * signal(s), self.settings)
         self.stage.start(t, x)
         return self.stage.input(t, x)
 

@@ -198,6 +198,15 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             low=0,
             high=1e3,
         ),
+        "max_frequency": Field(
+            "number",
+            "largest frequency of the watch's exploration in Hz (the test's rows average "
+            "over `span`, so its evidence lies in the slow part of the input)",
+            "3",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
         "false_alarm_rate": Field(
             "number",
             "false alarms per hour of watching the threshold allows at most",
@@ -211,8 +220,8 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "span": Field(
             "number",
-            "seconds of windows summed into one row of the test",
-            "0.05",
+            "seconds of each test function (a hat over whole windows) of the test",
+            "0.16",
             low=0,
             low_open=True,
             high=1e6,
