@@ -126,7 +126,7 @@ def test_the_watch_finds_the_change_and_the_new_plant_is_identified(aileron_loss
 def test_the_watch_raises_no_alarm_on_an_unchanged_plant():
     res = run_scenario(parse_scenario(_harrier(60.0)))
     watch = res.controller._sequence.watch.stage
-    assert watch is not None and watch.blocks == 39  # blocks of nine 0.16 s hats
+    assert watch is not None and watch.blocks == 38
     assert not [e for e in res.controller.events if e.reason.startswith("plant changed")]
     assert watch.statistic == 0.0  # clean blocks sit far below the drift
 

@@ -35,18 +35,21 @@ from scipy import special, stats
 from ..checks import ConfigError
 from .excitation import SampledSines, SumOfSines
 from .linalg import thin_svd
+from .reference import zoh_discretize
 from .recorder import WindowRecorder
 from .windows import WindowData
 
 __all__ = [
     "CALIBRATION_MARGIN",
     "MAX_SCORE",
+    "ROWS_PER_INSTRUMENT",
     "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
     "WatchSettings",
     "WatchStage",
     "block_score",
+    "sine_rows",
     "cusum_threshold",
 ]
 
@@ -63,6 +66,10 @@ CALIBRATION_MARGIN = 4.0
 #: Sines per input of the watch's exploration.
 WATCH_SINES = 50
 
+#: Sine test functions per block and instrument (:func:`block_score`): half of them estimate
+#: the noise.
+ROWS_PER_INSTRUMENT = 2
+
 
 @dataclass(frozen=True)
 class WatchSettings:
@@ -78,16 +85,13 @@ class WatchSettings:
         times the same sum of sines); 0 watches without exploring (a model can then be
         refuted only by what the feedback excites).
     max_frequency : float
-        Largest frequency of the watch's exploration in hertz: the test's rows average over
-        ``span``, so its evidence lies in the slow part of the input.
+        Largest frequency of the watch's exploration in hertz: the test's sines over a block
+        weigh the slow part of the input most.
     false_alarm_rate : float
         False alarms per hour of watching that the threshold allows at most (under white
         residuals; see the module docstring).
     block : float
-        Seconds of rows per tested block (at least three rows beyond the regressors).
-    span : float
-        Seconds of each test function of the test (a hat over an even number of windows, at
-        least two); the rows are disjoint hats.
+        Seconds of windows per tested block (whole windows, at least one per test function).
     reference : float
         The CUSUM's drift ``k`` in normal scores: it is tuned to blocks whose score rises by
         ``2 k``.
@@ -104,7 +108,6 @@ class WatchSettings:
     max_frequency: float = 3.0
     false_alarm_rate: float = 0.01
     block: float = 1.5
-    span: float = 0.16
     reference: float = 1.0
     floor: float = 3e-3
     calibration: float = 3.0
@@ -116,8 +119,8 @@ class WatchSettings:
             raise ConfigError("watch max_frequency must be a finite number > 0 Hz")
         if not 0 < self.false_alarm_rate < 3600:
             raise ConfigError("watch false_alarm_rate must lie in (0, 3600) per hour")
-        if not self.block > 0 or not self.span > 0:
-            raise ConfigError("watch block and span must be > 0 s")
+        if not self.block > 0:
+            raise ConfigError("watch block must be > 0 s")
         if not self.reference > 0:
             raise ConfigError("watch reference must be > 0")
         if not self.floor > 0:
@@ -167,12 +170,53 @@ def cusum_threshold(settings: WatchSettings) -> float:
     return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
 
 
+def sine_rows(data: WindowData, count: int) -> tuple | None:
+    """The block's equations under ``count`` sine test functions over its whole span.
+
+    ``phi_k`` interpolates ``sin(k pi (t - t_0) / D)`` linearly inside each window (``k`` = 1 to
+    ``count``), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by parts is exact on the
+    windows' integrals and first moments, as the hats of :meth:`~.windows.WindowData.modulated`.
+
+    Parameters
+    ----------
+    data : WindowData
+        The block's windows, consecutive, with their moments.
+    count : int
+        Test functions.
+
+    Returns
+    -------
+    tuple or None
+        ``(dx, Ix, Iu, phi, norm)``: ``-int phi_k' x``, ``int phi_k x``, ``int phi_k u`` per row,
+        each window's ``phi_k`` at its middle, and ``sqrt(sum_w phi_k'^2 |w|)``, the shape of the
+        row's white-noise deviation; ``None`` when the windows have a gap.
+    """
+    t0, dur = data.t0, data.duration
+    if data.moments is None or np.any(np.abs(t0[1:] - t0[:-1] - dur[:-1]) > 1e-6 * dur[1:]):
+        return None
+    edges = np.append(t0, t0[-1] + dur[-1]) - t0[0]
+    k = np.arange(1, count + 1)[:, None]
+    at = np.sin(np.pi * k * edges / edges[-1])
+    at[:, [0, -1]] = 0.0
+    slope = np.diff(at, axis=1) / dur
+    Mxx, Mux, Mx, Mu = data.moments
+    lo = at[:, :-1]
+    return (
+        -slope @ data.Ix,
+        lo @ data.Ix + slope @ Mx,
+        lo @ data.Iu + slope @ Mu,
+        0.5 * (at[:, :-1] + at[:, 1:]),
+        np.sqrt((slope**2) @ dur),
+    )
+
+
 def block_score(
     data: WindowData,
     A: np.ndarray,
     B: np.ndarray,
     floor: float,
-    span: int,
+    instruments: np.ndarray,
+    count: int,
     pooled: tuple | None = None,
     baseline: np.ndarray | None = None,
 ) -> tuple:
@@ -187,10 +231,13 @@ def block_score(
         The model watched.
     floor : float
         Relative model error counted as the null mean on clean samples.
-    span : int
-        Windows per test function (even, >= 2); the rows are disjoint hats.
+    instruments : ndarray, shape (l, q)
+        Per window, signals independent of the noise (the exploration and the model's
+        response to it), averaged over the window.
+    count : int
+        Sine test functions over the block (:func:`sine_rows`), more than ``q``.
     pooled : tuple, optional
-        ``(rss, dof)``: each state's residual sum of squares beyond the regressors, and its
+        ``(rss, dof)``: each state's residual sum of squares beyond the instruments, and its
         degrees of freedom, summed over earlier blocks that looked unchanged; without them
         the block's own.
     baseline : ndarray, shape (n,), optional
@@ -200,43 +247,42 @@ def block_score(
     -------
     tuple
         ``(c, w, energy, rss, dof)``: the statistic, its normal score, each state's explained
-        sum of squares per regressor, and this block's residual sums of squares beyond the
-        regressors and their degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
+        sum of squares per instrument, and this block's residual sums of squares beyond the
+        instruments and their degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
         that determines nothing.
 
     Notes
     -----
-    A change moves the residuals by ``dA int phi x + dB int phi u``, which lies in the span of
-    the regressors; the residual beyond them is the noise alone, so ``rss / dof`` estimates
-    each state's noise per row, for measurement noise and process disturbance alike. Only a
-    block that a change enters midway puts some of its effect there, so the caller pools the
-    blocks that looked unchanged.
+    The rows are scaled by their noise shape, so that white measurement noise gives every row
+    of a state the same variance, and neighbouring sines' noises are orthogonal
+    (``int phi_k' phi_l' dt = 0``). The instruments do not see the noise, so under the null
+    the projection on them is ``chi^2_q`` times each state's noise per row whatever the
+    feedback does with the noise; the residual beyond them estimates that noise, for
+    measurement noise and process disturbance alike. A changed plant correlates its residuals
+    with the exploration.
     """
     none = 0.0, -MAX_SCORE, None, 0.0, 0
-    if data.n_windows < span:
+    rows = sine_rows(data, count)
+    if rows is None:
         return none
-    rows = data.modulated(span)
-    first = _disjoint(rows.t0, rows.duration)
-    Z = np.hstack([rows.Ix, rows.Iu])[first]
-    pred = Z @ np.hstack([A, B]).T
-    resid = rows.dx[first] - pred
-    N = Z.shape[0]
-    if N <= Z.shape[1] + 1:
-        return none
-    norms = np.linalg.norm(Z, axis=0)
-    norms[norms == 0] = 1.0
-    U, sv, _ = thin_svd(Z / norms)
-    keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
+    dx, Ix, Iu, phi, norm = rows
+    W = (phi * data.duration) @ instruments / norm[:, None]
+    pred = (Ix @ A.T + Iu @ B.T) / norm[:, None]
+    resid = dx / norm[:, None] - pred
+    scales = np.linalg.norm(W, axis=0)
+    scales[scales == 0] = 1.0
+    U, sv, _ = thin_svd(W / scales)
+    keep = sv > sv[0] * max(W.shape) * np.finfo(float).eps if sv.size and sv[0] > 0 else sv > 0
     p = int(np.sum(keep))
-    if p == 0:
+    if p == 0 or count <= p:
         return none
     proj = U[:, keep].T @ resid
     explained = (proj**2).sum(axis=0)
     rss = ((resid - U[:, keep] @ proj) ** 2).sum(axis=0)
-    dof = N - p
+    dof = count - p
     rss_all, dof_all = (rss, dof) if pooled is None else pooled
-    # each state's noise per row, from the residuals beyond the regressors (a change does not
-    # enter them), at least the floor's share of the model's prediction
+    # each state's noise per row, from the residuals beyond the instruments, at least the
+    # floor's share of the model's prediction
     scale = np.maximum(rss_all / dof_all, floor**2 * (pred**2).sum(axis=0) / p)
     scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
     n = resid.shape[1]
@@ -244,17 +290,6 @@ def block_score(
     logsf = float(stats.f.logsf(c, n * p, dof_all))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p, rss, dof
-
-
-def _disjoint(t0: np.ndarray, duration: np.ndarray) -> np.ndarray:
-    """Indices of half-overlapping hats that keep every other one: supports that only touch,
-    so that the rows' noises are independent."""
-    picked, end = [], -np.inf
-    for i, (a, d) in enumerate(zip(t0, duration, strict=True)):
-        if a >= end - 1e-6 * d:
-            picked.append(i)
-            end = a + d
-    return np.array(picked, dtype=int)
 
 
 class WatchStage:
@@ -283,20 +318,28 @@ class WatchStage:
         Each state's scale from the calibration, when the model already misfit then.
     """
 
-    def __init__(self, recorder: WindowRecorder, model: IdentifiedModel, exploration, settings):
+    def __init__(
+        self,
+        recorder: WindowRecorder,
+        model: IdentifiedModel,
+        exploration,
+        settings,
+        instrument=None,
+    ):
         self.recorder, self.model, self._exploration = recorder, model, exploration
-        self.settings = settings
+        self.settings, self._instrument = settings, instrument
         n, m = model.B.shape
-        self._span = 2 * max(1, int(round(settings.span / recorder.window / 2)))
-        rows = max(n + m + 3, int(round(settings.block / settings.span)))
-        self._windows = rows * self._span
+        self._count = ROWS_PER_INSTRUMENT * (n + m)
+        self._windows = max(self._count, int(round(settings.block / recorder.window)))
         self.statistic, self.threshold = 0.0, cusum_threshold(settings)
         self.blocks = 0
         self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
         self.baseline: np.ndarray | None = None
         self._calibration: list = []
-        self._pooled: tuple | None = None  # residual sums of squares beyond the regressors
+        self._pooled: tuple | None = None  # residual sums of squares beyond the instruments
         self._u = np.zeros(m)
+        F, G = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
+        self._response = F, G, np.zeros(n)  # the model's response to the exploration
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -309,6 +352,22 @@ class WatchStage:
             Measured state.
         """
         self.recorder.start(t, x)
+
+    def _instruments(self, data: WindowData) -> np.ndarray:
+        """Per window, the exploration and the model's closed-loop response to it, at the
+        window's middle: signals the noise does not enter (:func:`block_score`)."""
+        m = self.model.B.shape[1]
+        if self._instrument is None:
+            return np.zeros((data.n_windows, m + self.model.A.shape[0]))
+        d = self._instrument(data.t0 + 0.5 * data.duration)
+        F, G, z = self._response
+        x = np.empty((d.shape[0], z.size))
+        for j, dj in enumerate(d):  # a window long each, from the last block's end
+            z_next = F @ z + G @ dj
+            x[j] = 0.5 * (z + z_next)
+            z = z_next
+        self._response = F, G, z
+        return np.hstack([d, x])
 
     def _calibrated(self) -> np.ndarray:
         """Each state's noise per row plus :data:`CALIBRATION_MARGIN` times the calibration
@@ -357,7 +416,8 @@ class WatchStage:
                 self.model.A,
                 self.model.B,
                 self.settings.floor,
-                self._span,
+                self._instruments(data),
+                self._count,
                 self._pooled,
                 self.baseline,
             )
@@ -447,7 +507,13 @@ class Watch:
             seed=sines.seed,
         )
         signal = SampledSines(own, 1.0 / self._h)
-        self.stage = WatchStage(recorder, model, lambda s: scale() * signal(s), self.settings)
+        self.stage = WatchStage(
+            recorder,
+            model,
+            lambda s: scale() * signal(s),
+            self.settings,
+            lambda ts: scale() * (own.amplitude * np.sin(own.omega * ts[:, None, None]).sum(-1)),
+        )
         self.stage.start(t, x)
         return self.stage.input(t, x)
 

@@ -200,8 +200,8 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "max_frequency": Field(
             "number",
-            "largest frequency of the watch's exploration in Hz (the test's rows average "
-            "over `span`, so its evidence lies in the slow part of the input)",
+            "largest frequency of the watch's exploration in Hz (the test's sines over a "
+            "block weigh the slow part of the input most)",
             "3",
             low=0,
             low_open=True,
@@ -216,15 +216,7 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             high=3599,
         ),
         "block": Field(
-            "number", "seconds of rows per tested block", "1.5", low=0, low_open=True, high=1e6
-        ),
-        "span": Field(
-            "number",
-            "seconds of each test function (a hat over whole windows) of the test",
-            "0.16",
-            low=0,
-            low_open=True,
-            high=1e6,
+            "number", "seconds of windows per tested block", "1.5", low=0, low_open=True, high=1e6
         ),
         "reference": Field(
             "number", "drift k of the CUSUM in normal scores", "1", low=0, low_open=True, high=1e3
