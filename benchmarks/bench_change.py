@@ -22,7 +22,7 @@ false alarms (target: none), and compare the identified stage's quadratic cost
 (``[watch] excitation = 0``, up to that run's first alarm, if any; ``--cost-seeds`` seeds).
 
 Usage: ``python benchmarks/bench_change.py [--seeds 10] [--quiet 20] [--quiet-length 300]
-[--levels 0 1e-3] [--excitation X] [--workers 2]``
+[--levels 0 1e-3] [--excitation X] [--max-frequency HZ] [--disturbance REL] [--workers 2]``
 """
 
 from __future__ import annotations
@@ -47,8 +47,11 @@ def base_case() -> dict:
     return read_toml("harrier-unknown-ab", "scenarios", "scenario")[0]
 
 
-def scenario(level: float, scale, seed: int, *, t_final: float, change=None, excitation=None):
-    """The Harrier with noise ``level`` (times ``scale``), a change table and a run length."""
+def scenario(level: float, scale, seed: int, *, t_final: float, change=None, extra=None):
+    """The Harrier with noise ``level`` (times ``scale``), a change table and a run length;
+    ``extra``: ``[watch]`` keys given (``excitation``, ``max_frequency``) and ``disturbance``,
+    a process disturbance on every state of that many times its RMS per square root of a
+    second (seeded from the run's seed)."""
     from intuitive_control.config import parse_scenario
 
     data = copy.deepcopy(base_case())
@@ -57,8 +60,13 @@ def scenario(level: float, scale, seed: int, *, t_final: float, change=None, exc
         data["measurement"] = {"noise": level, "scale": list(scale), "seed": seed}
     if change is not None:
         data["change"] = [change]
-    if excitation is not None:
-        data["watch"] = {"excitation": excitation}
+    extra = dict(extra or {})
+    rel = extra.pop("disturbance", None)
+    if rel:
+        data["disturbance"] = {"intensity": rel, "scale": list(scale), "seed": 1000 + seed}
+    watch = {k: v for k, v in extra.items() if v is not None}
+    if watch:
+        data["watch"] = watch
     return parse_scenario(data, source="bench_change")
 
 
@@ -86,11 +94,11 @@ def change_table(kind: str, t: float, truth) -> dict:
     return {"t": t, "input": name, "effectiveness": float(percent) / 100}
 
 
-def identified_time(level, scale, seed, excitation=None) -> dict:
+def identified_time(level, scale, seed, extra=None) -> dict:
     """The unchanged twin up to its identification: the time and the envelope."""
     from intuitive_control.experiments import run_scenario
 
-    sc = scenario(level, scale, seed, t_final=240.0, excitation=excitation)
+    sc = scenario(level, scale, seed, t_final=240.0, extra=extra)
     r = run_scenario(sc, stop=lambda c: c.outcome == "identified")
     ctl = r.controller
     return {
@@ -99,7 +107,7 @@ def identified_time(level, scale, seed, excitation=None) -> dict:
     }
 
 
-def run_change(level, scale, seed, kind, twin, excitation=None) -> dict:
+def run_change(level, scale, seed, kind, twin, extra=None) -> dict:
     """One changed run (in a worker process)."""
     from intuitive_control.experiments import run_scenario
 
@@ -107,7 +115,7 @@ def run_change(level, scale, seed, kind, twin, excitation=None) -> dict:
     t_change = round(twin["t_id"] + rng.uniform(5.0, 20.0), 3)
     truth = scenario(level, scale, seed, t_final=1.0).simulation.truth
     table = change_table(kind, t_change, truth)
-    sc = scenario(level, scale, seed, t_final=t_change + AFTER, change=table, excitation=excitation)
+    sc = scenario(level, scale, seed, t_final=t_change + AFTER, change=table, extra=extra)
     start = time.perf_counter()
     r = run_scenario(sc, stop=lambda c: len(c.models) >= 2 and c.outcome == "identified")
     ctl, sim = r.controller, r.simulation
@@ -132,11 +140,11 @@ def run_change(level, scale, seed, kind, twin, excitation=None) -> dict:
     return out
 
 
-def run_quiet(level, scale, seed, length, excitation=None) -> dict:
+def run_quiet(level, scale, seed, length, extra=None) -> dict:
     """One unchanged run: false alarms and the identified stage's quadratic cost."""
     from intuitive_control.experiments import run_scenario
 
-    sc = scenario(level, scale, seed, t_final=length, excitation=excitation)
+    sc = scenario(level, scale, seed, t_final=length, extra=extra)
     start = time.perf_counter()
     r = run_scenario(sc)
     ctl, sim = r.controller, r.simulation
@@ -221,15 +229,31 @@ def main(argv=None) -> None:
     ap.add_argument("--kinds", nargs="+", default=list(KINDS), choices=KINDS)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--excitation", type=float, help="[watch] excitation (default: its default)")
+    ap.add_argument(
+        "--max-frequency", type=float, help="[watch] max_frequency, Hz (default: its default)"
+    )
+    ap.add_argument(
+        "--disturbance",
+        type=float,
+        default=0.0,
+        help="process disturbance on every state, times its RMS per sqrt(s) (default: none)",
+    )
     args = ap.parse_args(argv)
-    ex = args.excitation
+    ex = {
+        "excitation": args.excitation,
+        "max_frequency": args.max_frequency,
+        "disturbance": args.disturbance,
+    }
+    bare_ex = dict(ex, excitation=0.0)
     start = time.perf_counter()
     scale = state_rms()
     w = scenario(0.0, None, 0, t_final=1.0).spec.weights[0]
     length = args.quiet_length
     print(
         f"change benchmark: {args.seeds} seeds per row, Harrier, [watch] excitation "
-        f"{'default' if args.excitation is None else args.excitation} (rows print as they end)"
+        f"{'default' if args.excitation is None else args.excitation}, max_frequency "
+        f"{'default' if args.max_frequency is None else args.max_frequency}, disturbance "
+        f"{args.disturbance:g} (rows print as they end)"
     )
     print()
     print(
@@ -257,7 +281,7 @@ def main(argv=None) -> None:
                 pool.submit(run_quiet, level, scale, 100 + s, length, ex) for s in range(args.quiet)
             ]
             bare = [
-                pool.submit(run_quiet, level, scale, 100 + s, length, 0.0)
+                pool.submit(run_quiet, level, scale, 100 + s, length, bare_ex)
                 for s in range(args.cost_seeds)
             ]
             for kind, futures in jobs.items():

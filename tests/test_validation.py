@@ -102,7 +102,7 @@ def test_every_settings_key_of_the_schema_reaches_its_settings():
         ("watch", "excitation"): 0.05,
         ("watch", "false_alarm_rate"): 0.1,
         ("watch", "block"): 2.0,
-        ("watch", "span"): 0.1,
+        ("watch", "max_frequency"): 3.0,
         ("watch", "reference"): 0.5,
         ("watch", "floor"): 0.01,
         ("watch", "calibration"): 1.0,

@@ -1,22 +1,26 @@
 """The watch after identification: a sequential test that notices a changed plant.
 
 Once a model ``(A_hat, B_hat)`` is verified, the controller applies its LQR gain with a small
-persistent exploration and keeps recording windows. Over every window
-``x(t_j) - x(t_j-1) = A int x + B int u`` holds for the plant in force, so the residuals
-``r_j = dx_j - A_hat I_x,j - B_hat I_u,j`` are noise while the model is right and carry
-``dA I_x + dB I_u`` once the plant changed. The identity is additive, so consecutive windows
-are summed into rows of ``span`` seconds: ``dx`` telescopes, its measurement noise stays that
-of two samples while the change's effect grows with the span. Each block of rows (``block``
-seconds) is tested (docs/method.md, "Watching the identified plant"):
+persistent exploration of its own (a sum of slow sines) and keeps recording windows. Every
+block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/method.md,
+"Watching the identified plant"):
 
-* per state ``i``, the residuals are regressed on the block's regressors ``Z = [I_x, I_u]``;
-  the explained sum of squares ``E_i`` is what a correction of row ``i`` of ``[A B]`` would
-  remove, the rest ``RSS_i`` estimates the noise;
-* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(2 S_ii, floor^2 |Z th_i|^2 / p)``
-  (``S`` the measurement-noise covariance estimated from the block's second differences,
-  ``th_i`` the model's row, ``p`` the regressors): ``chi^2_{np} / (n p)`` under white noise
-  (the residual of a row differences two samples' noise), and 1 for a model whose relative
-  error is ``floor`` on clean samples;
+* ``count = 2 (n + m)`` test functions ``phi_k``, ``sin(k pi (t - t_0) / D)`` interpolated
+  linearly inside each window, turn ``xdot = A x + B u`` into exact rows
+  ``-int phi_k' x = A int phi_k x + B int phi_k u`` of the windows' integrals; the residuals
+  ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are noise while the model is
+  right. Each row is scaled by its noise shape ``sqrt(int phi_k'^2)``: white measurement noise
+  then gives every row of a state the same variance, independent between rows;
+* per state ``i`` the residuals are projected on ``q`` instruments that the noise does not
+  enter: the exploration ``d`` and the model's closed-loop response to it, under the same
+  test functions. A changed plant puts ``dA int phi x + dB int phi u`` into the residuals,
+  which correlates with the exploration; the noise (and the feedback's echo of it in ``u``
+  and ``x``) does not. ``E_i`` is the explained energy, the rest ``RSS_i`` (``count - q``
+  degrees of freedom) estimates the noise per row;
+* ``c = sum_i E_i / s_i^2 / (n q)`` with ``s_i^2`` the pooled ``RSS_i / dof`` of the earlier
+  blocks that looked unchanged (at least ``floor^2 |pred_i|^2 / q`` on clean samples, and the
+  calibration's baseline): under the null ``c`` is at most as heavy-tailed as
+  ``F(n q, dof)``;
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
   ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
@@ -30,31 +34,23 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special, stats
 
 from ..checks import ConfigError
 from .excitation import SampledSines, SumOfSines
-from .linalg import thin_svd
-from .reference import zoh_discretize
 from .recorder import WindowRecorder
+from .reference import zoh_discretize
+from .watch_score import ROWS_PER_INSTRUMENT, block_score
 from .windows import WindowData
 
 __all__ = [
     "CALIBRATION_MARGIN",
-    "MAX_SCORE",
-    "ROWS_PER_INSTRUMENT",
     "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
     "WatchSettings",
     "WatchStage",
-    "block_score",
-    "sine_rows",
     "cusum_threshold",
 ]
-
-#: Largest normal score of one block (a changed plant's F statistic underflows its tail).
-MAX_SCORE = 40.0
 
 #: Factor on the explained energy beyond noise of the calibration blocks (a misfit the
 #: verified model already has: a plant that no linear model fits exactly, or the error of a
@@ -65,10 +61,6 @@ CALIBRATION_MARGIN = 4.0
 
 #: Sines per input of the watch's exploration.
 WATCH_SINES = 50
-
-#: Sine test functions per block and instrument (:func:`block_score`): half of them estimate
-#: the noise.
-ROWS_PER_INSTRUMENT = 2
 
 
 @dataclass(frozen=True)
@@ -105,7 +97,7 @@ class WatchSettings:
 
     enabled: bool = True
     excitation: float = 0.001
-    max_frequency: float = 3.0
+    max_frequency: float = 1.5
     false_alarm_rate: float = 0.01
     block: float = 1.5
     reference: float = 1.0
@@ -170,128 +162,6 @@ def cusum_threshold(settings: WatchSettings) -> float:
     return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
 
 
-def sine_rows(data: WindowData, count: int) -> tuple | None:
-    """The block's equations under ``count`` sine test functions over its whole span.
-
-    ``phi_k`` interpolates ``sin(k pi (t - t_0) / D)`` linearly inside each window (``k`` = 1 to
-    ``count``), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by parts is exact on the
-    windows' integrals and first moments, as the hats of :meth:`~.windows.WindowData.modulated`.
-
-    Parameters
-    ----------
-    data : WindowData
-        The block's windows, consecutive, with their moments.
-    count : int
-        Test functions.
-
-    Returns
-    -------
-    tuple or None
-        ``(dx, Ix, Iu, phi, norm)``: ``-int phi_k' x``, ``int phi_k x``, ``int phi_k u`` per row,
-        each window's ``phi_k`` at its middle, and ``sqrt(sum_w phi_k'^2 |w|)``, the shape of the
-        row's white-noise deviation; ``None`` when the windows have a gap.
-    """
-    t0, dur = data.t0, data.duration
-    if data.moments is None or np.any(np.abs(t0[1:] - t0[:-1] - dur[:-1]) > 1e-6 * dur[1:]):
-        return None
-    edges = np.append(t0, t0[-1] + dur[-1]) - t0[0]
-    k = np.arange(1, count + 1)[:, None]
-    at = np.sin(np.pi * k * edges / edges[-1])
-    at[:, [0, -1]] = 0.0
-    slope = np.diff(at, axis=1) / dur
-    Mxx, Mux, Mx, Mu = data.moments
-    lo = at[:, :-1]
-    return (
-        -slope @ data.Ix,
-        lo @ data.Ix + slope @ Mx,
-        lo @ data.Iu + slope @ Mu,
-        0.5 * (at[:, :-1] + at[:, 1:]),
-        np.sqrt((slope**2) @ dur),
-    )
-
-
-def block_score(
-    data: WindowData,
-    A: np.ndarray,
-    B: np.ndarray,
-    floor: float,
-    instruments: np.ndarray,
-    count: int,
-    pooled: tuple | None = None,
-    baseline: np.ndarray | None = None,
-) -> tuple:
-    """The block's statistic ``c``, its normal score ``w`` and its noise evidence (module
-    docstring).
-
-    Parameters
-    ----------
-    data : WindowData
-        The block's windows, consecutive, with their moments.
-    A, B : ndarray
-        The model watched.
-    floor : float
-        Relative model error counted as the null mean on clean samples.
-    instruments : ndarray, shape (l, q)
-        Per window, signals independent of the noise (the exploration and the model's
-        response to it), averaged over the window.
-    count : int
-        Sine test functions over the block (:func:`sine_rows`), more than ``q``.
-    pooled : tuple, optional
-        ``(rss, dof)``: each state's residual sum of squares beyond the instruments, and its
-        degrees of freedom, summed over earlier blocks that looked unchanged; without them
-        the block's own.
-    baseline : ndarray, shape (n,), optional
-        A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
-
-    Returns
-    -------
-    tuple
-        ``(c, w, energy, rss, dof)``: the statistic, its normal score, each state's explained
-        sum of squares per instrument, and this block's residual sums of squares beyond the
-        instruments and their degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
-        that determines nothing.
-
-    Notes
-    -----
-    The rows are scaled by their noise shape, so that white measurement noise gives every row
-    of a state the same variance, and neighbouring sines' noises are orthogonal
-    (``int phi_k' phi_l' dt = 0``). The instruments do not see the noise, so under the null
-    the projection on them is ``chi^2_q`` times each state's noise per row whatever the
-    feedback does with the noise; the residual beyond them estimates that noise, for
-    measurement noise and process disturbance alike. A changed plant correlates its residuals
-    with the exploration.
-    """
-    none = 0.0, -MAX_SCORE, None, 0.0, 0
-    rows = sine_rows(data, count)
-    if rows is None:
-        return none
-    dx, Ix, Iu, phi, norm = rows
-    W = (phi * data.duration) @ instruments / norm[:, None]
-    pred = (Ix @ A.T + Iu @ B.T) / norm[:, None]
-    resid = dx / norm[:, None] - pred
-    scales = np.linalg.norm(W, axis=0)
-    scales[scales == 0] = 1.0
-    U, sv, _ = thin_svd(W / scales)
-    keep = sv > sv[0] * max(W.shape) * np.finfo(float).eps if sv.size and sv[0] > 0 else sv > 0
-    p = int(np.sum(keep))
-    if p == 0 or count <= p:
-        return none
-    proj = U[:, keep].T @ resid
-    explained = (proj**2).sum(axis=0)
-    rss = ((resid - U[:, keep] @ proj) ** 2).sum(axis=0)
-    dof = count - p
-    rss_all, dof_all = (rss, dof) if pooled is None else pooled
-    # each state's noise per row, from the residuals beyond the instruments, at least the
-    # floor's share of the model's prediction
-    scale = np.maximum(rss_all / dof_all, floor**2 * (pred**2).sum(axis=0) / p)
-    scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
-    n = resid.shape[1]
-    c = float((explained / scale).sum() / (n * p))
-    logsf = float(stats.f.logsf(c, n * p, dof_all))
-    w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
-    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p, rss, dof
-
-
 class WatchStage:
     """The identified model's gain with a small exploration, and the CUSUM on its residuals.
 
@@ -305,6 +175,10 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
+    instrument : callable, optional
+        ``instrument(times)``: the exploration at an array of times, shape ``(len, m)``; the
+        test's instruments are it and the model's closed-loop response to it (without one,
+        a block determines nothing).
 
     Attributes
     ----------

@@ -202,7 +202,7 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             "number",
             "largest frequency of the watch's exploration in Hz (the test's sines over a "
             "block weigh the slow part of the input most)",
-            "3",
+            "1.5",
             low=0,
             low_open=True,
             high=1e6,
