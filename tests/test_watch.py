@@ -171,3 +171,32 @@ def test_watch_settings_are_checked():
     assert sc.spec.settings.watch == WatchSettings(excitation=0.0, false_alarm_rate=1e-3)
     assert load_scenario("harrier-unknown-ab").spec.settings.watch == WatchSettings()
     assert replace(WatchSettings(), enabled=False).enabled is False
+
+
+def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
+    """A plant its model fits exactly, measured with white noise that the feedback echoes:
+    the CUSUM of the block scores (noise scale pooled from the residuals) alarms at most as
+    often as ``exp(-2 k h)`` per block, one per 10 blocks allowed here."""
+    from intuitive_control.method.excitation import SumOfSines
+    from intuitive_control.method.recorder import WindowRecorder
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage
+
+    A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
+    K, rate, sigma = np.array([[0.4, 0.9]]), 50.0, 0.02
+    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
+    vectorized = lambda ts: sines.amplitude * np.sin(sines.omega * ts[:, None, None]).sum(-1)  # noqa: E731
+    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
+    rec = WindowRecorder(2, 1, window=0.04, hold=2)
+    stage = WatchStage(rec, IdentifiedModel(0.0, A, B, K, "riccati"), sines, settings, vectorized)
+    F, G = zoh_discretize(A, B, 1 / rate)
+    rng = np.random.default_rng(np.random.SeedSequence(23))
+    x, u, alarms = np.zeros(2), np.zeros(1), 0
+    stage.start(0.0, x + sigma * rng.standard_normal(2))
+    for k in range(1, 24_001):
+        x = F @ x + G @ u
+        u, changed = stage.step(k / rate, x + sigma * rng.standard_normal(2), u)
+        if changed:
+            alarms, stage.statistic = alarms + 1, 0.0
+    blocks = stage.blocks - 2  # after the calibration
+    assert blocks == 798
+    assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens

@@ -18,8 +18,8 @@ block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/me
   and ``x``) does not. ``E_i`` is the explained energy, the rest ``RSS_i`` (``count - q``
   degrees of freedom) estimates the noise per row;
 * ``c = sum_i E_i / s_i^2 / (n q)`` with ``s_i^2`` the pooled ``RSS_i / dof`` of the earlier
-  blocks that looked unchanged (at least ``floor^2 |pred_i|^2 / q`` on clean samples, and the
-  calibration's baseline): under the null ``c`` is at most as heavy-tailed as
+  blocks that looked unchanged (at least ``floor^2 |pred_i|^2 / q`` on clean samples), plus
+  the misfit the calibration found: under the null ``c`` is at most as heavy-tailed as
   ``F(n q, dof)``;
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
@@ -188,8 +188,9 @@ class WatchStage:
         ``h``.
     blocks : int
         Blocks tested (the calibration's included).
-    baseline : ndarray or None
-        Each state's scale from the calibration, when the model already misfit then.
+    misfit : ndarray or None
+        Each state's misfit energy per instrument found while calibrating (zero where the
+        model fit within its noise), added to the noise of later blocks.
     """
 
     def __init__(
@@ -208,7 +209,7 @@ class WatchStage:
         self.statistic, self.threshold = 0.0, cusum_threshold(settings)
         self.blocks = 0
         self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
-        self.baseline: np.ndarray | None = None
+        self.misfit: np.ndarray | None = None
         self._calibration: list = []
         self._pooled: tuple | None = None  # residual sums of squares beyond the instruments
         self._u = np.zeros(m)
@@ -244,15 +245,15 @@ class WatchStage:
         return np.hstack([d, x])
 
     def _calibrated(self) -> np.ndarray:
-        """Each state's noise per row plus :data:`CALIBRATION_MARGIN` times the calibration
-        blocks' explained energy per regressor beyond it, where that excess is significant
-        (beyond three standard deviations of the noise's own mean energy)."""
+        """:data:`CALIBRATION_MARGIN` times each state's explained energy per instrument in
+        the calibration blocks beyond its noise, where that excess is significant (beyond
+        three standard deviations of the noise's own mean energy)."""
         rss, dof = self._pooled
         noise = rss / dof
         energy = np.mean(self._calibration, axis=0)
         p = (self.model.A.shape[0] + self.model.B.shape[1]) * len(self._calibration)
         excess = energy - noise * (1.0 + 3.0 * math.sqrt(2.0 / p))
-        return noise + CALIBRATION_MARGIN * np.maximum(excess, 0.0)
+        return CALIBRATION_MARGIN * np.maximum(excess, 0.0)
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """``-K x`` plus the exploration, updated at the start of each input block.
@@ -293,7 +294,7 @@ class WatchStage:
                 self._instruments(data),
                 self._count,
                 self._pooled,
-                self.baseline,
+                self.misfit,
             )
             self.blocks += 1
             calibrating = self.blocks <= self._calibrating
@@ -304,7 +305,7 @@ class WatchStage:
                 if energy is not None:  # the model's own misfit, not a change
                     self._calibration.append(energy)
                 if self.blocks == self._calibrating and self._calibration:
-                    self.baseline = self._calibrated()
+                    self.misfit = self._calibrated()
                 return self.input(t, x), ""
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:

@@ -68,7 +68,7 @@ def block_score(
     instruments: np.ndarray,
     count: int,
     pooled: tuple | None = None,
-    baseline: np.ndarray | None = None,
+    misfit: np.ndarray | None = None,
 ) -> tuple:
     """The block's statistic ``c``, its normal score ``w`` and its noise evidence (module
     docstring).
@@ -90,8 +90,9 @@ def block_score(
         ``(rss, dof)``: each state's residual sum of squares beyond the instruments, and its
         degrees of freedom, summed over earlier blocks that looked unchanged; without them
         the block's own.
-    baseline : ndarray, shape (n,), optional
-        A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
+    misfit : ndarray, shape (n,), optional
+        Each state's misfit energy per instrument that the model showed while calibrating
+        (:class:`~.watch.WatchStage`), added to its noise.
 
     Returns
     -------
@@ -132,9 +133,9 @@ def block_score(
     dof = count - p
     rss_all, dof_all = (rss, dof) if pooled is None else pooled
     # each state's noise per row, from the residuals beyond the instruments, at least the
-    # floor's share of the model's prediction
+    # floor's share of the model's prediction, and the calibration's misfit
     scale = np.maximum(rss_all / dof_all, floor**2 * (pred**2).sum(axis=0) / p)
-    scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
+    scale = np.maximum(scale, np.finfo(float).tiny) + (0.0 if misfit is None else misfit)
     n = resid.shape[1]
     c = float((explained / scale).sum() / (n * p))
     logsf = float(stats.f.logsf(c, n * p, dof_all))
