@@ -109,6 +109,7 @@ def test_simulated_stationary_variance_matches_the_lyapunov_solution():
         assert np.linalg.norm(C - X) / np.linalg.norm(X) < 0.1
 
 
+
 def test_a_changed_plant_is_pushed_with_the_covariance_of_its_new_dynamics():
     """After a change of ``A`` the sampled plant's stationary covariance is that of the new
     ``A``'s exact increments (within 10 % over 4000 s at 2 Hz; a sampling error of about 3 %),
