@@ -44,6 +44,7 @@ from .windows import WindowData
 
 __all__ = [
     "CALIBRATION_MARGIN",
+    "PULSE_ENTRIES",
     "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
@@ -162,6 +163,23 @@ def cusum_threshold(settings: WatchSettings) -> float:
     return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
 
 
+#: Largest matrix of pulse responses a block's instruments are computed with at once.
+PULSE_ENTRIES = 1_000_000
+
+
+def _pulse_responses(F: np.ndarray, G: np.ndarray, L: int) -> tuple:
+    """``F^j`` for ``j`` = 0 to ``L``, and the matrix that maps ``L`` inputs ``d_i`` to the
+    states ``sum_{i<j} F^(j-1-i) G d_i`` at ``j`` = 0 to ``L``."""
+    n, m = G.shape
+    powers = [np.eye(n)]
+    for _ in range(L):
+        powers.append(F @ powers[-1])
+    powers = np.array(powers)
+    lag = np.arange(L + 1)[:, None] - 1 - np.arange(L)[None, :]
+    pulse = (powers[np.maximum(lag, 0)] @ G) * (lag >= 0)[..., None, None]
+    return powers, pulse.transpose(0, 2, 1, 3).reshape((L + 1) * n, L * m)
+
+
 class WatchStage:
     """The identified model's gain with a small exploration, and the CUSUM on its residuals.
 
@@ -215,6 +233,7 @@ class WatchStage:
         self._u = np.zeros(m)
         F, G = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
         self._response = F, G, np.zeros(n)  # the model's response to the exploration
+        self._powers: tuple | None = None  # F^j and F^j G over a block
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -231,18 +250,25 @@ class WatchStage:
     def _instruments(self, data: WindowData) -> np.ndarray:
         """Per window, the exploration and the model's closed-loop response to it, at the
         window's middle: signals the noise does not enter (:func:`block_score`)."""
-        m = self.model.B.shape[1]
+        n, m = self.model.B.shape
         if self._instrument is None:
-            return np.zeros((data.n_windows, m + self.model.A.shape[0]))
+            return np.zeros((data.n_windows, m + n))
         d = self._instrument(data.t0 + 0.5 * data.duration)
-        F, G, z = self._response
-        x = np.empty((d.shape[0], z.size))
-        for j, dj in enumerate(d):  # a window long each, from the last block's end
-            z_next = F @ z + G @ dj
-            x[j] = 0.5 * (z + z_next)
-            z = z_next
-        self._response = F, G, z
-        return np.hstack([d, x])
+        F, G, z0 = self._response
+        L = d.shape[0]
+        if (L + 1) * n * L * m > PULSE_ENTRIES:  # long blocks: the recursion itself
+            z = np.empty((L + 1, n))
+            z[0] = z0
+            for j, dj in enumerate(d):
+                z[j + 1] = F @ z[j] + G @ dj
+        else:
+            if self._powers is None or self._powers[0].shape[0] != L + 1:
+                self._powers = _pulse_responses(F, G, L)
+            # z_j = F^j z_0 + sum_{i<j} F^(j-1-i) G d_i, every window's start and the end
+            powers, pulse = self._powers
+            z = powers @ z0 + (pulse @ d.ravel()).reshape(L + 1, n)
+        self._response = F, G, z[-1]
+        return np.hstack([d, 0.5 * (z[:-1] + z[1:])])
 
     def _calibrated(self) -> np.ndarray:
         """:data:`CALIBRATION_MARGIN` times each state's explained energy per instrument in
