@@ -285,7 +285,8 @@ def main(argv=None) -> None:
                 for s in range(args.cost_seeds)
             ]
             for kind, futures in jobs.items():
-                print(_change_row(level, kind, [f.result() for f in futures]), flush=True)
+                if futures:  # none with --seeds 0 (the unchanged runs alone)
+                    print(_change_row(level, kind, [f.result() for f in futures]), flush=True)
             quiet_res = [f.result() for f in quiet]
             ratios = _cost_ratios(quiet_res, [f.result() for f in bare], length, w)
             quiet_rows.append(_quiet_row(level, quiet_res, ratios, length))
