@@ -36,7 +36,10 @@ def aileron_loss():
 
 def test_a_change_scales_one_input_or_replaces_a_matrix():
     A, B = np.array([[0.0, 1.0], [-2.0, -1.0]]), np.array([[1.0, 0.0], [0.5, 2.0]])
-    changes = [PlantChange(2.0, input=1, effectiveness=0.3), PlantChange(1.0, A=-np.eye(2))]
+    changes = [
+        PlantChange(2.0, input=1, effectiveness=0.3),
+        PlantChange(1.0, A=-np.eye(2)),
+    ]
     A1, B1 = plant_in_force(A, B, changes, 1.5)
     assert np.array_equal(A1, -np.eye(2)) and np.array_equal(B1, B)
     A2, B2 = plant_in_force(A, B, changes, 2.0)
@@ -179,15 +182,17 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     often as ``exp(-2 k h)`` per block, one per 10 blocks allowed here."""
     from intuitive_control.method.excitation import SumOfSines
     from intuitive_control.method.recorder import WindowRecorder
-    from intuitive_control.method.watch import IdentifiedModel, WatchStage
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage, _sines_at
 
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K, rate, sigma = np.array([[0.4, 0.9]]), 50.0, 0.02
-    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
-    vectorized = lambda ts: sines.amplitude * np.sin(sines.omega * ts[:, None, None]).sum(-1)  # noqa: E731
+    sines, placebo = (
+        SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=seed) for seed in (3, 4)
+    )
+    both = lambda ts: np.hstack([_sines_at(sines, ts), _sines_at(placebo, ts)])  # noqa: E731
     settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
     rec = WindowRecorder(2, 1, window=0.04, hold=2)
-    stage = WatchStage(rec, IdentifiedModel(0.0, A, B, K, "riccati"), sines, settings, vectorized)
+    stage = WatchStage(rec, IdentifiedModel(0.0, A, B, K, "riccati"), sines, settings, both)
     F, G = zoh_discretize(A, B, 1 / rate)
     rng = np.random.default_rng(np.random.SeedSequence(23))
     x, u, alarms = np.zeros(2), np.zeros(1), 0

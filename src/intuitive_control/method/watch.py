@@ -31,7 +31,7 @@ block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/me
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -180,6 +180,11 @@ def _pulse_responses(F: np.ndarray, G: np.ndarray, L: int) -> tuple:
     return powers, pulse.transpose(0, 2, 1, 3).reshape((L + 1) * n, L * m)
 
 
+def _sines_at(sines: SumOfSines, ts: np.ndarray) -> np.ndarray:
+    """``sines`` at an array of times, shape ``(len, n_channels)``."""
+    return sines.amplitude * np.sin(sines.omega * ts[:, None, None]).sum(axis=-1)
+
+
 class WatchStage:
     """The identified model's gain with a small exploration, and the CUSUM on its residuals.
 
@@ -194,9 +199,10 @@ class WatchStage:
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
     instrument : callable, optional
-        ``instrument(times)``: the exploration at an array of times, shape ``(len, m)``; the
-        test's instruments are it and the model's closed-loop response to it (without one,
-        a block determines nothing).
+        ``instrument(times)``: at an array of times, the exploration and a placebo of the same
+        spectrum that is never applied, shape ``(len, 2 m)``; the test's instruments are the
+        first and the model's closed-loop response to it, the placebos the same of the
+        second (without one, a block determines nothing).
 
     Attributes
     ----------
@@ -232,7 +238,7 @@ class WatchStage:
         self._pooled: tuple | None = None  # residual sums of squares beyond the instruments
         self._u = np.zeros(m)
         F, G = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
-        self._response = F, G, np.zeros(n)  # the model's response to the exploration
+        self._response = F, G, np.zeros((n, 2))  # the model's response to both signals
         self._powers: tuple | None = None  # F^j and F^j G over a block
 
     def start(self, t: float, x: np.ndarray) -> None:
@@ -249,26 +255,29 @@ class WatchStage:
 
     def _instruments(self, data: WindowData) -> np.ndarray:
         """Per window, the exploration and the model's closed-loop response to it, at the
-        window's middle: signals the noise does not enter (:func:`block_score`)."""
+        window's middle: signals the noise does not enter; and the same of the placebo
+        exploration, which the plant never sees (:func:`block_score`)."""
         n, m = self.model.B.shape
         if self._instrument is None:
-            return np.zeros((data.n_windows, m + n))
-        d = self._instrument(data.t0 + 0.5 * data.duration)
+            return np.zeros((data.n_windows, m + n)), np.zeros((data.n_windows, m + n))
+        both = self._instrument(data.t0 + 0.5 * data.duration)
         F, G, z0 = self._response
-        L = d.shape[0]
+        L = both.shape[0]
         if (L + 1) * n * L * m > PULSE_ENTRIES:  # long blocks: the recursion itself
-            z = np.empty((L + 1, n))
+            z = np.empty((L + 1, n, 2))
             z[0] = z0
-            for j, dj in enumerate(d):
-                z[j + 1] = F @ z[j] + G @ dj
+            for j, dj in enumerate(both):
+                z[j + 1] = F @ z[j] + G @ dj.reshape(2, m).T
         else:
             if self._powers is None or self._powers[0].shape[0] != L + 1:
                 self._powers = _pulse_responses(F, G, L)
             # z_j = F^j z_0 + sum_{i<j} F^(j-1-i) G d_i, every window's start and the end
             powers, pulse = self._powers
-            z = powers @ z0 + (pulse @ d.ravel()).reshape(L + 1, n)
+            d2 = both.reshape(L, 2, m).transpose(0, 2, 1).reshape(L * m, 2)
+            z = powers @ z0 + (pulse @ d2).reshape(L + 1, n, 2)
         self._response = F, G, z[-1]
-        return np.hstack([d, 0.5 * (z[:-1] + z[1:])])
+        mid = 0.5 * (z[:-1] + z[1:])
+        return np.hstack([both[:, :m], mid[..., 0]]), np.hstack([both[:, m:], mid[..., 1]])
 
     def _calibrated(self) -> np.ndarray:
         """:data:`CALIBRATION_MARGIN` times each state's explained energy per instrument in
@@ -317,7 +326,7 @@ class WatchStage:
                 self.model.A,
                 self.model.B,
                 self.settings.floor,
-                self._instruments(data),
+                *self._instruments(data),
                 self._count,
                 self._pooled,
                 self.misfit,
@@ -407,13 +416,14 @@ class Watch:
             max_frequency=self.settings.max_frequency,
             seed=sines.seed,
         )
+        placebo = replace(own, seed=sines.seed + 1)  # never applied: the noise's yardstick
         signal = SampledSines(own, 1.0 / self._h)
         self.stage = WatchStage(
             recorder,
             model,
             lambda s: scale() * signal(s),
             self.settings,
-            lambda ts: scale() * (own.amplitude * np.sin(own.omega * ts[:, None, None]).sum(-1)),
+            lambda ts: np.hstack([scale() * _sines_at(own, ts), scale() * _sines_at(placebo, ts)]),
         )
         self.stage.start(t, x)
         return self.stage.input(t, x)

@@ -15,9 +15,9 @@ __all__ = ["MAX_SCORE", "ROWS_PER_INSTRUMENT", "block_score", "sine_rows"]
 #: Largest normal score of one block (a changed plant's F statistic underflows its tail).
 MAX_SCORE = 40.0
 
-#: Sine test functions per block and instrument (:func:`block_score`): half of them estimate
-#: the noise.
-ROWS_PER_INSTRUMENT = 2
+#: Sine test functions per block and instrument (:func:`block_score`): one for the
+#: instrument, one for its placebo, one left over.
+ROWS_PER_INSTRUMENT = 3
 
 
 def sine_rows(data: WindowData, count: int) -> tuple | None:
@@ -66,6 +66,7 @@ def block_score(
     B: np.ndarray,
     floor: float,
     instruments: np.ndarray,
+    placebos: np.ndarray,
     count: int,
     pooled: tuple | None = None,
     misfit: np.ndarray | None = None,
@@ -84,12 +85,15 @@ def block_score(
     instruments : ndarray, shape (l, q)
         Per window, signals independent of the noise (the exploration and the model's
         response to it), averaged over the window.
+    placebos : ndarray, shape (l, q)
+        Signals of the same kind and spectrum that the plant never saw (an exploration not
+        applied, and the model's response to it).
     count : int
-        Sine test functions over the block (:func:`sine_rows`), more than ``q``.
+        Sine test functions over the block (:func:`sine_rows`), more than ``2 q``.
     pooled : tuple, optional
-        ``(rss, dof)``: each state's residual sum of squares beyond the instruments, and its
-        degrees of freedom, summed over earlier blocks that looked unchanged; without them
-        the block's own.
+        ``(rss, dof)``: each state's energy along the placebos (beyond the instruments), and
+        its degrees of freedom, summed over earlier blocks that looked unchanged; without
+        them the block's own.
     misfit : ndarray, shape (n,), optional
         Each state's misfit energy per instrument that the model showed while calibrating
         (:class:`~.watch.WatchStage`), added to its noise.
@@ -98,8 +102,8 @@ def block_score(
     -------
     tuple
         ``(c, w, energy, rss, dof)``: the statistic, its normal score, each state's explained
-        sum of squares per instrument, and this block's residual sums of squares beyond the
-        instruments and their degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
+        sum of squares per instrument, and this block's energy along the placebos and its
+        degrees of freedom; ``(0, -MAX_SCORE, None, 0, 0)`` for a block
         that determines nothing.
 
     Notes
@@ -108,32 +112,35 @@ def block_score(
     of a state the same variance, and neighbouring sines' noises are orthogonal
     (``int phi_k' phi_l' dt = 0``). The instruments do not see the noise, so under the null
     the projection on them is ``chi^2_q`` times each state's noise per row whatever the
-    feedback does with the noise; the residual beyond them estimates that noise, for
-    measurement noise and process disturbance alike. A changed plant correlates its residuals
-    with the exploration.
+    feedback does with the noise. The placebos weigh the rows as the instruments do, so their
+    energy estimates that noise in the same band, whatever its shape over the rows: white
+    measurement noise is flat in them, a process disturbance's grows as ``1 / k^2`` with the
+    sine's order. A changed plant correlates its residuals with the exploration, not with the
+    placebos.
     """
     none = 0.0, -MAX_SCORE, None, 0.0, 0
     rows = sine_rows(data, count)
     if rows is None:
         return none
     dx, Ix, Iu, phi, norm = rows
-    W = (phi * data.duration) @ instruments / norm[:, None]
+    weight = (phi * data.duration) / norm[:, None]
     pred = (Ix @ A.T + Iu @ B.T) / norm[:, None]
     resid = dx / norm[:, None] - pred
-    scales = np.linalg.norm(W, axis=0)
-    scales[scales == 0] = 1.0
-    U, sv, _ = thin_svd(W / scales)
-    keep = sv > sv[0] * max(W.shape) * np.finfo(float).eps if sv.size and sv[0] > 0 else sv > 0
-    p = int(np.sum(keep))
-    if p == 0 or count <= p:
+    U = _basis(weight @ instruments)
+    p = U.shape[1]
+    if p == 0 or count <= 2 * p:
         return none
-    proj = U[:, keep].T @ resid
+    proj = U.T @ resid
     explained = (proj**2).sum(axis=0)
-    rss = ((resid - U[:, keep] @ proj) ** 2).sum(axis=0)
-    dof = count - p
+    Wp = weight @ placebos
+    V = _basis(Wp - U @ (U.T @ Wp))
+    dof = V.shape[1]
+    if dof == 0:
+        return none
+    rss = ((V.T @ resid) ** 2).sum(axis=0)
     rss_all, dof_all = (rss, dof) if pooled is None else pooled
-    # each state's noise per row, from the residuals beyond the instruments, at least the
-    # floor's share of the model's prediction, and the calibration's misfit
+    # each state's noise per row, from the energy along the placebos, at least the floor's
+    # share of the model's prediction, and the calibration's misfit
     scale = np.maximum(rss_all / dof_all, floor**2 * (pred**2).sum(axis=0) / p)
     scale = np.maximum(scale, np.finfo(float).tiny) + (0.0 if misfit is None else misfit)
     n = resid.shape[1]
@@ -141,3 +148,12 @@ def block_score(
     logsf = float(stats.f.logsf(c, n * p, dof_all))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p, rss, dof
+
+
+def _basis(W: np.ndarray) -> np.ndarray:
+    """An orthonormal basis of the column space of ``W`` (columns scaled first)."""
+    scales = np.linalg.norm(W, axis=0)
+    if not np.any(scales > 0):
+        return W[:, :0]
+    U, sv, _ = thin_svd(W[:, scales > 0] / scales[scales > 0])
+    return U[:, sv > sv[0] * max(W.shape) * np.finfo(float).eps]
