@@ -74,9 +74,9 @@ class WatchSettings:
         Watch the identified model; without it the identified stage applies the LQR gain
         alone and a breach of the envelope ends the run ``unverified``.
     excitation : float
-        Exploration while watching, relative to the optimize stage's (each input's scale
-        times the same sum of sines); 0 watches without exploring (a model can then be
-        refuted only by what the feedback excites).
+        Exploration while watching, relative to the optimize stage's (its root mean square,
+        times each input's scale); 0 explores nothing, and then no block is tested (the
+        test's instruments are the exploration; a breach of the envelope is still caught).
     max_frequency : float
         Largest frequency of the watch's exploration in hertz: the test's sines over a block
         weigh the slow part of the input most.

@@ -192,8 +192,9 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "excitation": Field(
             "number",
-            "exploration while watching, relative to the optimize stage's (0: none; the "
-            'cost it adds is in docs/method.md, "Watching the identified plant")',
+            "exploration while watching, relative to the optimize stage's (0: none, and "
+            "then no block is tested; the cost it adds is in docs/method.md, "
+            '"Watching the identified plant")',
             "0.001",
             low=0,
             high=1e3,
