@@ -332,8 +332,8 @@ class StageSequence:
             reason += f" (worst case A + {self._shift:g} I)"
         self._log(t, Stage.IDENTIFIED, None, reason)
         opt, watched = self.optimize, (self.identification, self.K_final, self.model_source)
-        explore = lambda s: opt.explore * opt.excitation(s)  # noqa: E731 - halved as it is
-        return self.watch.verified(t, x, *watched, opt.recorder(solved=False), explore)
+        watched += (opt.recorder(solved=False), lambda: opt.explore, opt.excitation)
+        return self.watch.verified(t, x, *watched)  # the scale read later: halved as it is
 
     def _unverified(self, t, x, reason):
         self.K_final = self.optimize.K_last

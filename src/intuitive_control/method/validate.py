@@ -39,9 +39,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_are, solve_triangular
 
-from .chisquare import chi2_quantile
 from .estimate import LinearEstimate, integral_least_squares
 from .fresh import structured_estimate
+from .tails import chi2_quantile
 from .windows import WindowData, reduced_coeffs
 
 __all__ = [

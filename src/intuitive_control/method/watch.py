@@ -1,22 +1,26 @@
 """The watch after identification: a sequential test that notices a changed plant.
 
 Once a model ``(A_hat, B_hat)`` is verified, the controller applies its LQR gain with a small
-persistent exploration and keeps recording windows. Over every window
-``x(t_j) - x(t_j-1) = A int x + B int u`` holds for the plant in force, so the residuals
-``r_j = dx_j - A_hat I_x,j - B_hat I_u,j`` are noise while the model is right and carry
-``dA I_x + dB I_u`` once the plant changed. The identity is additive, so consecutive windows
-are summed into rows of ``span`` seconds: ``dx`` telescopes, its measurement noise stays that
-of two samples while the change's effect grows with the span. Each block of rows (``block``
-seconds) is tested (docs/method.md, "Watching the identified plant"):
+persistent exploration of its own (a sum of slow sines) and keeps recording windows. Every
+block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/method.md,
+"Watching the identified plant"):
 
-* per state ``i``, the residuals are regressed on the block's regressors ``Z = [I_x, I_u]``;
-  the explained sum of squares ``E_i`` is what a correction of row ``i`` of ``[A B]`` would
-  remove, the rest ``RSS_i`` estimates the noise;
-* ``c = sum_i E_i / s_i^2 / (n p)`` with ``s_i^2 = max(2 S_ii, floor^2 |Z th_i|^2 / p)``
-  (``S`` the measurement-noise covariance estimated from the block's second differences,
-  ``th_i`` the model's row, ``p`` the regressors): ``chi^2_{np} / (n p)`` under white noise
-  (the residual of a row differences two samples' noise), and 1 for a model whose relative
-  error is ``floor`` on clean samples;
+* ``count = 2 (n + m)`` test functions ``phi_k``, ``sin(k pi (t - t_0) / D)`` interpolated
+  linearly inside each window, turn ``xdot = A x + B u`` into exact rows
+  ``-int phi_k' x = A int phi_k x + B int phi_k u`` of the windows' integrals; the residuals
+  ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are noise while the model is
+  right. Each row is scaled by its noise shape ``sqrt(int phi_k'^2)``: white measurement noise
+  then gives every row of a state the same variance, independent between rows;
+* per state ``i`` the residuals are projected on ``q`` instruments that the noise does not
+  enter: the exploration ``d`` and the model's closed-loop response to it, under the same
+  test functions. A changed plant puts ``dA int phi x + dB int phi u`` into the residuals,
+  which correlates with the exploration; the noise (and the feedback's echo of it in ``u``
+  and ``x``) does not. ``E_i`` is the explained energy, the rest ``RSS_i`` (``count - q``
+  degrees of freedom) estimates the noise per row;
+* ``c = sum_i E_i / s_i^2 / (n q)`` with ``s_i^2`` the pooled ``RSS_i / dof`` of the earlier
+  blocks that looked unchanged (at least ``floor^2 |pred_i|^2 / q`` on clean samples), plus
+  the misfit the calibration found: under the null ``c`` is at most as heavy-tailed as
+  ``F(n q, dof)``;
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
   ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
@@ -27,36 +31,37 @@ seconds) is tested (docs/method.md, "Watching the identified plant"):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import special
 
 from ..checks import ConfigError
-from .chisquare import chi2_logsf
-from .linalg import thin_svd
+from .excitation import SampledSines, SumOfSines
 from .recorder import WindowRecorder
+from .reference import zoh_discretize
+from .watch_score import ROWS_PER_INSTRUMENT, block_score
 from .windows import WindowData
 
 __all__ = [
     "CALIBRATION_MARGIN",
-    "MAX_SCORE",
+    "PULSE_ENTRIES",
+    "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
     "WatchSettings",
     "WatchStage",
-    "block_score",
     "cusum_threshold",
 ]
-
-#: Largest normal score of one block (a changed plant's F statistic underflows its tail).
-MAX_SCORE = 40.0
 
 #: Factor on the explained energy beyond noise of the calibration blocks (a misfit the
 #: verified model already has: a plant that no linear model fits exactly, or the error of a
 #: model learned from noisy samples): the misfit may grow twofold before a block scores its
 #: null mean.
 CALIBRATION_MARGIN = 4.0
+
+
+#: Sines per input of the watch's exploration.
+WATCH_SINES = 50
 
 
 @dataclass(frozen=True)
@@ -69,16 +74,17 @@ class WatchSettings:
         Watch the identified model; without it the identified stage applies the LQR gain
         alone and a breach of the envelope ends the run ``unverified``.
     excitation : float
-        Exploration while watching, relative to the optimize stage's (each input's scale
-        times the same sum of sines); 0 watches without exploring (a model can then be
-        refuted only by what the feedback excites).
+        Exploration while watching, relative to the optimize stage's (its root mean square,
+        times each input's scale); 0 explores nothing, and then no block is tested (the
+        test's instruments are the exploration; a breach of the envelope is still caught).
+    max_frequency : float
+        Largest frequency of the watch's exploration in hertz: the test's sines over a block
+        weigh the slow part of the input most.
     false_alarm_rate : float
         False alarms per hour of watching that the threshold allows at most (under white
         residuals; see the module docstring).
     block : float
-        Seconds of rows per tested block (at least three rows per regressor).
-    span : float
-        Seconds of windows summed into one row of the test (whole windows, at least one).
+        Seconds of windows per tested block (whole windows, at least one per test function).
     reference : float
         The CUSUM's drift ``k`` in normal scores: it is tuned to blocks whose score rises by
         ``2 k``.
@@ -92,9 +98,9 @@ class WatchSettings:
 
     enabled: bool = True
     excitation: float = 0.001
+    max_frequency: float = 1.5
     false_alarm_rate: float = 0.01
     block: float = 1.5
-    span: float = 0.05
     reference: float = 1.0
     floor: float = 3e-3
     calibration: float = 3.0
@@ -102,10 +108,12 @@ class WatchSettings:
     def __post_init__(self):
         if not (np.isfinite(self.excitation) and self.excitation >= 0):
             raise ConfigError("watch excitation must be a finite number >= 0")
+        if not (np.isfinite(self.max_frequency) and self.max_frequency > 0):
+            raise ConfigError("watch max_frequency must be a finite number > 0 Hz")
         if not 0 < self.false_alarm_rate < 3600:
             raise ConfigError("watch false_alarm_rate must lie in (0, 3600) per hour")
-        if not self.block > 0 or not self.span > 0:
-            raise ConfigError("watch block and span must be > 0 s")
+        if not self.block > 0:
+            raise ConfigError("watch block must be > 0 s")
         if not self.reference > 0:
             raise ConfigError("watch reference must be > 0")
         if not self.floor > 0:
@@ -155,77 +163,26 @@ def cusum_threshold(settings: WatchSettings) -> float:
     return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
 
 
-def block_score(
-    data: WindowData,
-    A: np.ndarray,
-    B: np.ndarray,
-    floor: float,
-    group: int = 1,
-    baseline: np.ndarray | None = None,
-    bias: np.ndarray | None = None,
-) -> tuple:
-    """The block's statistic ``c`` and its normal score ``w`` (module docstring).
+#: Largest matrix of pulse responses a block's instruments are computed with at once.
+PULSE_ENTRIES = 1_000_000
 
-    Parameters
-    ----------
-    data : WindowData
-        The block's windows, consecutive.
-    A, B : ndarray
-        The model watched.
-    floor : float
-        Relative model error counted as the null mean on clean samples.
-    group : int
-        Consecutive windows summed into one row (a last incomplete group is left out).
-    baseline : ndarray, shape (n,), optional
-        A further lower bound of each state's scale (the calibration's, :class:`WatchStage`).
-    bias : ndarray, shape (n + m, n), optional
-        ``E[z r']`` per row under the null, removed from the rows' cross products: the noise of
-        a row's first sample enters both its ``dx`` and, through the feedback, its ``I_u``.
 
-    Returns
-    -------
-    tuple
-        ``(c, w, energy)``: the statistic, its normal score and each state's explained sum of
-        squares per regressor; ``(0, -MAX_SCORE, None)`` for a block that determines nothing.
+def _pulse_responses(F: np.ndarray, G: np.ndarray, L: int) -> tuple:
+    """``F^j`` for ``j`` = 0 to ``L``, and the matrix that maps ``L`` inputs ``d_i`` to the
+    states ``sum_{i<j} F^(j-1-i) G d_i`` at ``j`` = 0 to ``L``."""
+    n, m = G.shape
+    powers = [np.eye(n)]
+    for _ in range(L):
+        powers.append(F @ powers[-1])
+    powers = np.array(powers)
+    lag = np.arange(L + 1)[:, None] - 1 - np.arange(L)[None, :]
+    pulse = (powers[np.maximum(lag, 0)] @ G) * (lag >= 0)[..., None, None]
+    return powers, pulse.transpose(0, 2, 1, 3).reshape((L + 1) * n, L * m)
 
-    Notes
-    -----
-    Under white measurement noise the residual of a row is ``e(end) - e(start)`` plus the
-    noise in its integrals, and neighbouring rows share an end sample (correlation -1/2). The
-    regressors vary slowly from row to row, where that differenced noise has little power, so
-    ``E_i`` is smaller than under white residuals and the test errs on the safe side.
-    """
-    rows = data.dx.shape[0] // group * group
-    Z, dx = (
-        np.add.reduceat(v[:rows], np.arange(0, rows, group), axis=0) if rows else v[:0]
-        for v in (np.hstack([data.Ix, data.Iu]), data.dx)
-    )
-    N = Z.shape[0]
-    pred = Z @ np.hstack([A, B]).T
-    resid = dx - pred
-    if N <= Z.shape[1]:
-        return 0.0, -MAX_SCORE, None
-    norms = np.linalg.norm(Z, axis=0)
-    norms[norms == 0] = 1.0
-    U, sv, Vt = thin_svd(Z / norms)
-    keep = sv > sv[0] * max(Z.shape) * np.finfo(float).eps
-    p = int(np.sum(keep))
-    if p == 0:
-        return 0.0, -MAX_SCORE, None
-    proj = U[:, keep].T @ resid
-    if bias is not None:  # U' r = S^-1 V' (Z / norms)' r, less its expectation
-        proj = proj - (Vt[keep] @ (N * bias / norms[:, None])) / sv[keep][:, None]
-    explained = (proj**2).sum(axis=0)
-    # a row's dx differences two noisy samples: twice the noise variance estimated from the
-    # block's second differences (model-free, so a change inside the block does not inflate
-    # it), at least the floor's share of the model's prediction
-    scale = np.maximum(2.0 * np.diag(data.noise), floor**2 * (pred**2).sum(axis=0) / p)
-    scale = np.maximum(scale, np.finfo(float).tiny if baseline is None else baseline)
-    n = resid.shape[1]
-    c = float((explained / scale).sum() / (n * p))
-    logsf = float(chi2_logsf(c * n * p, n * p))
-    w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
-    return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE)), explained / p
+
+def _sines_at(sines: SumOfSines, ts: np.ndarray) -> np.ndarray:
+    """``sines`` at an array of times, shape ``(len, n_channels)``."""
+    return sines.amplitude * np.sin(sines.omega * ts[:, None, None]).sum(axis=-1)
 
 
 class WatchStage:
@@ -241,8 +198,11 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
-    sample_interval : float, optional
-        Seconds between samples (for the feedback's noise correlation, :meth:`_bias`).
+    instrument : callable, optional
+        ``instrument(times)``: at an array of times, the exploration and a placebo of the same
+        spectrum that is never applied, shape ``(len, 2 m)``; the test's instruments are the
+        first and the model's closed-loop response to it, the placebos the same of the
+        second (without one, a block determines nothing).
 
     Attributes
     ----------
@@ -252,8 +212,9 @@ class WatchStage:
         ``h``.
     blocks : int
         Blocks tested (the calibration's included).
-    baseline : ndarray or None
-        Each state's scale from the calibration, when the model already misfit then.
+    misfit : ndarray or None
+        Each state's misfit energy per instrument found while calibrating (zero where the
+        model fit within its noise), added to the noise of later blocks.
     """
 
     def __init__(
@@ -262,21 +223,24 @@ class WatchStage:
         model: IdentifiedModel,
         exploration,
         settings,
-        sample_interval: float | None = None,
+        instrument=None,
     ):
         self.recorder, self.model, self._exploration = recorder, model, exploration
-        self.settings, self.sample_interval = settings, sample_interval
+        self.settings, self._instrument = settings, instrument
         n, m = model.B.shape
-        self._group = max(1, int(round(settings.span / recorder.window)))
-        rows = max(3 * (n + m), int(round(settings.block / settings.span)))
-        self._windows = rows * self._group
+        self._count = ROWS_PER_INSTRUMENT * (n + m)
+        self._windows = max(self._count, int(round(settings.block / recorder.window)))
         self.statistic, self.threshold = 0.0, cusum_threshold(settings)
         self.blocks = 0
         self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
-        self.baseline: np.ndarray | None = None
+        self.misfit: np.ndarray | None = None
         self._calibration: list = []
+        self._pooled: tuple | None = None  # residual sums of squares beyond the instruments
         self._u = np.zeros(m)
         self._negative_K = -model.K  # the control in one product
+        F, G = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
+        self._response = F, G, np.zeros((n, 2))  # the model's response to both signals
+        self._powers: tuple | None = None  # F^j and F^j G over a block
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -290,17 +254,42 @@ class WatchStage:
         """
         self.recorder.start(t, x)
 
-    def _bias(self, data: WindowData) -> np.ndarray | None:
-        """``E[z r']`` of a row under white noise ``S``: without an input delay the input of a
-        row's first block is ``-K y`` of its first sample, whose noise ``e`` is also in ``dx``
-        (``-e``), so ``E[I_u r'] = hold h K S``; ``I_x`` weighs both end samples alike and
-        adds nothing. With a delay no input sees an end sample."""
-        rec = self.recorder
-        if rec.delay or self.sample_interval is None:
-            return None
-        n = self.model.A.shape[0]
-        KS = rec.hold * self.sample_interval * self.model.K @ data.noise
-        return np.vstack([np.zeros((n, n)), KS])
+    def _instruments(self, data: WindowData) -> np.ndarray:
+        """Per window, the exploration and the model's closed-loop response to it, at the
+        window's middle: signals the noise does not enter; and the same of the placebo
+        exploration, which the plant never sees (:func:`block_score`)."""
+        n, m = self.model.B.shape
+        if self._instrument is None:
+            return np.zeros((data.n_windows, m + n)), np.zeros((data.n_windows, m + n))
+        both = self._instrument(data.t0 + 0.5 * data.duration)
+        F, G, z0 = self._response
+        L = both.shape[0]
+        if (L + 1) * n * L * m > PULSE_ENTRIES:  # long blocks: the recursion itself
+            z = np.empty((L + 1, n, 2))
+            z[0] = z0
+            for j, dj in enumerate(both):
+                z[j + 1] = F @ z[j] + G @ dj.reshape(2, m).T
+        else:
+            if self._powers is None or self._powers[0].shape[0] != L + 1:
+                self._powers = _pulse_responses(F, G, L)
+            # z_j = F^j z_0 + sum_{i<j} F^(j-1-i) G d_i, every window's start and the end
+            powers, pulse = self._powers
+            d2 = both.reshape(L, 2, m).transpose(0, 2, 1).reshape(L * m, 2)
+            z = powers @ z0 + (pulse @ d2).reshape(L + 1, n, 2)
+        self._response = F, G, z[-1]
+        mid = 0.5 * (z[:-1] + z[1:])
+        return np.hstack([both[:, :m], mid[..., 0]]), np.hstack([both[:, m:], mid[..., 1]])
+
+    def _calibrated(self) -> np.ndarray:
+        """:data:`CALIBRATION_MARGIN` times each state's explained energy per instrument in
+        the calibration blocks beyond its noise, where that excess is significant (beyond
+        three standard deviations of the noise's own mean energy)."""
+        rss, dof = self._pooled
+        noise = rss / dof
+        energy = np.mean(self._calibration, axis=0)
+        p = (self.model.A.shape[0] + self.model.B.shape[1]) * len(self._calibration)
+        excess = energy - noise * (1.0 + 3.0 * math.sqrt(2.0 / p))
+        return CALIBRATION_MARGIN * np.maximum(excess, 0.0)
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """``-K x`` plus the exploration, updated at the start of each input block.
@@ -333,17 +322,26 @@ class WatchStage:
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
             data = rec.data()
             rec.start(t, x)  # the next block begins where this one closed
-            floor, group = self.settings.floor, self._group
-            c, w, energy = block_score(
-                data, self.model.A, self.model.B, floor, group, self.baseline, self._bias(data)
+            c, w, energy, rss, dof = block_score(
+                data,
+                self.model.A,
+                self.model.B,
+                self.settings.floor,
+                *self._instruments(data),
+                self._count,
+                self._pooled,
+                self.misfit,
             )
             self.blocks += 1
-            if self.blocks <= self._calibrating:
+            calibrating = self.blocks <= self._calibrating
+            if dof and (calibrating or self.statistic + w - self.settings.reference <= 0):
+                p = self._pooled  # the noise of blocks that look unchanged
+                self._pooled = (rss, dof) if p is None else (p[0] + rss, p[1] + dof)
+            if calibrating:
                 if energy is not None:  # the model's own misfit, not a change
-                    self._calibration.append((energy, 2.0 * np.diag(data.noise)))
+                    self._calibration.append(energy)
                 if self.blocks == self._calibrating and self._calibration:
-                    energy, noise = np.mean(self._calibration, axis=0)
-                    self.baseline = noise + CALIBRATION_MARGIN * np.maximum(energy - noise, 0.0)
+                    self.misfit = self._calibrated()
                 return self.input(t, x), ""
             self.statistic = max(0.0, self.statistic + w - self.settings.reference)
             if self.statistic > self.threshold:
@@ -382,7 +380,7 @@ class Watch:
         self.models: list[IdentifiedModel] = []
         self.stage: WatchStage | None = None
 
-    def verified(self, t, x, ident, K, source, recorder, exploration) -> np.ndarray:
+    def verified(self, t, x, ident, K, source, recorder, scale, excitation) -> np.ndarray:
         """Record a verified model and begin watching it; return the input at ``(t, x)``.
 
         Parameters
@@ -399,17 +397,34 @@ class Watch:
             Where the model comes from.
         recorder : WindowRecorder
             A fresh recorder for the watch.
-        exploration : callable
-            ``exploration(t)``, the optimize stage's exploration: the watch adds
-            ``settings.excitation`` times it.
+        scale : callable
+            ``scale()``: each input's exploration scale of the optimize stage, as it is when
+            asked (the supervisor may halve it).
+        excitation : SumOfSines or SampledSines
+            The optimize stage's sum of sines: the watch explores with :data:`WATCH_SINES`
+            sines of the same seed and root mean square times ``settings.excitation``, their
+            frequencies within ``settings.max_frequency``.
         """
         model = IdentifiedModel(float(t), ident.A, ident.B, K, source)
         self.models.append(model)
         if not (self.settings.enabled and self._linear):
             return -K @ x
-        size = self.settings.excitation
+        sines = getattr(excitation, "sines", excitation)
+        own = SumOfSines(
+            sines.n_channels,
+            amplitude=self.settings.excitation * sines.rms / math.sqrt(WATCH_SINES / 2),
+            n_sines=WATCH_SINES,
+            max_frequency=self.settings.max_frequency,
+            seed=sines.seed,
+        )
+        placebo = replace(own, seed=sines.seed + 1)  # never applied: the noise's yardstick
+        signal = SampledSines(own, 1.0 / self._h)
         self.stage = WatchStage(
-            recorder, model, lambda s: size * exploration(s), self.settings, self._h
+            recorder,
+            model,
+            lambda s: scale() * signal(s),
+            self.settings,
+            lambda ts: np.hstack([scale() * _sines_at(own, ts), scale() * _sines_at(placebo, ts)]),
         )
         self.stage.start(t, x)
         return self.stage.input(t, x)

@@ -195,11 +195,21 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "excitation": Field(
             "number",
-            "exploration while watching, relative to the optimize stage's (0: none; the "
-            'cost it adds is in docs/method.md, "Watching the identified plant")',
+            "exploration while watching, relative to the optimize stage's (0: none, and "
+            "then no block is tested; the cost it adds is in docs/method.md, "
+            '"Watching the identified plant")',
             "0.001",
             low=0,
             high=1e3,
+        ),
+        "max_frequency": Field(
+            "number",
+            "largest frequency of the watch's exploration in Hz (the test's sines over a "
+            "block weigh the slow part of the input most)",
+            "1.5",
+            low=0,
+            low_open=True,
+            high=1e6,
         ),
         "false_alarm_rate": Field(
             "number",
@@ -210,15 +220,7 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
             high=3599,
         ),
         "block": Field(
-            "number", "seconds of rows per tested block", "1.5", low=0, low_open=True, high=1e6
-        ),
-        "span": Field(
-            "number",
-            "seconds of windows summed into one row of the test",
-            "0.05",
-            low=0,
-            low_open=True,
-            high=1e6,
+            "number", "seconds of windows per tested block", "1.5", low=0, low_open=True, high=1e6
         ),
         "reference": Field(
             "number", "drift k of the CUSUM in normal scores", "1", low=0, low_open=True, high=1e3
