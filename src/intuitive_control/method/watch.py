@@ -254,7 +254,7 @@ class WatchStage:
         """
         self.recorder.start(t, x)
 
-    def _instruments(self, data: WindowData) -> np.ndarray:
+    def _instruments(self, data: WindowData) -> tuple[np.ndarray, np.ndarray]:
         """Per window, the exploration and the model's closed-loop response to it, at the
         window's middle: signals the noise does not enter; and the same of the placebo
         exploration, which the plant never sees (:func:`block_score`)."""
