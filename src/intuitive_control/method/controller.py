@@ -140,8 +140,10 @@ class HybridController:
         self.input_limits = (
             None if input_limits is None else check_input_limits(input_limits, "input_limits", m)
         )
+        self._u_low = self._u_high = None
         if self.input_limits is not None:
             self._u_low, self._u_high = self.input_limits.T.copy()
+        self._shape = (n,)
         pairs = weight_pairs(weights, n, m)
         self.reference = reference
         mrac = MRAC(
@@ -303,13 +305,22 @@ class HybridController:
             Always finite: an unusable sample gets the supervisor's safe input.
         """
         x = np.asarray(x, dtype=float)
-        if x.shape != (self.n,):
+        if x.shape != self._shape:
             raise ValueError(f"state must have shape ({self.n},), got {x.shape}")
-        if self._t is not None and not t > self._t:
+        t_last, sup = self._t, self.supervisor
+        if t_last is not None and not t > t_last:
             raise ValueError(f"sample times must increase (got {t} after {self._t})")
-        self._u_held = self._u_before if self._delay else self._u
+        u_held = self._u_held = self._u_before if self._delay else self._u
         xn = math.sqrt(x.dot(x))  # what np.linalg.norm computes, at a third of the cost
-        bad = self.supervisor.screen(x, xn)
+        if xn < sup.limit and t_last is not None and not self._gap:  # nearly every sample
+            sup.accept(x)
+            u = self._sequence.step(self.stage, t, x, xn, u_held)
+            self._t = t
+            if self._u_low is not None:
+                u = np.minimum(np.maximum(u, self._u_low), self._u_high)
+            self._u_before, self._u = self._u, u
+            return u.copy()
+        bad = sup.screen(x, xn)
         if bad and self.stage != Stage.FAILED:
             u = self._bad_sample(t, bad)
         elif self._t is None:
@@ -326,7 +337,7 @@ class HybridController:
             u = self._sequence.step(self.stage, t, x, xn, self._u_held)
         if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
-        if self.input_limits is not None:
+        if self._u_low is not None:
             u = np.minimum(np.maximum(u, self._u_low), self._u_high)
         self._u_before, self._u = self._u, u
         return u.copy()

@@ -77,13 +77,19 @@ class SampledSines:
     """A :class:`SumOfSines` evaluated at the samples of a fixed-rate loop, cheaply.
 
     Two hundred sines per channel cost 400 evaluations of ``sin`` (10 us) at every input
-    block. Here each sine is a phasor ``exp(i (omega t + phase))`` turned on by
-    ``exp(i omega j h)`` when the time advanced ``j`` = 1 to 4 sample periods ``h`` (a
-    complex product and one dot product, 2-3 us), and evaluated afresh at any other step, at
-    the first call and every :data:`RESYNC` periods, so that rounding never accumulates
-    beyond about 1e-13 of the signal. Between those the signal is that of the nominal sample
-    times (a real-time loop's microseconds of jitter do not enter it; the windows record the
-    input applied, whatever it is).
+    block, and turning their phasors by a sample period still costs two NumPy calls. Here the
+    signal is a table of its values at the next :data:`CHUNK` nominal sample times, read by
+    index: with the phasors ``z_i = exp(i (omega_i t_0 + phase_i))`` at the table's first time
+    ``t_0``, the value ``j`` periods ``h`` later is ``Im sum_i z_i exp(i omega_i j h)``, so a
+    table is one product of the phasors' real and imaginary parts with a basis made once,
+    ``[Im exp(i omega_i j h), Re exp(i omega_i j h)]`` over the sines ``i`` and the periods
+    ``j``; the next table starts from the phasors turned by ``exp(i omega_i CHUNK h)``. The
+    phasors are evaluated afresh (sines and cosines of the angles) at the first call, every
+    :data:`RESYNC` periods, and at a time before the table's first or beyond that, so that
+    rounding never accumulates beyond about 1e-15 of the signal. In between the signal is
+    that of the nominal sample times: a time is read at the nearest one (a real-time loop's
+    microseconds of jitter do not enter it; the windows record the input applied, whatever it
+    is).
 
     Parameters
     ----------
@@ -95,41 +101,52 @@ class SampledSines:
 
     #: Sample periods between two evaluations afresh.
     RESYNC = 1024
+    #: Sample periods of one table.
+    CHUNK = 256
 
     def __init__(self, sines: SumOfSines, sample_rate: float):
         self.sines = sines
         self.rms = sines.rms
         self._rate, self._h = float(sample_rate), 1.0 / float(sample_rate)
-        turn = np.exp(1j * sines.omega * self._h)
-        self._turns = [turn]
-        for _ in range(3):
-            self._turns.append(self._turns[-1] * turn)
-        self._t = None  # the sample time of the phasors
-        self._value = None
-        shape = sines.omega.shape
-        self._z = np.zeros(shape, complex)
-        self._parts = self._z.view(np.float64)  # real and imaginary parts side by side
-        self._imag = np.tile([0.0, sines.amplitude], shape[1])  # picks and scales sin
-        self._steps = 0
+        m, k = sines.omega.shape
+        self._t0 = None  # the time of the last evaluation afresh
+        self._first = 0  # periods from it to the table's first time
+        self._values = np.zeros((self.CHUNK, m))  # the table, one row per period
+        if sines.amplitude == 0:
+            return
+        w = np.exp(1j * sines.omega[:, :, None] * (np.arange(self.CHUNK) * self._h))
+        basis = np.empty((m, k, 2, self.CHUNK))
+        basis[:, :, 0], basis[:, :, 1] = w.imag, w.real
+        self._basis = (sines.amplitude * basis).reshape(m, 2 * k, self.CHUNK)
+        self._turn = np.exp(1j * sines.omega * (self.CHUNK * self._h))
+        self._z = np.zeros((m, 1, k), complex)  # the phasors at the table's first time
+        self._parts = self._z.view(np.float64)  # (m, 1, 2 k): real and imaginary parts
 
     def __call__(self, t: float) -> np.ndarray:
-        """Signal value at the sample time ``t`` (shape ``(n_channels,)``)."""
+        """Signal value at the sample time ``t`` (shape ``(n_channels,)``, read only)."""
         if self.sines.amplitude == 0:
             return np.zeros(self.sines.n_channels)
-        if self._t is not None:
-            j = round((t - self._t) * self._rate)
-            if j == 0:
-                return self._value.copy()
-            if 0 < j <= 4 and self._steps + j < self.RESYNC:
-                self._steps += j
-                self._t += j * self._h
-                np.multiply(self._z, self._turns[j - 1], out=self._z)
-                self._value = self._parts.dot(self._imag)  # a fresh array
-                return self._value
+        if self._t0 is not None:
+            j = round((t - self._t0) * self._rate) - self._first
+            if 0 <= j < self.CHUNK:
+                return self._values[j]
+            if j >= self.CHUNK and self._first + j < self.RESYNC:
+                while j >= self.CHUNK:
+                    j -= self.CHUNK
+                    self._first += self.CHUNK
+                    self._z[:, 0] *= self._turn
+                self._tabulate()
+                return self._values[j]
         angle = self.sines.omega * t
         if self.sines.random_phase:
             angle += self.sines.phase
-        self._z.real, self._z.imag = np.cos(angle), np.sin(angle)
-        self._t, self._steps = float(t), 0
-        self._value = self.sines(t)  # a fresh array
-        return self._value
+        self._z[:, 0].real, self._z[:, 0].imag = np.cos(angle), np.sin(angle)
+        self._t0, self._first = float(t), 0
+        self._tabulate()
+        return self._values[0]
+
+    def _tabulate(self) -> None:
+        """The table of the :data:`CHUNK` periods from the phasors' time on (a new array, so
+        that a row handed out keeps its values)."""
+        self._values = np.matmul(self._parts, self._basis)[:, 0].T.copy()
+        self._values.flags.writeable = False

@@ -169,17 +169,20 @@ class WindowRecorder:
         if self._opening:
             self._open(t, x, continues=False)
             return False
-        if self._in_block == 0 and t <= self._t_last:
+        in_block = self._in_block
+        if in_block == 0 and t <= self._t_last:
             return False  # the sample that (re)opened the window
         s = self._s
         s.append(t, x, u_held)
         self._t_last = t
-        settled = bool(s.pending) and t >= s.pending[0][3]
-        if settled:  # derived rates: windows followed by enough samples for the fit
+        settled = False
+        if s.pending and t >= s.pending[0][3]:  # derived rates: windows followed by enough
+            settled = True  # samples for the fit
             while s.pending and t >= s.pending[0][3]:
                 s.windows.append(s.pending.pop(0)[:3])
-        self._in_block += 1
-        if self._in_block < self.hold:
+        in_block += 1
+        if in_block < self.hold:
+            self._in_block = in_block
             return settled
         self._in_block = 0
         if t - self._t_open + 1e-6 * self.window < self.window:
@@ -420,12 +423,14 @@ class _Store:
     def append(self, t: float, x: np.ndarray, u) -> None:
         """Append one sample: its time, state and the input held over the interval ending at
         it (three rows written, one capacity check)."""
-        k = self.t.size
+        ts = self.t
+        k = ts.size
         if k < self._room:
-            self.t.array[k], self.x.array[k], self.u.array[k] = t, x, u
-            self.t.size = self.x.size = self.u.size = k + 1
+            xs, us = self.x, self.u
+            ts.array[k], xs.array[k], us.array[k] = t, x, u
+            ts.size = xs.size = us.size = k + 1
             return
-        self.t.append(t)
+        ts.append(t)
         self.x.append(x)
         self.u.append(u)
         self._room = min(len(self.t.array), len(self.x.array), len(self.u.array))

@@ -225,10 +225,14 @@ class StageSequence:
 
     # ------------------------------------------------------------------ stabilize
     def _stabilize_step(self, t, x, xn, u_held):
-        self.supervisor.watch_stabilizing(xn)
+        if xn > self.supervisor.peak:
+            self.supervisor.watch_stabilizing(xn)
         stab = self.stabilize
         status = stab.step(t, x, u_held, xn)
-        if status.kind in ("failed", "restart"):
+        kind = status.kind
+        if kind == "go on" and not self._solver.waiting:  # nearly every sample
+            return stab.input(t, x)
+        if kind in ("failed", "restart"):
             self._solver.cancel()
             failed = status.kind == "failed"
             self._log(t, Stage.FAILED if failed else Stage.STABILIZE, None, status.reason)

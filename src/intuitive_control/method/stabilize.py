@@ -56,11 +56,13 @@ import numpy as np
 
 from ..checks import ConfigError
 from .reference import ReferenceModel, zoh_discretize
+from .stacked import StackedStep
 
 __all__ = ["StabilizeSettings", "MRAC", "JITTER_REACH", "MAX_MISSED", "MAX_STEP_PHASE"]
 
 MAX_STEP_PHASE = 0.5
 """Largest advance, in radians, of the adaptive loop over one adaptation step."""
+_PHASE_SQ = MAX_STEP_PHASE**2
 
 
 @dataclass(frozen=True)
@@ -200,8 +202,22 @@ class MRAC:
         for _ in range(_ORDERS.size - 1):
             powers.append(powers[-1] @ self._A_run)
         self._A_powers = np.vstack(powers)  # A, A^2, ..., A^8 stacked: 8n x n
+        self._stacked = (  # without a reference input, a sample's vectors are one product
+            StackedStep(self._GP, self._A_powers, JITTER_REACH, self._A_norm)
+            if reference_input is None
+            else None
+        )
         self.t_start = None
         self.diverged = False
+
+    @property
+    def xm(self) -> np.ndarray:
+        """The reference model's state at the latest sample."""
+        return self._xm if self._stacked is None else self._stacked.xm
+
+    @xm.setter
+    def xm(self, value) -> None:
+        self._xm = value
 
     @property
     def K(self) -> np.ndarray:
@@ -239,11 +255,10 @@ class MRAC:
         self._J = 0.0
         self._J_at_check = 0.0
         self._growths: list[float] = []
-        self.xm = self.reference.xm0.copy()
         self._t = t
         self._x = np.array(x, dtype=float)
         self._rv = self._ref_input(t)
-        self._e = self._x - self.xm
+        self._e = self._x - self.reference.xm0
         self._xx = float(self._x @ self._x)
         e0 = self._ee = float(self._e @ self._e)
         self._e_limit = min(self.settings.failure_factor**2 * e0 if e0 > 0 else np.inf, cap)
@@ -251,9 +266,14 @@ class MRAC:
         self.gamma = self.gain_factor * (self.automatic_gamma(self._e) if gamma is None else gamma)
         # the trapezoid's two ends: rows (previous, current) of G e, x and r, written in turn
         m, n = self._GP.shape
+        self._step = np.zeros((m, n))  # the step's buffer
+        if self._stacked is not None:  # no reference input: one product per sample
+            self._stacked.begin(self.reference.xm0, self._x, self._GP.dot(self._e))
+            return
+        self.xm = self.reference.xm0.copy()
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
         self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
-        self._GeT, self._step = self._Ge.T, np.zeros((m, n))  # a view, and the step's buffer
+        self._GeT = self._Ge.T  # a view
         self._rows = tuple(zip(self._Ge, self._xs, self._rs, strict=True))  # each end's rows
         self._end = 1
 
@@ -283,7 +303,7 @@ class MRAC:
             two samples.
         """
         phase_sq = da * da * self.gamma * self._lam * regressor
-        return max(1.0, phase_sq / MAX_STEP_PHASE**2)
+        return max(1.0, phase_sq / _PHASE_SQ)
 
     @property
     def error_squared(self) -> float:
@@ -322,15 +342,15 @@ class MRAC:
                 delta, Phi, Gam = 0.0, self._Phi, self._Gam
         jitter = abs(delta) > 1e-9 * h  # else the intervals differ by rounding
         if not jitter:
-            xm = self.xm
+            xm = self._xm
         else:  # |A d| <= JITTER_REACH: the polynomial is exact
-            powers = self._A_powers.dot(self.xm).reshape(_ORDERS.size, -1)  # A^j xm, j = 1..8
-            xm = self.xm + (np.power(delta, _ORDERS) / _FACTORIALS).dot(powers)
-        self.xm = Phi.dot(xm)
+            powers = self._A_powers.dot(self._xm).reshape(_ORDERS.size, -1)  # A^j xm, j = 1..8
+            xm = self._xm + (np.power(delta, _ORDERS) / _FACTORIALS).dot(powers)
+        self._xm = Phi.dot(xm)
         if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self.xm = self.xm + Gam.dot(r)
+            self._xm = self._xm + Gam.dot(r)
             if jitter:
-                self.xm = self.xm + Phi @ self._exp_integral(delta, ref.Bm @ r)
+                self._xm = self._xm + Phi @ self._exp_integral(delta, ref.Bm @ r)
 
     def _discretize(self, dt: float) -> None:
         ref = self.reference
@@ -338,6 +358,8 @@ class MRAC:
         self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
         self._disc_dt = dt
         self._powers = {1: (self._Phi, self._Gam)}
+        if self._stacked is not None:
+            self._stacked.nominal(self._Phi, dt)
 
     def _exp_integral(self, d: float, v: np.ndarray) -> np.ndarray:
         """``integral_0^d e^{A s} ds v`` by its Taylor series."""
@@ -367,29 +389,39 @@ class MRAC:
             ``|x|``, when the caller has it (the normalizer's regressor is its square).
         """
         dt = t - self._t
-        self._propagate_reference(dt, self._rv)
-        r = self._zero if self._r is None else self._ref_input(t)
-        e = x - self.xm
+        stacked = self._stacked
         # The trapezoid of gain_rates: the rates at both ends of the interval are
         # gamma (G e) x' and -gamma (G e) r', so one product of the two ends' rows sums them,
         # scaled back by the normalizer where the step would not be resolved.
         # Over a gap (a real-time loop's missed samples) it would step the gains far along
         # rates known only at its ends, and a few such steps made MRAC diverge within 0.2 s;
         # adapting over at most two nominal periods under-adapts instead.
-        end = self._end
-        Ge_end, xs_end, rs_end = self._rows[end]
-        self._GP.dot(e, out=Ge_end)
-        xs_end[:] = x
-        self._end = 1 - end
-        da = min(dt, self._max_adapt_dt)
+        if stacked is None:
+            r = self._ref_input(t)
+            e = self._rows_end(dt, x, r)
+        else:
+            r = self._zero
+            M = None if self._disc_dt is None else stacked.matrix(dt)
+            if M is not None:
+                e = stacked.advance(M, x)
+            else:  # the first interval, or one beyond the polynomial's reach
+                self._xm = stacked.xm
+                self._propagate_reference(dt, r)
+                e = x - self._xm
+                stacked.put(self._xm, e, self._GP.dot(e), x)
+        da = dt if dt < self._max_adapt_dt else self._max_adapt_dt
         xx = float(x.dot(x)) if xn is None else xn * xn
         regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
-        scale = 0.5 * da * self.gamma / self.normalizer(da, regressor)
-        step = self._GeT.dot(self._xs, out=self._step)
+        gamma = self.gamma
+        phase_sq = da * da * gamma * self._lam * regressor  # normalizer(), without the call
+        scale = 0.5 * da * gamma / (phase_sq / _PHASE_SQ if phase_sq > _PHASE_SQ else 1.0)
+        if stacked is None:
+            step = self._GeT.dot(self._xs, out=self._step)
+        else:
+            step = stacked.trapezoid(self._step)
         step *= scale
         self._N -= step  # K_hat += step
         if self._r is not None:  # without a reference input L stays zero
-            rs_end[:] = r
             step = self._GeT.dot(self._rs)
             step *= scale
             self.L -= step
@@ -408,13 +440,26 @@ class MRAC:
         self._next_check += self.settings.check_interval
         return self._exit_reason(t)
 
+    def _rows_end(self, dt: float, x: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """With a reference input: advance the reference model, write the trapezoid's new
+        end (``G e``, ``x``, ``r``); return ``e``."""
+        self._propagate_reference(dt, self._rv)
+        e = x - self._xm
+        end = self._end
+        Ge_end, xs_end, rs_end = self._rows[end]
+        self._GP.dot(e, out=Ge_end)
+        xs_end[:], rs_end[:] = x, r
+        self._end = 1 - end
+        return e
+
     def _exit_reason(self, t: float) -> str | None:
         s = self.settings
         J, growth = self._J, self._J - self._J_at_check
         self._J_at_check = J
         self._growths.append(growth)
         g = self._growths
-        scale = float(self._x @ self._x) + float(self.xm @ self.xm)
+        xm = self.xm
+        scale = float(self._x @ self._x) + float(xm @ xm)
         if s.sigma is not None and J >= s.sigma:
             return f"integral |e|^2 = {J:.4g} >= sigma = {s.sigma:.4g}"
         if J <= 1e-24 * max(scale, 1e-300) or J == 0.0:

@@ -38,6 +38,9 @@ class Supervisor:
         Largest ``|x|`` allowed after the first hand-off (infinite before any sample).
     explore_limit : float
         ``explore_fraction`` of it, beyond which the exploration is halved.
+    limit : float
+        ``bad_sample_factor`` times it: a sample ``|x|`` beyond it is absurd (infinite before
+        any sample).
     """
 
     def __init__(self, settings: SupervisorSettings, m: int):
@@ -46,7 +49,7 @@ class Supervisor:
         self.peak = 0.0
         self.envelope = math.inf  # recomputed when the peak grows
         self.explore_limit = math.inf
-        self._limit = math.inf  # |x| beyond which a sample is absurd
+        self.limit = math.inf  # |x| beyond which a sample is absurd
         self.bad_in_a_row = 0
         self.bad_total = 0
         self.x_good: np.ndarray | None = None
@@ -62,11 +65,11 @@ class Supervisor:
         xn : float
             Its norm (computed once per sample by the caller).
         """
-        if xn < self._limit:  # nearly every usable sample: one comparison (False for NaN)
+        if xn < self.limit:  # nearly every usable sample: one comparison (False for NaN)
             return ""
         if not math.isfinite(xn):
             return "the sample is not finite" if not np.all(np.isfinite(x)) else "|x| overflows"
-        limit = self._limit
+        limit = self.limit
         if xn > limit:
             return f"|x| = {xn:.3g} jumped beyond {limit:.3g}, taken as a sensor fault"
         return ""
@@ -106,7 +109,7 @@ class Supervisor:
             self.peak = xn
             self.envelope = self.settings.envelope * xn if xn > 0 else math.inf
             self.explore_limit = self.settings.explore_fraction * self.envelope
-            self._limit = self.settings.bad_sample_factor * self.envelope
+            self.limit = self.settings.bad_sample_factor * self.envelope
 
     def breached(self, xn: float) -> bool:
         """``True`` when ``|x| = xn`` lies beyond the envelope.
