@@ -188,3 +188,19 @@ def test_parse_rejects_unknown_keys():
     d["optimize"] = {"windw": 0.02}
     with pytest.raises(ConfigError, match="windw"):
         parse_scenario(d)
+
+
+def test_the_sampled_exploration_is_the_sum_of_sines_at_the_nominal_sample_times():
+    # a table of the next 256 sample values read by index (method/excitation.py): across
+    # its tables, a resync, a time stamp jittered off the grid and a jump back in time
+    from intuitive_control.method.excitation import SampledSines, SumOfSines
+
+    sines = SumOfSines(2, amplitude=0.1, n_sines=200, max_frequency=25.0, seed=4)
+    sampled = SampledSines(sines, 1000.0)
+    worst = 0.0
+    for k in [*range(0, 1300, 2), 1299, 1300, 700, 701]:  # 2 ms blocks, then back in time
+        t = 0.123 + k * 1e-3
+        jitter = 3e-7 if k % 5 == 1 else 0.0  # read at the nearest sample time
+        worst = max(worst, np.abs(sampled(t + jitter) - sines(t)).max())
+    assert worst <= 1e-13 * sines.rms  # 3.5e-14 measured
+    assert not sampled(0.5).flags.writeable  # a table's row: read only

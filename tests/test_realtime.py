@@ -203,6 +203,33 @@ def test_jittered_and_late_sample_intervals_propagate_the_reference_model_exactl
     assert len(made) == 1
 
 
+def test_the_stacked_step_tracks_the_sample_by_sample_laws_over_jittered_intervals():
+    # without a reference input a sample is one product (method/stacked.py); over nominal,
+    # jittered and missed intervals its reference state, error and gain follow the laws
+    # computed vector by vector: the exact discretization and the trapezoid of gain_rates
+    ref = replace(HARRIER.spec.reference, xm0=np.array([1.0, 0.5, -0.3, 0.2]))
+    mrac = MRAC(ref, ref.Bm, StabilizeSettings(gamma=5.0))
+    rng = np.random.default_rng(np.random.SeedSequence(7))
+    t, x = 0.0, np.array([0.3, -1.0, 2.0, 0.5])
+    mrac.reset(t, x)
+    xm, K = ref.xm0.copy(), mrac.K.copy()
+    e_prev, x_prev = x - xm, x.copy()
+    intervals = [1e-3] * 5 + [1e-3 + 2e-6, 1e-3 - 3e-6, 2e-3 + 1e-6, 1e-3, 0.2, 1e-3, 1e-3]
+    for dt in intervals:
+        x = x + 0.01 * rng.standard_normal(4)
+        t += dt
+        mrac.advance(t, x, float(np.linalg.norm(x)))
+        Phi, _ = zoh_discretize(ref.A_run, ref.Bm, dt)
+        xm = Phi @ xm
+        e = x - xm
+        rates = [mrac.gain_rates(ei, xi, None)[0] for ei, xi in ((e_prev, x_prev), (e, x))]
+        da = min(dt, 2e-3)
+        K = K + 0.5 * da * (rates[0] + rates[1]) / mrac.normalizer(da, max(x @ x, x_prev @ x_prev))
+        assert np.abs(mrac.xm - xm).max() <= 2e-15 * np.abs(xm).max()  # 2.2e-16 measured
+        assert np.abs(mrac.K - K).max() <= 2e-15 * np.abs(K).max()  # 2.8e-16
+        e_prev, x_prev = e, x.copy()
+
+
 def test_an_input_delay_of_one_sample_learns_as_accurately():
     # the input computed at a sample acts from the next one (a rig's loop writing it at the
     # next sample time); the windows pair each interval with the input that acted over it

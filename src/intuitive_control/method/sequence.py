@@ -145,13 +145,11 @@ class StageSequence:
             return self._stabilize_step(t, x, xn, u_held)
         if stage == Stage.FAILED:
             return np.zeros(self.m)
-        if stage != Stage.UNVERIFIED:
-            if self.supervisor.breached(xn):
+        sup = self.supervisor
+        if stage != Stage.UNVERIFIED and xn > sup.explore_limit:  # explore_limit < envelope
+            if sup.breached(xn):
                 return self._breach(stage, t, x, xn)
-            if (
-                xn > self.supervisor.explore_limit
-                and t >= self._explore_cut + self.settings.optimize.window
-            ):
+            if t >= self._explore_cut + self.settings.optimize.window:
                 # applies from the next input block on
                 self.optimize.explore = 0.5 * self.optimize.explore
                 self._explore_cut = t

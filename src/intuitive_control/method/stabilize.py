@@ -268,7 +268,7 @@ class MRAC:
         m, n = self._GP.shape
         self._step = np.zeros((m, n))  # the step's buffer
         if self._stacked is not None:  # no reference input: one product per sample
-            self._stacked.begin(self.reference.xm0, self._x, self._GP.dot(self._e))
+            self._stacked.begin(self.reference.xm0, self._x)
             return
         self.xm = self.reference.xm0.copy()
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
@@ -390,6 +390,16 @@ class MRAC:
         """
         dt = t - self._t
         stacked = self._stacked
+        r = self._zero if stacked is not None else self._ref_input(t)
+        da = dt if dt < self._max_adapt_dt else self._max_adapt_dt
+        h = self._disc_dt
+        if stacked is not None and h is not None and abs(dt - h) <= 1e-9 * h:
+            da = h  # the nominal interval, whose sample times differ by rounding: one scale
+        xx = float(x.dot(x)) if xn is None else xn * xn
+        regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
+        gamma = self.gamma
+        phase_sq = da * da * gamma * self._lam * regressor  # normalizer(), without the call
+        scale = 0.5 * da * gamma / (phase_sq / _PHASE_SQ if phase_sq > _PHASE_SQ else 1.0)
         # The trapezoid of gain_rates: the rates at both ends of the interval are
         # gamma (G e) x' and -gamma (G e) r', so one product of the two ends' rows sums them,
         # scaled back by the normalizer where the step would not be resolved.
@@ -397,29 +407,19 @@ class MRAC:
         # rates known only at its ends, and a few such steps made MRAC diverge within 0.2 s;
         # adapting over at most two nominal periods under-adapts instead.
         if stacked is None:
-            r = self._ref_input(t)
             e = self._rows_end(dt, x, r)
+            step = self._GeT.dot(self._xs, out=self._step)
+            step *= scale
         else:
-            r = self._zero
-            M = None if self._disc_dt is None else stacked.matrix(dt)
+            M = None if self._disc_dt is None else stacked.matrix(dt, scale)
             if M is not None:
                 e = stacked.advance(M, x)
             else:  # the first interval, or one beyond the polynomial's reach
                 self._xm = stacked.xm
                 self._propagate_reference(dt, r)
                 e = x - self._xm
-                stacked.put(self._xm, e, self._GP.dot(e), x)
-        da = dt if dt < self._max_adapt_dt else self._max_adapt_dt
-        xx = float(x.dot(x)) if xn is None else xn * xn
-        regressor = max(self._xx, xx) + (0.0 if self._r is None else float(r.dot(r)))
-        gamma = self.gamma
-        phase_sq = da * da * gamma * self._lam * regressor  # normalizer(), without the call
-        scale = 0.5 * da * gamma / (phase_sq / _PHASE_SQ if phase_sq > _PHASE_SQ else 1.0)
-        if stacked is None:
-            step = self._GeT.dot(self._xs, out=self._step)
-        else:
-            step = stacked.trapezoid(self._step)
-        step *= scale
+                stacked.put(self._xm, e, scale, x)
+            step = stacked.trapezoid(self._step)  # scaled already
         self._N -= step  # K_hat += step
         if self._r is not None:  # without a reference input L stays zero
             step = self._GeT.dot(self._rs)

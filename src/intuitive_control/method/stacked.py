@@ -2,24 +2,33 @@
 
 Without a reference input, a sample of the adaptive controller
 (:class:`~intuitive_control.method.stabilize.MRAC`) advances the reference model
-``xm_k = Phi xm_(k-1)``, forms the error ``e_k = x_k - xm_k`` and the adaptation direction
-``G e_k`` (``G`` = ``B'P`` or ``sgn(L*) Bm'P``): all three are linear in ``[xm_(k-1); x_k]``,
-so one matrix-vector product ::
+``xm_k = Phi xm_(k-1)``, forms the error ``e_k = x_k - xm_k`` and the two ends of the
+adaptive law's trapezoid, ``s G e_(k-1)`` and ``s G e_k`` (``G`` = ``B'P`` or
+``sgn(L*) Bm'P``, ``s`` the step's scale): all of them are linear in
+``w_k = [xm_(k-1); x_(k-1); x_k]``, so one matrix-vector product ::
 
-    [e_k; G e_k; xm_k] = M [xm_(k-1); x_k],   M = [[-Phi, I], [-G Phi, G], [Phi, 0]]
+    [s G e_(k-1); s G e_k; e_k; xm_k; x_k] = M w_k,
 
-replaces three NumPy calls and the copies between them (each call on a 4-vector costs about as
-much as the arithmetic of the whole product). Over an interval ``h + d`` that jitters by
-``|A d| <= JITTER_REACH`` the reference model's ``Phi e^{A d}`` is the polynomial of degree 8
-in ``A d`` (:meth:`~intuitive_control.method.stabilize.MRAC._propagate_reference`), and so is
-``M``: ``M(d) = sum_j d^j / j! M_j`` with ``M_j`` made from ``Phi A^j``, one product of the
-coefficients with the stacked ``M_j``.
+    M = [[-s G,         s G, 0  ],
+         [-s G Phi,     0,   s G],
+         [-Phi,         0,   I  ],
+         [ Phi,         0,   0  ],
+         [ 0,           0,   I  ]]
 
-The vectors live in two rows of one array, laid out ``[e, G e, xm, x]``: a sample writes
-``x_k`` after the previous sample's ``xm``, so that ``[xm_(k-1); x_k]`` is a contiguous slice
-of one row, and the product's output goes to the other row; the rows then hold both ends of
-the trapezoid of the adaptive law (``G e`` of one row with ``x`` of the other), whose sum
-``G e_(k-1) x_(k-1)' + G e_k x_k'`` is one product of two views.
+replaces the NumPy calls of the reference model, the error, both ends and the scaling (each
+call on a 4-vector costs about as much as the arithmetic of the whole product), and the sum
+of the trapezoid ``s (G e_(k-1) x_(k-1)' + G e_k x_k')`` is one product of two contiguous
+slices, ``[s G e_(k-1); s G e_k]'`` times ``[x_(k-1); x_k]``. The product's last rows copy
+``xm_k`` and ``x_k`` in front of the slot the next sample writes: two buffers alternate, each
+the output of one sample and, with the next ``x`` written after it, the input of the next.
+``s`` changes only where the normalizer acts or the interval changes: its rows are rescaled
+then.
+
+Over an interval ``h + d`` that jitters by ``|A d| <= JITTER_REACH`` the reference model's
+``Phi e^{A d}`` is the polynomial of degree 8 in ``A d``
+(:meth:`~intuitive_control.method.stabilize.MRAC._propagate_reference`), and so is ``M``:
+``M(d) = sum_j d^j / j! M_j`` with ``M_j`` made from ``Phi A^j``, one product of the
+coefficients with the stacked ``M_j`` (two: the scaled rows and the others).
 """
 
 from __future__ import annotations
@@ -30,7 +39,7 @@ __all__ = ["StackedStep"]
 
 
 class StackedStep:
-    """The reference model, error and adaptation direction of one MRAC sample in one product.
+    """The reference model, error and adaptive step of one MRAC sample in one product.
 
     Parameters
     ----------
@@ -49,16 +58,18 @@ class StackedStep:
         m, n = GP.shape
         self.n, self.m, self.h = n, m, None
         self._GP, self._A_powers = GP, A_powers
-        self._reach_Ad = reach / A_norm if A_norm > 0 else np.inf  # the largest |d|
+        self._reach_d = reach / A_norm if A_norm > 0 else np.inf  # the largest |d|
         self._orders = A_powers.shape[0] // n
-        self._Z = Z = np.zeros((2, 3 * n + m))
-        self._e = (Z[0, :n], Z[1, :n])
-        self._out = (Z[0, : 2 * n + m], Z[1, : 2 * n + m])
-        self._in = (Z[0, n + m :], Z[1, n + m :])  # [xm, x] of a row
-        self._x = (Z[0, 2 * n + m :], Z[1, 2 * n + m :])
-        self._G_T = Z[:, n : n + m].T  # both rows' G e, as columns
-        self._X_swapped = Z[::-1, 2 * n + m :]  # both rows' x, the other row's first
-        self._row = 0  # the row the next sample's product writes
+        width = 2 * m + 4 * n  # [s G e_prev, s G e, e, xm, x, the next x]
+        self._buffers = (np.zeros(width), np.zeros(width))
+        self._out = tuple(b[: 2 * m + 3 * n] for b in self._buffers)
+        self._in = tuple(b[2 * m + n :] for b in self._buffers)  # [xm, x_prev, x]
+        self._next_x = tuple(b[2 * m + 3 * n :] for b in self._buffers)
+        self._ends = tuple(b[: 2 * m].reshape(2, m).T for b in self._buffers)  # m x 2
+        self._xs = tuple(b[2 * m + 2 * n :].reshape(2, n) for b in self._buffers)
+        self._e = tuple(b[2 * m : 2 * m + n] for b in self._buffers)
+        self._xm = tuple(b[2 * m + n : 2 * m + 2 * n] for b in self._buffers)
+        self._last = 0  # the buffer the last sample wrote
 
     def nominal(self, Phi: np.ndarray, h: float) -> None:
         """Make ``M`` for the nominal interval ``h`` over which the reference model is ``Phi``
@@ -71,20 +82,27 @@ class StackedStep:
         h : float
             The nominal interval in seconds.
         """
-        n, m, GP = self.n, self.m, self._GP
+        n, m, G = self.n, self.m, self._GP
         P = self._A_powers
         terms = [Phi] + [Phi @ P[j * n : (j + 1) * n] for j in range(self._orders)]
-        stack = np.zeros((self._orders + 1, 2 * n + m, 2 * n))
+        stack = np.zeros((self._orders + 1, 2 * m + 3 * n, 3 * n))
         for j, F in enumerate(terms):
-            stack[j, :n, :n], stack[j, n : n + m, :n], stack[j, n + m :, :n] = -F, -GP @ F, F
-        stack[0, :n, n:], stack[0, n : n + m, n:] = np.eye(n), GP
-        self.h, self.M = h, stack[0].copy()
-        self._stack = stack.reshape(self._orders + 1, -1)
-        self._jittered = np.zeros_like(self.M)
-        self._flat = self._jittered.reshape(-1)  # a view: the product writes the matrix
+            stack[j, m : 2 * m, :n] = -G @ F
+            stack[j, 2 * m : 2 * m + n, :n], stack[j, 2 * m + n : 2 * m + 2 * n, :n] = -F, F
+        eye = np.eye(n)
+        stack[0, :m, :n], stack[0, :m, n : 2 * n], stack[0, m : 2 * m, 2 * n :] = -G, G, G
+        stack[0, 2 * m : 2 * m + n, 2 * n :] = stack[0, 2 * m + 2 * n :, 2 * n :] = eye
+        self.h = h
+        self._stack_s = stack[:, : 2 * m].reshape(self._orders + 1, -1)  # rows scaled by s
+        self._stack = stack[:, 2 * m :].reshape(self._orders + 1, -1)
+        self._M, self._M_jittered = stack[0].copy(), np.zeros_like(stack[0])
+        self._s = 1.0  # the scale of the nominal matrix's rows
+        self._parts = [  # views the products write
+            (M[: 2 * m].reshape(-1), M[2 * m :].reshape(-1)) for M in (self._M, self._M_jittered)
+        ]
 
-    def begin(self, xm: np.ndarray, x: np.ndarray, Ge: np.ndarray) -> None:
-        """Start from the reference state ``xm``, the sample ``x`` and its ``G e``.
+    def begin(self, xm: np.ndarray, x: np.ndarray) -> None:
+        """Start from the reference state ``xm`` at the sample ``x``.
 
         Parameters
         ----------
@@ -92,34 +110,38 @@ class StackedStep:
             The reference model's state at the sample.
         x : ndarray, shape (n,)
             The sample.
-        Ge : ndarray, shape (m,)
-            ``G (x - xm)``.
         """
-        n, m = self.n, self.m
-        Z = self._Z
-        Z[:] = 0.0
-        Z[1, n : n + m], Z[1, n + m : 2 * n + m], Z[0, 2 * n + m :] = Ge, xm, x
-        self._row = 0
+        n = self.n
+        self._last = 0
+        self._in[0][:n], self._in[0][n : 2 * n] = xm, x
 
-    def matrix(self, dt: float) -> np.ndarray | None:
-        """``M`` over the interval ``dt``, or ``None`` beyond the polynomial's reach.
+    def matrix(self, dt: float, s: float) -> np.ndarray | None:
+        """``M`` over the interval ``dt`` with the scale ``s``, or ``None`` beyond the
+        polynomial's reach.
 
         Parameters
         ----------
         dt : float
             Seconds since the last sample.
+        s : float
+            The adaptive step's scale.
         """
         d = dt - self.h
         if abs(d) <= 1e-9 * self.h:  # the nominal interval, to rounding
-            return self.M
-        if not abs(d) <= self._reach_Ad:
+            if s != self._s:
+                np.multiply(self._stack_s[0], s, out=self._parts[0][0])
+                self._s = s
+            return self._M
+        if not abs(d) <= self._reach_d:
             return None
         c, term = [1.0], 1.0
         for j in range(1, self._orders + 1):
             term *= d / j
             c.append(term)
-        np.dot(c, self._stack, out=self._flat)
-        return self._jittered
+        scaled, rest = self._parts[1]
+        np.dot([s * cj for cj in c], self._stack_s, out=scaled)
+        np.dot(c, self._stack, out=rest)
+        return self._M_jittered
 
     def advance(self, M: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Take the sample ``x`` with the matrix ``M`` (:meth:`matrix`); return ``e`` (a view,
@@ -132,45 +154,48 @@ class StackedStep:
         x : ndarray, shape (n,)
             The sample.
         """
-        a = self._row
+        a = self._last
         b = 1 - a
-        self._x[b][:] = x
-        M.dot(self._in[b], out=self._out[a])
-        self._row = b
-        return self._e[a]
+        self._next_x[a][:] = x
+        M.dot(self._in[a], out=self._out[b])
+        self._last = b
+        return self._e[b]
 
-    def put(self, xm: np.ndarray, e: np.ndarray, Ge: np.ndarray, x: np.ndarray) -> None:
-        """Take a sample whose ``xm``, ``e`` and ``G e`` were made otherwise (an interval
-        beyond the polynomial's reach).
+    def put(self, xm: np.ndarray, e: np.ndarray, s: float, x: np.ndarray) -> None:
+        """Take a sample whose ``xm`` and ``e`` were made otherwise (an interval beyond the
+        polynomial's reach), with the scale ``s``.
 
         Parameters
         ----------
         xm, e : ndarray, shape (n,)
             The reference state and the error at the sample.
-        Ge : ndarray, shape (m,)
-            ``G e``.
+        s : float
+            The adaptive step's scale.
         x : ndarray, shape (n,)
             The sample.
         """
         n, m = self.n, self.m
-        a = self._row
-        Z = self._Z
-        Z[a, :n], Z[a, n : n + m], Z[a, n + m : 2 * n + m] = e, Ge, xm
-        self._x[1 - a][:] = x
-        self._row = 1 - a
+        a = self._last
+        b = 1 - a
+        xm_prev, x_prev = self._in[a][:n], self._in[a][n : 2 * n]
+        out = self._out[b]
+        out[:m], out[m : 2 * m] = s * self._GP.dot(x_prev - xm_prev), s * self._GP.dot(e)
+        out[2 * m : 2 * m + n], out[2 * m + n : 2 * m + 2 * n], out[2 * m + 2 * n :] = e, xm, x
+        self._next_x[a][:] = x
+        self._last = b
 
     @property
     def xm(self) -> np.ndarray:
         """The reference model's state at the last sample (a copy)."""
-        n, m = self.n, self.m
-        return self._Z[1 - self._row, n + m : 2 * n + m].copy()
+        return self._xm[self._last].copy()
 
     def trapezoid(self, out: np.ndarray) -> np.ndarray:
-        """``G e_(k-1) x_(k-1)' + G e_k x_k'`` of the last two samples, into ``out`` (m, n).
+        """``s (G e_(k-1) x_(k-1)' + G e_k x_k')`` of the last sample, into ``out`` (m, n).
 
         Parameters
         ----------
         out : ndarray, shape (m, n)
             Where the sum goes.
         """
-        return self._G_T.dot(self._X_swapped, out=out)
+        a = self._last
+        return self._ends[a].dot(self._xs[1 - a], out=out)
