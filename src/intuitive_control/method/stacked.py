@@ -28,14 +28,19 @@ Over an interval ``h + d`` that jitters by ``|A d| <= JITTER_REACH`` the referen
 ``Phi e^{A d}`` is the polynomial of degree 8 in ``A d``
 (:meth:`~intuitive_control.method.stabilize.MRAC._propagate_reference`), and so is ``M``:
 ``M(d) = sum_j d^j / j! M_j`` with ``M_j`` made from ``Phi A^j``, one product of the
-coefficients with the stacked ``M_j`` (two: the scaled rows and the others).
+coefficients with the stacked ``M_j``, up to the first term below :data:`TAIL` (a few
+microseconds of jitter need three or four).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["StackedStep"]
+__all__ = ["TAIL", "StackedStep"]
+
+#: The jittered interval's polynomial stops at the first term ``|A d|^j / j!`` below this
+#: (the full degree 8 at ``|A d| = JITTER_REACH`` leaves out 5.4e-18).
+TAIL = 5.4e-18
 
 
 class StackedStep:
@@ -59,6 +64,7 @@ class StackedStep:
         self.n, self.m, self.h = n, m, None
         self._GP, self._A_powers = GP, A_powers
         self._reach_d = reach / A_norm if A_norm > 0 else np.inf  # the largest |d|
+        self._A_norm = A_norm
         self._orders = A_powers.shape[0] // n
         width = 2 * m + 4 * n  # [s G e_prev, s G e, e, xm, x, the next x]
         self._buffers = (np.zeros(width), np.zeros(width))
@@ -92,14 +98,18 @@ class StackedStep:
         eye = np.eye(n)
         stack[0, :m, :n], stack[0, :m, n : 2 * n], stack[0, m : 2 * m, 2 * n :] = -G, G, G
         stack[0, 2 * m : 2 * m + n, 2 * n :] = stack[0, 2 * m + 2 * n :, 2 * n :] = eye
-        self.h = h
-        self._stack_s = stack[:, : 2 * m].reshape(self._orders + 1, -1)  # rows scaled by s
-        self._stack = stack[:, 2 * m :].reshape(self._orders + 1, -1)
-        self._M, self._M_jittered = stack[0].copy(), np.zeros_like(stack[0])
+        self.h, self._M = h, stack[0].copy()
         self._s = 1.0  # the scale of the nominal matrix's rows
-        self._parts = [  # views the products write
-            (M[: 2 * m].reshape(-1), M[2 * m :].reshape(-1)) for M in (self._M, self._M_jittered)
-        ]
+        self._scaled = self._M[: 2 * m].reshape(-1)  # a view: rescaled where s changes
+        self._nominal_scaled = self._scaled.copy()
+        # row 2 j: the rows that s scales of M_j, row 2 j + 1 the others, each in its place in
+        # M's flat layout: a jittered M is one product of [s c_0, c_0, s c_1, c_1, ...]
+        width = stack[0].size
+        self._terms = np.zeros((2 * len(terms), width))
+        self._terms[0::2, : 2 * m * 3 * n] = stack[:, : 2 * m].reshape(len(terms), -1)
+        self._terms[1::2, 2 * m * 3 * n :] = stack[:, 2 * m :].reshape(len(terms), -1)
+        self._M_jittered = np.zeros_like(self._M)
+        self._flat = self._M_jittered.reshape(-1)  # a view: the product writes the matrix
 
     def begin(self, xm: np.ndarray, x: np.ndarray) -> None:
         """Start from the reference state ``xm`` at the sample ``x``.
@@ -129,18 +139,19 @@ class StackedStep:
         d = dt - self.h
         if abs(d) <= 1e-9 * self.h:  # the nominal interval, to rounding
             if s != self._s:
-                np.multiply(self._stack_s[0], s, out=self._parts[0][0])
+                np.multiply(self._nominal_scaled, s, out=self._scaled)
                 self._s = s
             return self._M
         if not abs(d) <= self._reach_d:
             return None
-        c, term = [1.0], 1.0
-        for j in range(1, self._orders + 1):
+        coefficients, term, bound, ad = [s, 1.0], 1.0, 1.0, self._A_norm * abs(d)
+        for j in range(1, self._orders + 1):  # up to the first term below TAIL of the sum
+            bound *= ad / j  # |A d|^j / j!
+            if bound < TAIL:
+                break
             term *= d / j
-            c.append(term)
-        scaled, rest = self._parts[1]
-        np.dot([s * cj for cj in c], self._stack_s, out=scaled)
-        np.dot(c, self._stack, out=rest)
+            coefficients += (s * term, term)
+        np.array(coefficients).dot(self._terms[: len(coefficients)], out=self._flat)
         return self._M_jittered
 
     def advance(self, M: np.ndarray, x: np.ndarray) -> np.ndarray:
