@@ -120,6 +120,20 @@ def test_a_raising_or_stuck_solve_fails_without_a_hang():
             _until_answered(solver)
 
 
+@pytest.mark.skipif(not hasattr(os, "memfd_create"), reason="the answer counter needs memfd")
+def test_a_sample_waiting_for_an_answer_polls_the_pipe_only_when_one_was_sent():
+    with SolveProcess() as worker:
+        request = worker.submit(partial(time.sleep, 0.3))
+        polls, poll = [], worker._poll.poll
+        worker._poll = type("Counted", (), {"poll": lambda self, t: polls.append(t) or poll(t)})()
+        looks = 0
+        while not request.done():
+            looks += 1
+            time.sleep(1e-4)
+        # every 64th look, and where a message came: the worker's start and the answer
+        assert looks > 1000 and len(polls) <= looks // 64 + 3
+
+
 def test_closing_stops_the_worker():
     ctl = build_controller(_process())
     pid = ctl._solver._process.pid

@@ -16,6 +16,7 @@ answer instead of a hang; the worker is then replaced by a fresh one.
 from __future__ import annotations
 
 import math
+import mmap
 import os
 import pickle
 import select
@@ -68,13 +69,16 @@ class SolveProcess:
         here, there = socket.socketpair()
         env = {**{v: "1" for v in BLAS_THREAD_VARIABLES}, **os.environ}
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
+        self._counter = _AnswerCounter()
+        fds = (there.fileno(),) + self._counter.fds
         self._process = subprocess.Popen(
-            [sys.executable, "-c", _ENTRY, str(there.fileno())],
-            pass_fds=(there.fileno(),),
+            [sys.executable, "-c", _ENTRY, *map(str, fds)],
+            pass_fds=fds,
             env=env,
             stdin=subprocess.DEVNULL,
         )
         there.close()
+        self._counter.opened()
         self._connection = Connection(here.detach())
         # one poll object kept: Connection.poll() builds a selector per call (12 us against 2)
         self._poll = select.poll()
@@ -115,6 +119,8 @@ class SolveProcess:
         """The answer to request ``key`` if it has come, else ``None`` (never waits)."""
         if key in self._failed:
             return False, self._failed.pop(key)
+        if not self._counter.changed():  # nothing sent back: no system call
+            return None
         try:
             while self._poll.poll(0):
                 got, ok, value = pickle.loads(self._connection.recv_bytes())
@@ -198,8 +204,48 @@ def _wait(process, seconds: float) -> int | None:
         return None
 
 
-def _serve(connection) -> None:
-    """The worker's loop: answer each request ``(key, solve)`` with ``(key, ok, value)``."""
+class _AnswerCounter:
+    """How many messages the worker has sent, in memory both processes map (Linux:
+    ``memfd_create``), so that a sample looks for an answer with one read instead of a poll
+    of the pipe (a system call, 1-2 us and more on a busy machine). Every
+    :data:`LOOK_EVERY`-th look, and on systems without it every look, says "changed", so that
+    the pipe is polled anyway: that is where a dead worker and a timeout are noticed."""
+
+    #: Looks between two polls of the pipe without a new message.
+    LOOK_EVERY = 64
+
+    def __init__(self):
+        self.fds: tuple[int, ...] = ()
+        self._count = None
+        if hasattr(os, "memfd_create"):
+            fd = os.memfd_create("icf-answers")
+            os.ftruncate(fd, 8)
+            self.fds = (fd,)
+            self._map = mmap.mmap(fd, 8)
+            self._count = memoryview(self._map).cast("Q")
+        self._seen, self._looks = -1, 0
+
+    def opened(self) -> None:
+        """The worker has its copy of the descriptor: close ours (the mapping stays)."""
+        for fd in self.fds:
+            os.close(fd)
+
+    def changed(self) -> bool:
+        """``True`` when the worker may have sent a message since the last ``True``."""
+        self._looks += 1
+        if self._count is None or self._looks >= self.LOOK_EVERY:
+            self._looks = 0
+            return True
+        count = self._count[0]
+        if count == self._seen:
+            return False
+        self._seen, self._looks = count, 0
+        return True
+
+
+def _serve(connection, counter_fd: int | None = None) -> None:
+    """The worker's loop: answer each request ``(key, solve)`` with ``(key, ok, value)``,
+    counting the messages sent in the memory of ``counter_fd`` (:class:`_AnswerCounter`)."""
     from . import conclude  # noqa: F401  (the solves' modules, imported before the first)
 
     if hasattr(os, "nice"):
@@ -211,7 +257,16 @@ def _serve(connection) -> None:
         except OSError:
             pass
 
-    connection.send_bytes(pickle.dumps((0, True, None)))  # ready
+    count = None
+    if counter_fd is not None:
+        count = memoryview(mmap.mmap(counter_fd, 8)).cast("Q")
+
+    def send(payload: bytes) -> None:
+        connection.send_bytes(payload)
+        if count is not None:
+            count[0] += 1  # after the message: a reader that sees the count finds it
+
+    send(pickle.dumps((0, True, None)))  # ready
 
     while True:
         try:
@@ -226,11 +281,12 @@ def _serve(connection) -> None:
             payload = pickle.dumps((key, True, solve()), -1)
         except Exception as exc:  # the solve raised, or its request or answer does not pickle
             payload = pickle.dumps((key, False, f"the solve raised {type(exc).__name__}: {exc}"))
-        connection.send_bytes(payload)
+        send(payload)
 
 
 #: What the worker's interpreter runs: serve the connection whose descriptor it is given.
 _ENTRY = (
     "import sys; from multiprocessing.connection import Connection; "
-    f"from {__name__} import _serve; _serve(Connection(int(sys.argv[1])))"
+    f"from {__name__} import _serve; "
+    "_serve(Connection(int(sys.argv[1])), *(int(fd) for fd in sys.argv[2:]))"
 )
