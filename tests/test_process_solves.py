@@ -131,7 +131,7 @@ def test_a_sample_waiting_for_an_answer_polls_the_pipe_only_when_one_was_sent():
             looks += 1
             time.sleep(1e-4)
         # every 64th look, and where a message came: the worker's start and the answer
-        assert looks > 200 and len(polls) <= looks // 64 + 3
+        assert looks > 200 and len(polls) <= looks // 64 + 5  # (a message: polled until none)
 
 
 def test_closing_stops_the_worker():
