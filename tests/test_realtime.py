@@ -179,27 +179,24 @@ def test_every_input_respects_the_limits():
 
 
 def test_jittered_and_late_sample_intervals_propagate_the_reference_model_exactly(monkeypatch):
-    from intuitive_control.method import stabilize
+    from intuitive_control.method import reference_step
 
     ref = HARRIER.spec.reference
     r = np.array([1.0, -0.5])
-    mrac = MRAC(ref, ref.Bm, StabilizeSettings(), reference_input=lambda t: r)
+    steps = reference_step.ReferenceStep(ref, with_input=True)
     xm = np.array([0.3, -1.0, 2.0, 0.5])
-    mrac.xm = xm.copy()
-    mrac._propagate_reference(1e-3, r)  # the nominal interval
+    steps.advance(xm, 1e-3, r)  # the nominal interval
     made = []
     monkeypatch.setattr(
-        stabilize, "zoh_discretize", lambda *a: made.append(a) or zoh_discretize(*a)
+        reference_step, "zoh_discretize", lambda *a: made.append(a) or zoh_discretize(*a)
     )
     # jitters, then missed samples with jitter, up to half a period off
     for dt in (1e-3 + 1e-6, 1e-3 - 3e-6, 1e-3 + 4e-5, 2e-3, 3e-3 + 2e-5, 7e-3 - 3e-5, 1.5e-3):
-        mrac.xm = xm.copy()
-        mrac._propagate_reference(dt, r)
         Phi, Gam = zoh_discretize(ref.A_run, ref.Bm, dt)
         exact = Phi @ xm + Gam @ r
-        assert np.abs(mrac.xm - exact).max() <= 1e-14 * np.abs(exact).max()
-    assert made == [] and mrac._disc_dt == 1e-3  # no new discretization
-    mrac._propagate_reference(0.2, r)  # a stall of 200 samples is discretized anew
+        assert np.abs(steps.advance(xm, dt, r) - exact).max() <= 1e-14 * np.abs(exact).max()
+    assert made == [] and steps.h == 1e-3  # no new discretization
+    steps.advance(xm, 0.2, r)  # a stall of 200 samples is discretized anew
     assert len(made) == 1
 
 

@@ -137,13 +137,10 @@ class HybridController:
         self.n, self.m = n, m = adapt.shape
         if any(max(pair) >= n for pair in s.derivatives):
             raise ConfigError(f"settings.derivatives name a state beyond the {n} states")
-        self.input_limits = (
+        self.input_limits = lim = (
             None if input_limits is None else check_input_limits(input_limits, "input_limits", m)
         )
-        self._u_low = self._u_high = None
-        if self.input_limits is not None:
-            self._u_low, self._u_high = self.input_limits.T.copy()
-        self._shape = (n,)
+        self._u_low, self._u_high = (None, None) if lim is None else lim.T.copy()
         pairs = weight_pairs(weights, n, m)
         self.reference = reference
         mrac = MRAC(
@@ -250,15 +247,7 @@ class HybridController:
     @property
     def gain(self) -> np.ndarray:
         """The feedback gain currently applied (``u = -K x`` plus exploration)."""
-        gains = {
-            Stage.STABILIZE: lambda: self._stab.mrac.K,
-            Stage.OPTIMIZE: lambda: self._sequence.optimize.learner.K_apply,
-            Stage.VALIDATE: lambda: self._sequence.validating.K,
-            Stage.IDENTIFIED: lambda: self.K_final,
-            Stage.UNVERIFIED: lambda: self.K_final,
-        }
-        get = gains.get(self.stage)
-        return np.full((self.m, self.n), np.nan) if get is None else get().copy()
+        return _gain_in(self.stage, self._sequence, self._stab, (self.m, self.n))
 
     # what the stages concluded (read only)
     #: The weight pairs (:class:`WeightPair`) of the phases, those added since included.
@@ -305,7 +294,7 @@ class HybridController:
             Always finite: an unusable sample gets the supervisor's safe input.
         """
         x = np.asarray(x, dtype=float)
-        if x.shape != self._shape:
+        if x.shape != (self.n,):
             raise ValueError(f"state must have shape ({self.n},), got {x.shape}")
         t_last, sup = self._t, self.supervisor
         if t_last is not None and not t > t_last:
@@ -316,11 +305,16 @@ class HybridController:
             sup.accept(x)
             u = self._sequence.step(self.stage, t, x, xn, u_held)
             self._t = t
-            if self._u_low is not None:
-                u = np.minimum(np.maximum(u, self._u_low), self._u_high)
-            self._u_before, self._u = self._u, u
-            return u.copy()
-        bad = sup.screen(x, xn)
+        else:
+            u = self._unusual(t, x, xn)
+        if self._u_low is not None:
+            u = np.minimum(np.maximum(u, self._u_low), self._u_high)
+        self._u_before, self._u = self._u, u
+        return u.copy()
+
+    def _unusual(self, t, x, xn):
+        """The input at an unusable sample, the first, or the first after unusable ones."""
+        bad = self.supervisor.screen(x, xn)
         if bad and self.stage != Stage.FAILED:
             u = self._bad_sample(t, bad)
         elif self._t is None:
@@ -337,10 +331,7 @@ class HybridController:
             u = self._sequence.step(self.stage, t, x, xn, self._u_held)
         if not (bad and self._t is None):  # time starts with the first usable sample
             self._t = t
-        if self._u_low is not None:
-            u = np.minimum(np.maximum(u, self._u_low), self._u_high)
-        self._u_before, self._u = self._u, u
-        return u.copy()
+        return u
 
     # ------------------------------------------------------------------ supervision
     def _log(self, t, stage, phase, reason):
@@ -363,6 +354,19 @@ class HybridController:
             phase = self._sequence.optimize.learner.index if optimizing else None
             self._log(t, self.stage, phase, f"unusable sample ({reason}); holding a safe input")
         return self.supervisor.safe_input()
+
+
+def _gain_in(stage: Stage, sequence: StageSequence, stab: StabilizeStage, shape) -> np.ndarray:
+    """A copy of the gain that ``stage`` applies (NaN in ``failed``)."""
+    gains = {
+        Stage.STABILIZE: lambda: stab.mrac.K,
+        Stage.OPTIMIZE: lambda: sequence.optimize.learner.K_apply,
+        Stage.VALIDATE: lambda: sequence.validating.K,
+        Stage.IDENTIFIED: lambda: sequence.K_final,
+        Stage.UNVERIFIED: lambda: sequence.K_final,
+    }
+    get = gains.get(stage)
+    return np.full(shape, np.nan) if get is None else get().copy()
 
 
 def _recorder_in(stage: Stage, sequence: StageSequence, stab: StabilizeStage) -> WindowRecorder:

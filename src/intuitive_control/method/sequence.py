@@ -223,8 +223,7 @@ class StageSequence:
 
     # ------------------------------------------------------------------ stabilize
     def _stabilize_step(self, t, x, xn, u_held):
-        if xn > self.supervisor.peak:
-            self.supervisor.watch_stabilizing(xn)
+        self.supervisor.watch_stabilizing(xn)
         stab = self.stabilize
         status = stab.step(t, x, u_held, xn)
         kind = status.kind

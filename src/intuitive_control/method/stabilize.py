@@ -55,10 +55,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import ConfigError
-from .reference import ReferenceModel, zoh_discretize
+from .reference import ReferenceModel
+from .reference_step import JITTER_REACH, ReferenceStep
 from .stacked import StackedStep
 
-__all__ = ["StabilizeSettings", "MRAC", "JITTER_REACH", "MAX_MISSED", "MAX_STEP_PHASE"]
+__all__ = ["StabilizeSettings", "MRAC", "MAX_STEP_PHASE"]
 
 MAX_STEP_PHASE = 0.5
 """Largest advance, in radians, of the adaptive loop over one adaptation step."""
@@ -139,17 +140,6 @@ class StabilizeSettings:
             raise ConfigError("gain_cuts must be >= 0 and gain_cut in (0, 1)")
 
 
-#: ``|A d|`` up to which the reference model crosses a sample interval ``d`` longer or shorter
-#: than its nominal one by a polynomial of degree 8 in ``A d`` (its error below 5.4e-18).
-JITTER_REACH = 0.05
-_ORDERS = np.arange(1, 9)
-_FACTORIALS = np.cumprod(_ORDERS).astype(float)
-
-#: Missed samples in a row whose interval the reference model crosses by powers of its
-#: nominal discretization (:meth:`MRAC._propagate_reference`).
-MAX_MISSED = 100
-
-
 class MRAC:
     """Sampled model reference adaptive controller.
 
@@ -195,18 +185,12 @@ class MRAC:
         self._r = reference_input
         self._zero = np.zeros(m)
         self._max_adapt_dt = 2.0 / sample_rate
-        self._disc_dt = None
-        self._A_run = reference.A_run
-        self._A_norm = float(np.linalg.norm(self._A_run, 2))
-        powers = [self._A_run]
-        for _ in range(_ORDERS.size - 1):
-            powers.append(powers[-1] @ self._A_run)
-        self._A_powers = np.vstack(powers)  # A, A^2, ..., A^8 stacked: 8n x n
-        self._stacked = (  # without a reference input, a sample's vectors are one product
-            StackedStep(self._GP, self._A_powers, JITTER_REACH, self._A_norm)
-            if reference_input is None
-            else None
-        )
+        self._steps = ReferenceStep(reference, with_input=reference_input is not None)
+        self._stacked = None
+        if reference_input is None:  # a sample is one product
+            steps = self._steps
+            self._stacked = StackedStep(self._GP, steps.A_powers, JITTER_REACH, steps.A_norm)
+            steps.on_discretized = self._stacked.nominal
         self.t_start = None
         self.diverged = False
 
@@ -315,64 +299,6 @@ class MRAC:
         """``integral |e|^2 dt`` since the stage (re)started."""
         return self._J
 
-    def _propagate_reference(self, dt: float, r: np.ndarray) -> None:
-        """Advance the reference model over ``dt`` with the input ``r`` held.
-
-        A real-time loop's sample intervals jitter by microseconds, and a matrix exponential
-        per sample would cost a hundred of them. With ``Phi, Gam`` of a nominal interval
-        ``h``, ``xm(h + d) = Phi e^{A d} xm + Gam r + Phi integral_0^d e^{A s} ds Bm r``; both
-        corrections are Taylor series applied to vectors: ``e^{A d} xm`` the polynomial of
-        degree 8, with ``A, ..., A^8`` stacked in one product (for ``|A d| <= 0.05`` its first
-        term left out is below 5.4e-18), the input's integral summed until a term falls below
-        1e-17 of the sum. An interval within 0.05 / |A| of ``k h`` (``k`` = 2 to
-        :data:`MAX_MISSED` + 1: missed samples) takes ``Phi^k`` and ``Gam_k``, made once per
-        ``k`` by products; any other interval more than 0.05 / |A| from ``h`` discretizes anew.
-        """
-        ref = self.reference
-        if self._disc_dt is None:
-            self._discretize(dt)
-        h = self._disc_dt
-        delta, Phi, Gam = dt - h, self._Phi, self._Gam
-        if abs(delta) > 1e-9 * h and self._A_norm * abs(delta) > JITTER_REACH:
-            k = round(dt / h)
-            if 2 <= k <= MAX_MISSED + 1 and self._A_norm * abs(dt - k * h) <= JITTER_REACH:
-                delta, (Phi, Gam) = dt - k * h, _whole_intervals(self._powers, k)
-            else:
-                self._discretize(dt)
-                delta, Phi, Gam = 0.0, self._Phi, self._Gam
-        jitter = abs(delta) > 1e-9 * h  # else the intervals differ by rounding
-        if not jitter:
-            xm = self._xm
-        else:  # |A d| <= JITTER_REACH: the polynomial is exact
-            powers = self._A_powers.dot(self._xm).reshape(_ORDERS.size, -1)  # A^j xm, j = 1..8
-            xm = self._xm + (np.power(delta, _ORDERS) / _FACTORIALS).dot(powers)
-        self._xm = Phi.dot(xm)
-        if ref.Bm is not None and self._r is not None:  # r = 0 adds nothing
-            self._xm = self._xm + Gam.dot(r)
-            if jitter:
-                self._xm = self._xm + Phi @ self._exp_integral(delta, ref.Bm @ r)
-
-    def _discretize(self, dt: float) -> None:
-        ref = self.reference
-        Bm = np.zeros((ref.n_states, 1)) if ref.Bm is None else ref.Bm
-        self._Phi, self._Gam = zoh_discretize(self._A_run, Bm, dt)
-        self._disc_dt = dt
-        self._powers = {1: (self._Phi, self._Gam)}
-        if self._stacked is not None:
-            self._stacked.nominal(self._Phi, dt)
-
-    def _exp_integral(self, d: float, v: np.ndarray) -> np.ndarray:
-        """``integral_0^d e^{A s} ds v`` by its Taylor series."""
-        term = d * v
-        total = term.copy()
-        k = 2
-        while True:
-            term = (d / k) * (self._A_run @ term)
-            total += term
-            k += 1
-            if not np.abs(term).max() > 1e-17 * np.abs(total).max():
-                return total
-
     def advance(self, t: float, x: np.ndarray, xn: float | None = None) -> str | None:
         """Take the sample ``x`` at time ``t``; return an exit reason, or ``None`` to go on.
 
@@ -392,7 +318,7 @@ class MRAC:
         stacked = self._stacked
         r = self._zero if stacked is not None else self._ref_input(t)
         da = dt if dt < self._max_adapt_dt else self._max_adapt_dt
-        h = self._disc_dt
+        h = self._steps.h
         if stacked is not None and h is not None and abs(dt - h) <= 1e-9 * h:
             da = h  # the nominal interval, whose sample times differ by rounding: one scale
         xx = float(x.dot(x)) if xn is None else xn * xn
@@ -411,12 +337,11 @@ class MRAC:
             step = self._GeT.dot(self._xs, out=self._step)
             step *= scale
         else:
-            M = None if self._disc_dt is None else stacked.matrix(dt, scale)
+            M = None if h is None else stacked.matrix(dt, scale)
             if M is not None:
                 e = stacked.advance(M, x)
             else:  # the first interval, or one beyond the polynomial's reach
-                self._xm = stacked.xm
-                self._propagate_reference(dt, r)
+                self._xm = self._steps.advance(stacked.xm, dt, r)
                 e = x - self._xm
                 stacked.put(self._xm, e, scale, x)
             step = stacked.trapezoid(self._step)  # scaled already
@@ -443,7 +368,7 @@ class MRAC:
     def _rows_end(self, dt: float, x: np.ndarray, r: np.ndarray) -> np.ndarray:
         """With a reference input: advance the reference model, write the trapezoid's new
         end (``G e``, ``x``, ``r``); return ``e``."""
-        self._propagate_reference(dt, self._rv)
+        self._xm = self._steps.advance(self._xm, dt, self._rv)
         e = x - self._xm
         end = self._end
         Ge_end, xs_end, rs_end = self._rows[end]
@@ -488,15 +413,3 @@ class MRAC:
         """Control ``u = -K_hat x + L_hat r`` for the current sample."""
         u = self._N.dot(x)
         return u if self._r is None else u + self.L.dot(self._rv)
-
-
-def _whole_intervals(powers: dict, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(Phi^k, Gam_k)``, the reference model over ``k`` nominal intervals, from the cache
-    ``powers`` (``powers[1]``: one interval): ``Gam_k = Gam + Phi Gam_(k-1)``. Before, every
-    missed sample made two matrix exponentials (there and back), which made the next sample
-    late too."""
-    if k not in powers:
-        Phi, Gam = _whole_intervals(powers, k - 1)
-        Phi_1, Gam_1 = powers[1]
-        powers[k] = (Phi_1 @ Phi, Gam_1 + Phi_1 @ Gam)
-    return powers[k]

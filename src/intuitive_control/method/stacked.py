@@ -26,7 +26,7 @@ then.
 
 Over an interval ``h + d`` that jitters by ``|A d| <= JITTER_REACH`` the reference model's
 ``Phi e^{A d}`` is the polynomial of degree 8 in ``A d``
-(:meth:`~intuitive_control.method.stabilize.MRAC._propagate_reference`), and so is ``M``:
+(:meth:`~intuitive_control.method.reference_step.ReferenceStep.advance`), and so is ``M``:
 ``M(d) = sum_j d^j / j! M_j`` with ``M_j`` made from ``Phi A^j``, one product of the
 coefficients with the stacked ``M_j``, up to the first term below :data:`TAIL` (a few
 microseconds of jitter need three or four).
