@@ -387,3 +387,37 @@ def test_the_loop_leaves_a_collector_switched_off_alone():
         gc.callbacks.pop()
         gc.enable()
     assert generations == []
+
+
+def test_a_shared_store_made_in_a_samples_slack_is_the_next_recorders(monkeypatch):
+    from intuitive_control import realtime
+    from intuitive_control.method import recorder
+
+    first = WindowRecorder(3, 1, 0.01, 2, shared=True)  # a shared recorder of (3, 1) exists
+    recorder.refill_shared_stores()
+    (spare,) = recorder._SPARES[(3, 1)]
+    recorder.refill_shared_stores()  # one ahead is enough
+    assert recorder._SPARES[(3, 1)] == [spare]
+    second = WindowRecorder(3, 1, 0.01, 2, shared=True)
+    assert second._s is spare and first._s is not spare and not recorder._SPARES[(3, 1)]
+    assert not WindowRecorder(3, 1, 0.01, 2)._s.t.shared  # private recorders make their own
+    # the paced loop makes it between samples, where half a period is left
+    clock, made = _FakeClock(), []
+    monkeypatch.setattr(realtime, "refill_shared_stores", lambda: made.append(clock.now))
+
+    class Quick:
+        def step(self, t, x):
+            clock.now += 4e-4 if len(made) < 5 else 7e-4  # from the sixth: no slack
+            return np.zeros(1)
+
+    run_realtime(
+        Quick(),
+        lambda: np.zeros(1),
+        lambda u: None,
+        1000.0,
+        duration=0.01,
+        spin=0.0,
+        clock=clock,
+        sleep=clock.sleep,
+    )
+    assert len(made) == 5

@@ -39,6 +39,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .checks import ConfigError
+from .method.recorder import refill_shared_stores
 from .method.solver import SOLVE_MODES
 
 __all__ = ["LoopStats", "run_realtime"]
@@ -102,6 +103,12 @@ def run_realtime(
     sleep: Callable[[float], None] = time.sleep,
 ) -> LoopStats:
     """Run ``controller`` at ``rate`` samples per second until ``duration`` or ``stop``.
+
+    In the slack of a sample (while at least half a period is left) the loop makes the young
+    garbage collections (``collect_in_slack``) and the shared-memory store that the next stage
+    of a controller with its solves in a process will take
+    (:func:`~intuitive_control.method.recorder.refill_shared_stores`), which that stage's first
+    sample made before.
 
     Parameters
     ----------
@@ -211,8 +218,11 @@ def run_realtime(
                     ahead = min(ahead, n_max)
                 skipped += ahead - k
                 k = ahead
-            elif collect and end < t0 + (k - 0.5) * period:
-                _collect_young()
+            elif end < t0 + (k - 0.5) * period:  # a sample's slack: what can wait for it
+                if collect:
+                    _collect_young()
+                if clock() < t0 + (k - 0.5) * period:
+                    refill_shared_stores()  # the next stage's samples in shared memory
     finally:
         if limits is not None:
             limits.restore_original_limits()

@@ -23,7 +23,7 @@ from .regression import (
 from .samples import GrowingArray
 from .windows import WindowData
 
-__all__ = ["KEEP_BOUND", "WindowRecorder", "exceeds", "recorder_for"]
+__all__ = ["KEEP_BOUND", "WindowRecorder", "exceeds", "recorder_for", "refill_shared_stores"]
 
 #: :meth:`WindowRecorder.condition` keeps the Gram matrix's extreme eigenvectors for
 #: :func:`exceeds` when it finds a condition number beyond this factor times
@@ -105,7 +105,7 @@ class WindowRecorder:
         # (one that holds no sample yet is kept: no view can read anything of it; a store in
         # shared memory costs its segments)
         if getattr(self, "_s", None) is None or self._s.t.size:
-            self._s = _Store(self.n, self.m, self.shared)
+            self._s = _new_store(self.n, self.m, self.shared)
         self._upto: int | None = None  # fixed window count of a frozen view
         self._samples: int | None = None  # and its sample count
 
@@ -386,6 +386,33 @@ def recorder_for(settings, n: int, m: int, hold: int, *, solved: bool = True) ->
         span=settings.derivative_span,
         shared=solved and settings.solves == "process",
     )
+
+
+#: Shared stores made ahead, by state and input dimensions (:func:`refill_shared_stores`).
+_SPARES: dict[tuple[int, int], list] = {}
+
+
+def _new_store(n: int, m: int, shared: bool) -> _Store:
+    """A fresh store: one made ahead where there is one (shared memory)."""
+    if not shared:
+        return _Store(n, m)
+    spares = _SPARES.setdefault((n, m), [])
+    return spares.pop() if spares else _Store(n, m, True)
+
+
+def refill_shared_stores() -> None:
+    """Make, for each state and input dimension a shared recorder has used, the store that
+    the next recorder to start will take, now rather than at that sample.
+
+    A store in shared memory is four segments, each registered with ``multiprocessing``'s
+    resource tracker: 0.25-0.5 ms on a busy machine, which a stage change of a controller
+    with ``solves="process"`` paid on its sampling path. :func:`~intuitive_control.realtime.
+    run_realtime` calls this in the slack of a sample; a store made ahead stays until the
+    process ends if no recorder takes it.
+    """
+    for (n, m), spares in _SPARES.items():
+        if not spares:
+            spares.append(_Store(n, m, True))
 
 
 #: Samples and windows a recorder's arrays hold before they first grow: 2 s at 1 kHz.
