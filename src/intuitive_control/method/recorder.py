@@ -401,15 +401,10 @@ def _new_store(n: int, m: int, shared: bool) -> _Store:
 
 
 def refill_shared_stores() -> None:
-    """Make, for each state and input dimension a shared recorder has used, the store that
-    the next recorder to start will take, now rather than at that sample.
-
-    A store in shared memory is four segments, each registered with ``multiprocessing``'s
-    resource tracker: 0.25-0.5 ms on a busy machine, which a stage change of a controller
-    with ``solves="process"`` paid on its sampling path. :func:`~intuitive_control.realtime.
-    run_realtime` calls this in the slack of a sample; a store made ahead stays until the
-    process ends if no recorder takes it.
-    """
+    """Make now, for each state and input dimension a shared recorder has used, the store
+    that the next one to start takes (four segments registered with the resource tracker,
+    0.25-0.5 ms on a busy machine, which a stage change paid on its sampling path); called in
+    a sample's slack by :func:`~intuitive_control.realtime.run_realtime`."""
     for (n, m), spares in _SPARES.items():
         if not spares:
             spares.append(_Store(n, m, True))
