@@ -91,10 +91,11 @@ class GrowingArray:
 class SquareSum:
     """Per-channel sum of the squares of rows added one at a time, summed in batches.
 
-    :meth:`add` only stores the row (one assignment, where squaring and adding cost two
-    NumPy calls per row); a full batch, or a read of :attr:`total`, squares the stored rows
-    and adds them in order with a cumulative sum, which rounds exactly as adding one row's
-    squares at a time does.
+    :meth:`add` only keeps the row (a reference appended to a list, where squaring and adding
+    cost two NumPy calls per row, and copying it one); a full batch, or a read of
+    :attr:`total`, stacks the kept rows, squares them and adds them in order with a
+    cumulative sum, which rounds exactly as adding one row's squares at a time does. A row
+    must not change after it was added (the inputs a controller returns are fresh arrays).
 
     Parameters
     ----------
@@ -110,8 +111,9 @@ class SquareSum:
     """
 
     def __init__(self, m: int, batch: int = 256):
-        self._rows = np.zeros((batch + 1, m))  # row 0 carries the sum so far
-        self._k, self.count = 1, 0
+        self._sum = np.zeros((1, m))
+        self._kept: list[np.ndarray] = []
+        self._batch, self.count = batch, 0
 
     def add(self, row: np.ndarray) -> None:
         """Add one row.
@@ -119,26 +121,26 @@ class SquareSum:
         Parameters
         ----------
         row : ndarray, shape (m,)
-            The row whose squares are added.
+            The row whose squares are added; kept until its batch is summed.
         """
-        k = self._k
-        self._rows[k] = row
+        kept = self._kept
+        kept.append(row)
         self.count += 1
-        self._k = k + 1
-        if k + 1 == len(self._rows):
+        if len(kept) == self._batch:
             self._flush()
 
     def _flush(self) -> None:
-        rows = self._rows[: self._k]
-        rows[1:] *= rows[1:]
-        self._rows[0] = np.cumsum(rows, axis=0)[-1]
-        self._k = 1
+        if self._kept:
+            rows = np.vstack([self._sum, *self._kept])
+            rows[1:] *= rows[1:]
+            self._sum[0] = np.cumsum(rows, axis=0)[-1]
+            self._kept.clear()
 
     @property
     def total(self) -> np.ndarray:
         """The sum of the squares of every row added, per channel."""
         self._flush()
-        return self._rows[0].copy()
+        return self._sum[0].copy()
 
 
 def _copied(rows: np.ndarray, row_shape, dtype) -> GrowingArray:
