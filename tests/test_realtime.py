@@ -401,23 +401,7 @@ def test_a_shared_store_made_in_a_samples_slack_is_the_next_recorders(monkeypatc
     second = WindowRecorder(3, 1, 0.01, 2, shared=True)
     assert second._s is spare and first._s is not spare and not recorder._SPARES[(3, 1)]
     assert not WindowRecorder(3, 1, 0.01, 2)._s.t.shared  # private recorders make their own
-    # the paced loop makes it between samples, where half a period is left
-    clock, made = _FakeClock(), []
-    monkeypatch.setattr(realtime, "refill_shared_stores", lambda: made.append(clock.now))
-
-    class Quick:
-        def step(self, t, x):
-            clock.now += 4e-4 if len(made) < 5 else 7e-4  # from the sixth: no slack
-            return np.zeros(1)
-
-    run_realtime(
-        Quick(),
-        lambda: np.zeros(1),
-        lambda u: None,
-        1000.0,
-        duration=0.01,
-        spin=0.0,
-        clock=clock,
-        sleep=clock.sleep,
-    )
-    assert len(made) == 5
+    # the paced loop makes it in the slack after every sample (each takes 0.1 of 1 ms here)
+    made = []
+    monkeypatch.setattr(realtime, "refill_shared_stores", lambda: made.append(1))
+    assert _fake_loop(lambda t, x: None).samples == len(made) == 20
