@@ -114,7 +114,12 @@ class SampledSines:
         self._values = np.zeros((self.CHUNK, m))  # the table, one row per period
         if sines.amplitude == 0:
             return
-        w = np.exp(1j * sines.omega[:, :, None] * (np.arange(self.CHUNK) * self._h))
+        # exp(i omega j h) for j = 16 q + p: the products of two exponentials of 16 each (a
+        # full table of exponentials took 1-10 ms, on the sample that starts the watch)
+        angle = sines.omega[:, :, None] * self._h
+        low = np.exp(1j * angle * np.arange(16))
+        high = np.exp(1j * angle * np.arange(0, self.CHUNK, 16))
+        w = (high[:, :, :, None] * low[:, :, None, :]).reshape(m, k, self.CHUNK)
         basis = np.empty((m, k, 2, self.CHUNK))
         basis[:, :, 0], basis[:, :, 1] = w.imag, w.real
         self._basis = (sines.amplitude * basis).reshape(m, 2 * k, self.CHUNK)
