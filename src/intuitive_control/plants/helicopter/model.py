@@ -219,47 +219,59 @@ class Helicopter2DOF:
         self, th: float, thd: float, psd: float, Vp: float, Vy: float
     ) -> tuple[float, float]:
         """``(theta'', psi'')`` of Eq. 8.2 (floats) for voltages saturated at the limits."""
+        return self._under(Vp, Vy)(th, thd, psd)
+
+    def _under(self, Vp: float, Vy: float):
+        """``(theta, theta', psi') -> (theta'', psi'')`` of Eq. 8.2 on floats under the voltages
+        ``Vp``, ``Vy`` held (saturated at the limits): the voltages' torques are computed once,
+        not at every evaluation."""
         K_pp, K_py, K_yp, K_yy, B_p, B_y, ml2, mgl, J_p, J_y = self._k
         if self.voltage_limits is not None:
             lp, ly = self.voltage_limits
             Vp = -lp if Vp < -lp else (lp if Vp > lp else Vp)
             Vy = -ly if Vy < -ly else (ly if Vy > ly else Vy)
-        s, co = math.sin(th), math.cos(th)
-        tau_p = K_pp * Vp + K_py * Vy - B_p * thd - ml2 * psd * psd * s * co - mgl * co
-        lim = self.pitch_limit
-        if lim is not None:
-            if th > lim:
-                tau_p += min(0.0, -self._stop_k * (th - lim) - self._stop_c * thd)
-            elif th < -lim:
-                tau_p += max(0.0, -self._stop_k * (th + lim) - self._stop_c * thd)
-        tau_y = K_yp * Vp + K_yy * Vy - B_y * psd + ml2 * thd * psd * s * co
-        return tau_p / J_p, tau_y / (J_y + ml2 * co * co)
+        drive_p = K_pp * Vp + K_py * Vy
+        drive_y = K_yp * Vp + K_yy * Vy
+        lim, stop_k, stop_c = self.pitch_limit, self._stop_k, self._stop_c
+        sin, cos = math.sin, math.cos
+
+        def accelerations(th: float, thd: float, psd: float) -> tuple[float, float]:
+            s, co = sin(th), cos(th)
+            tau_p = drive_p - B_p * thd - ml2 * psd * psd * s * co - mgl * co
+            if lim is not None:
+                if th > lim:
+                    tau_p += min(0.0, -stop_k * (th - lim) - stop_c * thd)
+                elif th < -lim:
+                    tau_p += max(0.0, -stop_k * (th + lim) - stop_c * thd)
+            tau_y = drive_y - B_y * psd + ml2 * thd * psd * s * co
+            return tau_p / J_p, tau_y / (J_y + ml2 * co * co)
+
+        return accelerations
 
     def _derivative(self, x, Vp: float, Vy: float) -> np.ndarray:
         th, _, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
         thdd, psdd = self._accelerations(th, thd, psd, Vp, Vy)
         return np.array([thd, psd, thdd, psdd])
 
-    def _flow(self, x, voltages, h: float, substeps: int) -> np.ndarray:
+    def _flow(self, x, acc, h: float, substeps: int) -> np.ndarray:
         """The state after ``h`` seconds by ``substeps`` Runge-Kutta steps of Eq. 8.2.
 
         The arithmetic of :func:`~intuitive_control.sim.simulate.simulate`'s fourth-order
         Runge-Kutta step, operation for operation, on floats instead of arrays (a step of four
-        states costs a few microseconds, not tens); ``voltages(theta, theta_dot, psi_dot)``
-        gives the voltages before saturation.
+        states costs a few microseconds, not tens); ``acc(theta, theta_dot, psi_dot)`` gives
+        ``(theta'', psi'')``.
         """
         th, ps, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
-        acc = self._accelerations
         hs = h / substeps
         half, sixth = hs / 2, hs / 6
         for _ in range(substeps):
-            a1, b1 = acc(th, thd, psd, *voltages(th, thd, psd))
+            a1, b1 = acc(th, thd, psd)
             th2, thd2, psd2 = th + half * thd, thd + half * a1, psd + half * b1
-            a2, b2 = acc(th2, thd2, psd2, *voltages(th2, thd2, psd2))
+            a2, b2 = acc(th2, thd2, psd2)
             th3, thd3, psd3 = th + half * thd2, thd + half * a2, psd + half * b2
-            a3, b3 = acc(th3, thd3, psd3, *voltages(th3, thd3, psd3))
+            a3, b3 = acc(th3, thd3, psd3)
             th4, thd4, psd4 = th + hs * thd3, thd + hs * a3, psd + hs * b3
-            a4, b4 = acc(th4, thd4, psd4, *voltages(th4, thd4, psd4))
+            a4, b4 = acc(th4, thd4, psd4)
             th, ps, thd, psd = (
                 th + sixth * (thd + 2 * thd2 + 2 * thd3 + thd4),
                 ps + sixth * (psd + 2 * psd2 + 2 * psd3 + psd4),
@@ -298,5 +310,4 @@ class Helicopter2DOF:
         substeps : int
             Fourth-order Runge-Kutta steps over the interval.
         """
-        held = (float(u[0]), float(u[1]))
-        return self._flow(x, lambda *_: held, h, substeps)
+        return self._flow(x, self._under(float(u[0]), float(u[1])), h, substeps)

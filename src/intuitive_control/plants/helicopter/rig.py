@@ -269,12 +269,11 @@ class FeedforwardPitchRig(Helicopter2DOF):
         v1 = float(u[0])
         o1, o2 = self._offset(t)
         if not self._true_ff:
-            held = (v1 + o1, o2)
-            return self._flow(x, lambda *_: held, h, substeps)
-        c = self.constants
+            return self._flow(x, self._under(v1 + o1, o2), h, substeps)
+        c, accelerations = self.constants, self._accelerations
 
         def exact(th, thd, psd):
             f1, f2 = feedforward_voltages(c, th, thd, psd)
-            return v1 + (o1 + f1), o2 + f2
+            return accelerations(th, thd, psd, v1 + (o1 + f1), o2 + f2)
 
         return self._flow(x, exact, h, substeps)
