@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from math import isfinite
 
 import numpy as np
 
@@ -91,6 +92,32 @@ def stage_name(controller) -> str:
     """
     stage = getattr(controller, "stage", "")
     return getattr(stage, "value", stage)
+
+
+class _StageLog:
+    """The controller's stage at each sample, kept as the samples where it changed."""
+
+    def __init__(self, controller):
+        self._controller = controller
+        self._stage = object()  # no stage: the first sample records one
+        self._name = ""
+        self._starts: list[int] = []
+        self._names: list[str] = []
+
+    def record(self, k: int) -> str:
+        """The stage's name at sample ``k`` (the samples come in order)."""
+        stage = getattr(self._controller, "stage", "")
+        if stage is not self._stage:
+            self._stage, self._name = stage, getattr(stage, "value", stage)
+            if not self._names or self._name != self._names[-1]:
+                self._starts.append(k)
+                self._names.append(self._name)
+        return self._name
+
+    def names(self, k: int) -> np.ndarray:
+        """The names of samples ``0 .. k - 1``."""
+        bounds = np.append(self._starts, k)
+        return np.repeat(np.array(self._names, dtype=str), np.diff(bounds))
 
 
 class RunEnd:
@@ -211,13 +238,14 @@ def simulate(
         raise ConfigError("plant changes need a linear plant (A, B)")
     schedule = ChangeSchedule(plant.A, plant.B, changes, h) if changes else None
     A_now = plant.A if plant.is_linear else None  # the disturbance's covariance follows it
-    T = np.empty(n_max + 1)
     X = np.empty((n_max + 1, n))
     U = np.empty((n_max + 1, m))
-    S = np.empty(n_max + 1, dtype=object)
     Y = G = None
+    stages = _StageLog(controller)
     end = RunEnd(t_final, settle_time, sample_rate)
     push = None if disturbance is None else disturbance()
+    linear, own = plant.is_linear, advance is not None and push is None
+    gain = hasattr(controller, "gain")
     k = 0
     waiting = np.zeros(m)  # with a delay, the input computed at the last sample
     for k in range(n_max + 1):
@@ -226,17 +254,18 @@ def simulate(
         u = np.asarray(controller.step(t, y), dtype=float)
         if delay:
             u, waiting = waiting, u
-        if not np.isfinite(x).all():
+        # x @ x is finite when x is (one product, not two array calls); an overflow of a
+        # finite x is told apart by the exact test
+        if not isfinite(x @ x) and not np.isfinite(x).all():
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
         if Y is None:
             Y = np.empty((n_max + 1, np.size(y)))
-            if hasattr(controller, "gain"):
+            if gain:
                 G = np.empty((n_max + 1, m, np.size(y)))
-        T[k], X[k], U[k], Y[k] = t, x, u, y
-        if G is not None:
+        X[k], U[k], Y[k] = x, u, y
+        if gain:
             G[k] = controller.gain
-        S[k] = stage_name(controller)
-        if end.reached(k, S[k]):
+        if end.reached(k, stages.record(k)):
             break
         if stop is not None and stop(controller):
             break
@@ -246,11 +275,11 @@ def simulate(
             A_now, Phi, Gam = due
         if push is not None:
             kicks = push.increments(A_now, h, substeps)
-        if plant.is_linear:
+        if linear:
             x = Phi @ x + Gam @ u
             if push is not None:
                 x += kicks[0]
-        elif advance is not None and push is None:
+        elif own:
             x = advance(t, x, u, h, substeps)
         else:
             hs = h / substeps
@@ -259,6 +288,6 @@ def simulate(
                 if push is not None:
                     x += kicks[j]
     k += 1
-    return SimulationResult(
-        T[:k], X[:k], U[:k], S[:k].astype(str), Y[:k], None if G is None else G[:k]
-    )
+    # k * h for every k, as each sample's time was computed
+    T = np.arange(k) * h
+    return SimulationResult(T, X[:k], U[:k], stages.names(k), Y[:k], None if G is None else G[:k])
