@@ -18,7 +18,7 @@ from math import cos, sin
 
 from .model import HelicopterConstants
 
-__all__ = ["feedforward_voltages"]
+__all__ = ["feedforward_of", "feedforward_voltages"]
 
 
 def feedforward_voltages(
@@ -40,11 +40,34 @@ def feedforward_voltages(
     tuple of float
         Pitch and yaw motor voltages (V).
     """
-    s, c = sin(theta), cos(theta)
+    return feedforward_of(constants)(theta, theta_dot, psi_dot)
+
+
+def feedforward_of(constants: HelicopterConstants):
+    """:func:`feedforward_voltages` of ``constants`` as a function of ``(theta, theta_dot,
+    psi_dot)``, its constant products made once (the same floats: each is the leading factor
+    of its product).
+
+    Parameters
+    ----------
+    constants : HelicopterConstants
+        Physical constants of Eq. 8.2.
+
+    Returns
+    -------
+    callable
+        ``(theta, theta_dot, psi_dot) -> (V_p, V_y)``.
+    """
     m, l_cm = constants.m, constants.l_cm
-    ml2sc = m * l_cm * l_cm * s * c
-    tau_p = ml2sc * psi_dot * psi_dot + m * constants.g * l_cm * c
-    tau_y = -ml2sc * theta_dot * psi_dot
+    ml2, mgl = m * l_cm * l_cm, m * constants.g * l_cm
     K_pp, K_py, K_yp, K_yy = constants.K_pp, constants.K_py, constants.K_yp, constants.K_yy
     det = K_pp * K_yy - K_py * K_yp
-    return ((K_yy * tau_p - K_py * tau_y) / det, (-K_yp * tau_p + K_pp * tau_y) / det)
+
+    def voltages(theta: float, theta_dot: float, psi_dot: float) -> tuple[float, float]:
+        s, c = sin(theta), cos(theta)
+        ml2sc = ml2 * s * c
+        tau_p = ml2sc * psi_dot * psi_dot + mgl * c
+        tau_y = -ml2sc * theta_dot * psi_dot
+        return ((K_yy * tau_p - K_py * tau_y) / det, (-K_yp * tau_p + K_pp * tau_y) / det)
+
+    return voltages

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .feedforward import feedforward_voltages
+from .feedforward import feedforward_of
 from .rig import FeedforwardPitchRig
 from .sensors import RigSensors, VoltageNoise
 
@@ -36,7 +36,7 @@ class RealTimeLoop:
         s = plant.settings
         self.sensors = RigSensors(s)
         self.noise = VoltageNoise(s.voltage_noise, s.noise_seed)
-        self._measured_feedforward = s.feedforward == "measured"
+        self._feedforward = feedforward_of(plant.constants) if s.feedforward == "measured" else None
         plant.release()
 
     def __call__(self, t: float, x) -> np.ndarray:
@@ -49,12 +49,12 @@ class RealTimeLoop:
         x : array_like
             True state ``[theta, psi, theta_dot, psi_dot]`` of the plant.
         """
-        r = self.sensors.read(t, x)
+        th, ps, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
+        theta, theta_dot, psi_dot, angle = self.sensors.sample(t, th, ps, thd, psd)
         n1, n2 = self.noise.draw()
-        if self._measured_feedforward:
-            f1, f2 = feedforward_voltages(self.plant.constants, r.theta, r.theta_dot, r.psi_dot)
-            offset = (f1 + n1, f2 + n2)
+        if self._feedforward is not None:
+            f1, f2 = self._feedforward(theta, theta_dot, psi_dot)
+            self.plant.hold(t, (f1 + n1, f2 + n2))
         else:
-            offset = (n1, n2)
-        self.plant.hold(t, offset)
-        return np.array([r.angle, r.theta_dot])
+            self.plant.hold(t, (n1, n2))
+        return np.array((angle, theta_dot))

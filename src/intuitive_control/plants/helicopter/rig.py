@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...checks import ConfigError
-from .feedforward import feedforward_voltages
+from .feedforward import feedforward_of
 from .model import Helicopter2DOF, HelicopterConstants
 
 __all__ = ["RigSettings", "FeedforwardPitchRig"]
@@ -173,6 +173,7 @@ class FeedforwardPitchRig(Helicopter2DOF):
         )
         self._held = _HeldVoltages()
         self._true_ff = self.settings.feedforward == "true"
+        self._feedforward = feedforward_of(self.constants)
 
     def __getstate__(self):
         return {"constants": self.constants, "settings": self.settings}
@@ -212,7 +213,7 @@ class FeedforwardPitchRig(Helicopter2DOF):
         """
         o1, o2 = self._offset(t)
         if self._true_ff:
-            f1, f2 = feedforward_voltages(self.constants, float(x[0]), float(x[2]), float(x[3]))
+            f1, f2 = self._feedforward(float(x[0]), float(x[2]), float(x[3]))
             o1, o2 = o1 + f1, o2 + f2
         return v1 + o1, o2
 
@@ -270,10 +271,10 @@ class FeedforwardPitchRig(Helicopter2DOF):
         o1, o2 = self._offset(t)
         if not self._true_ff:
             return self._flow(x, self._under(v1 + o1, o2), h, substeps)
-        c, accelerations = self.constants, self._accelerations
+        feedforward, accelerations = self._feedforward, self._accelerations
 
         def exact(th, thd, psd):
-            f1, f2 = feedforward_voltages(c, th, thd, psd)
+            f1, f2 = feedforward(th, thd, psd)
             return accelerations(th, thd, psd, v1 + (o1 + f1), o2 + f2)
 
         return self._flow(x, exact, h, substeps)

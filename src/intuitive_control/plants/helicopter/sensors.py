@@ -192,12 +192,34 @@ class RigSensors:
             True state ``[theta, psi, theta_dot, psi_dot]`` of the rigid body.
         """
         th, ps, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)
+        return SensorReading(*self.sample(t, th, ps, thd, psd))
+
+    def sample(
+        self, t: float, theta: float, psi: float, theta_dot: float, psi_dot: float
+    ) -> tuple[float, float, float, float]:
+        """:meth:`read` of the true state's floats, as a plain tuple (the real-time loop's).
+
+        Parameters
+        ----------
+        t : float
+            Sample time (s).
+        theta, psi : float
+            True pitch and yaw (rad).
+        theta_dot, psi_dot : float
+            True pitch and yaw rates (rad/s).
+
+        Returns
+        -------
+        tuple of float
+            The fields of a :class:`SensorReading`, in its order.
+        """
+        th, ps = theta, psi
         if self.encoders is not None:
             th, ps = self.encoders.read(th, ps)
         if self.rate_filter is None:
-            return SensorReading(th, thd, psd, th)
+            return th, theta_dot, psi_dot, th
         th_f, thd_f, psd_f = self.rate_filter.step(t, th, ps)
-        return SensorReading(th, thd_f, psd_f, th_f if self._filter_angle else th)
+        return th, thd_f, psd_f, th_f if self._filter_angle else th
 
 
 class VoltageNoise:
