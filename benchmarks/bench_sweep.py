@@ -6,7 +6,7 @@ directory and as a user would run them (``python -m intuitive_control.cli.main s
 --runs R --workers W``, process start, imports and worker start-up included):
 
 1. the baseline: the package's ``src`` at ``--baseline`` (a git revision, by default the
-   commit before the sweep was made fast), extracted by ``git archive`` into a temporary
+   commit before the last pass over the sweep's speed), extracted by ``git archive`` into a temporary
    directory;
 2. this checkout's code.
 
@@ -42,8 +42,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The last commit before the sweep work of issue 23 (item 3).
-BASELINE = "ecd65c3"
+#: The main branch before the second pass over the sweep's runs (issue 23, item 3); the first
+#: pass started from ecd65c3.
+BASELINE = "d535e94"
 
 
 def _extract(rev: str, into: Path) -> Path:

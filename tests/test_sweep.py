@@ -388,7 +388,7 @@ def test_progress_bar_with_tqdm(monkeypatch, capsys):
 def test_failed_runs_are_recorded_not_retried(monkeypatch, tmp_path):
     spec = sweep.parse_spec(small_spec(runs=3, settings=[{"label": "x", "N": 10, "Ts": 0.01}]))
 
-    def broken(scenario):
+    def broken(scenario, **options):
         raise FloatingPointError("the simulation diverged at t = 1.000 s")
 
     monkeypatch.setattr("intuitive_control.experiments.run.run_scenario", broken)

@@ -79,7 +79,7 @@ class RunResult:
     wall_seconds: float
 
 
-def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
+def run_scenario(scenario: Scenario, *, stop=None, gains: bool = True) -> RunResult:
     """Simulate a scenario's plant under the controller of its spec.
 
     Parameters
@@ -89,6 +89,9 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
     stop : callable, optional
         ``stop(controller) -> bool``, asked after every sample, ends the run early when it
         returns ``True`` (a benchmark's wall-time budget); the result then holds the run so far.
+    gains : bool
+        Record the controller's gain at every sample (the simulation's ``K``); ``False``
+        leaves it out (:func:`~intuitive_control.sim.simulate.simulate`).
 
     Raises
     ------
@@ -110,5 +113,6 @@ def run_scenario(scenario: Scenario, *, stop=None) -> RunResult:
         stop=stop,
         disturbance=sim.disturbance,
         changes=sim.changes,
+        gains=gains,
     )
     return RunResult(scenario, controller, result, time.perf_counter() - start)

@@ -170,6 +170,7 @@ def simulate(
     stop: Callable[[object], bool] | None = None,
     disturbance: Callable[[], DisturbanceStream] | None = None,
     changes: Sequence[PlantChange] = (),
+    gains: bool = True,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` from ``x0``.
 
@@ -210,6 +211,9 @@ def simulate(
     changes : sequence of PlantChange
         Changes of a linear plant at given times (:mod:`~.changes`), each from the first
         sample at or after its time on; the controller is not told of them.
+    gains : bool
+        Record the controller's ``gain`` after every sample (``K`` of the result); ``False``
+        leaves ``K`` out (``None``), for runs whose gains nobody reads (a sweep's).
 
     Returns
     -------
@@ -245,7 +249,7 @@ def simulate(
     end = RunEnd(t_final, settle_time, sample_rate)
     push = None if disturbance is None else disturbance()
     linear, own = plant.is_linear, advance is not None and push is None
-    gain = hasattr(controller, "gain")
+    gain = gains and hasattr(controller, "gain")
     k = 0
     waiting = np.zeros(m)  # with a delay, the input computed at the last sample
     for k in range(n_max + 1):

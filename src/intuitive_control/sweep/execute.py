@@ -80,7 +80,7 @@ def run_task(payload: Mapping) -> dict:
     start = time.perf_counter()
     try:
         scenario = parse_scenario(copy.deepcopy(payload["scenario"]), source=payload["source"])
-        run = run_scenario(scenario)
+        run = run_scenario(scenario, gains=False)  # the store keeps no gains
         record.update(status="ok", error=None, result=result_to_dict(run))
         series = pack_series(run.simulation)
     except (ConfigError, FloatingPointError, np.linalg.LinAlgError, ValueError) as exc:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 import json
 import sqlite3
+import zipfile
 from collections.abc import Collection, Mapping
 from pathlib import Path
 
@@ -37,8 +38,15 @@ CREATE TABLE IF NOT EXISTS runs (
 """
 
 
+#: zlib level of the stored series. The states' last digits are noise and hardly compress: a
+#: ``helicopter-pitch`` run packs into 3.05 MB at level 1 and 3.01 MB at ``numpy``'s level 6,
+#: in 0.095 s instead of 0.14 s (a loaded 2-core machine).
+SERIES_COMPRESSION = 1
+
+
 def pack_series(simulation) -> bytes:
-    """A run's time series as compressed ``.npz`` bytes.
+    """A run's time series as compressed ``.npz`` bytes (what ``numpy.savez_compressed``
+    writes, at zlib level :data:`SERIES_COMPRESSION`).
 
     Parameters
     ----------
@@ -46,7 +54,12 @@ def pack_series(simulation) -> bytes:
         What :func:`~intuitive_control.experiments.run.run_scenario` simulated.
     """
     buffer = io.BytesIO()
-    np.savez_compressed(buffer, **{key: getattr(simulation, key) for key in _SERIES})
+    with zipfile.ZipFile(
+        buffer, "w", zipfile.ZIP_DEFLATED, compresslevel=SERIES_COMPRESSION
+    ) as archive:
+        for key in _SERIES:
+            with archive.open(f"{key}.npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(getattr(simulation, key)))
     return buffer.getvalue()
 
 
