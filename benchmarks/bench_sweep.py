@@ -20,7 +20,13 @@ relative bias of the mean phase-1 ``K`` and ``P`` over the settings (against ``K
 Frobenius error of the mean identified ``A`` and ``B``.
 
 Usage: ``python benchmarks/bench_sweep.py [--runs 10] [--workers 2] [--baseline REV]
-[--spec helicopter-sampling]``; ``--baseline none`` times this checkout alone. The full sweep
+[--spec helicopter-sampling]``; ``--baseline none`` times this checkout alone. ``--parts``
+instead splits the CPU time of one run of ``--scenario`` as a sweep's worker runs it (in this
+process, this checkout's code, one BLAS thread): timers of thread CPU time around the rig's
+integration, its real-time loop (sensors, feedforward, noise), the controller's ``step()`` and,
+within it, the solves and the bootstrap; the simulator's own loop is the rest of the run's CPU
+time measured without timers (each part is net of its timers' own cost, calibrated on an empty
+call). The full sweep
 (10 runs per setting, 50 runs) took 301 s on two cores before; the ratios measured are in
 docs/helicopter.md, "Sweep wall time".
 """
@@ -137,6 +143,92 @@ def figures(summary: dict) -> dict:
     return worst
 
 
+def _timed_parts(scenario: str) -> list[tuple[str, float, int]]:
+    """``(part, CPU seconds, calls)`` of one run of ``scenario`` (see the module's ``--parts``)."""
+    from time import thread_time_ns
+
+    from intuitive_control.config.scenario import load_scenario
+    from intuitive_control.experiments.record import result_to_dict
+    from intuitive_control.experiments.run import run_scenario
+    from intuitive_control.method import conclude, controller, solver
+    from intuitive_control.plants.helicopter import loop, rig
+    from intuitive_control.sweep.store import pack_series
+
+    spent: dict[str, list] = {}
+
+    def wrap(owner, name: str, part: str) -> None:
+        inner = getattr(owner, name)
+        tally = spent.setdefault(part, [0, 0])
+
+        def timed(*args, **kwargs):
+            start = thread_time_ns()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                tally[0] += thread_time_ns() - start
+                tally[1] += 1
+
+        setattr(owner, name, timed)
+
+    def cpu(fn):
+        start = thread_time_ns()
+        out = fn()
+        return out, (thread_time_ns() - start) / 1e9
+
+    def run():
+        return run_scenario(load_scenario(scenario), gains=False)
+
+    run()  # first-call costs (imports inside functions, caches) out of the way
+    _, untimed = cpu(run)
+    parts = {
+        "rig integration (advance)": (rig.FeedforwardPitchRig, "advance"),
+        "rig loop (sensors, feedforward, noise)": (loop.RealTimeLoop, "__call__"),
+        "controller step()": (controller.HybridController, "step"),
+        "  of it, solves (inline)": (solver.Solver, "submit"),
+        "    of them, the bootstrap": (conclude, "bootstrap_errors"),
+    }
+    for part, (owner, name) in parts.items():
+        wrap(owner, name, part)
+
+    class Empty:
+        def call(self):
+            return None
+
+    wrap(Empty, "call", "calibration")
+    empty = Empty()
+    for _ in range(100_000):
+        empty.call()
+    cost = spent.pop("calibration")[0] / 100_000  # ns per timed call, timer included
+    result, _ = cpu(run)
+    rows = [(p, max(ns - cost * n, 0.0) / 1e9, n) for p, (ns, n) in spent.items()]
+    top = sum(t for p, t, _ in rows if not p.startswith(" "))
+    rows.append(("simulator loop (the rest)", untimed - top, len(result.simulation.t)))
+    rows.append(("run, untimed", untimed, 1))
+    _, record = cpu(lambda: result_to_dict(result))
+    _, pack = cpu(lambda: pack_series(result.simulation))
+    rows.append(("record and series (result_to_dict, pack_series)", record + pack, 1))
+    return rows
+
+
+def parts(scenario: str) -> None:
+    """Print the CPU split of one run of ``scenario``."""
+    os.environ.update({v: "1" for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")})
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    start = time.process_time()
+    import intuitive_control  # noqa: F401  (the imports a worker pays once)
+
+    imports = time.process_time() - start
+    rows = _timed_parts(scenario)
+    samples = rows[-3][2]
+    print(f"icf run {scenario} as a sweep runs it: {samples} samples; {os.cpu_count()} cores, "
+          f"load average {load:.1f} at the start; package imports {imports:.2f} s CPU")
+    print()
+    print("| part | CPU (s) | us per sample | calls |")
+    print("| --- | --- | --- | --- |")
+    for part, seconds, calls in rows:
+        print(f"| {part} | {seconds:.3f} | {seconds / samples * 1e6:.1f} | {calls} |")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10, help="repeats per setting")
@@ -144,7 +236,13 @@ def main(argv=None) -> None:
     ap.add_argument("--baseline", default=BASELINE, help="git revision, or 'none'")
     ap.add_argument("--spec", default="helicopter-sampling")
     ap.add_argument("--scenario", default="helicopter-pitch", help="also timed by icf run")
+    ap.add_argument(
+        "--parts", action="store_true", help="split one run's CPU time instead (this checkout)"
+    )
     args = ap.parse_args(argv)
+    if args.parts:
+        parts(args.scenario)
+        return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     sweeps, runs = [], []
     with tempfile.TemporaryDirectory() as tmp:
