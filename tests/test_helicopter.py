@@ -228,6 +228,20 @@ def test_advance_is_the_simulators_runge_kutta_step_on_floats():
                 assert np.array_equal(plant.advance(t, x, u, h, substeps), ref)
 
 
+def test_plants_pickle_and_copy_with_their_integration():
+    """The rigid body and the rig keep a function of their constants for the integration; a
+    pickled or copied plant rebuilds it and integrates the same floats."""
+    import copy
+    import pickle
+
+    x, u = np.array([0.1, 0.2, 0.3, 0.4]), np.array([30.0, -3.0])
+    body = Helicopter2DOF(voltage_limits=(24.0, 15.0), pitch_limit=0.7)
+    rig = FeedforwardPitchRig(settings=RigSettings(feedforward="true"))
+    for plant, v in ((body, u), (rig, u[:1])):
+        for other in (pickle.loads(pickle.dumps(plant)), copy.deepcopy(plant)):
+            assert np.array_equal(other.advance(0.0, x, v, 1e-3, 2), plant.advance(0.0, x, v, 1e-3, 2))
+
+
 # ----------------------------------------------------------------------------- sensors, loop
 def _drive(measure, thetas, dt=1e-3, psi_dot=0.0):
     out = []

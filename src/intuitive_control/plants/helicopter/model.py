@@ -167,6 +167,39 @@ def published_constants() -> HelicopterConstants:
     )
 
 
+def _held_voltages(k: tuple, limits, lim, stop_k: float, stop_c: float):
+    """``under(Vp, Vy)``: the function ``(theta, theta', psi') -> (theta'', psi'')`` of Eq. 8.2
+    on floats under the voltages ``Vp``, ``Vy`` held (saturated at ``limits``), with the
+    voltages' torques computed once, not at every evaluation; ``k`` are the constants of
+    :class:`Helicopter2DOF`, ``lim`` its stops (``None`` for none) and ``stop_k``, ``stop_c``
+    their stiffness and damping."""
+    K_pp, K_py, K_yp, K_yy, B_p, B_y, ml2, mgl, J_p, J_y = k
+    sin, cos = math.sin, math.cos
+
+    def under(Vp: float, Vy: float):
+        if limits is not None:
+            lp, ly = limits
+            Vp = -lp if Vp < -lp else (lp if Vp > lp else Vp)
+            Vy = -ly if Vy < -ly else (ly if Vy > ly else Vy)
+        drive_p = K_pp * Vp + K_py * Vy
+        drive_y = K_yp * Vp + K_yy * Vy
+
+        def accelerations(th: float, thd: float, psd: float) -> tuple[float, float]:
+            s, co = sin(th), cos(th)
+            tau_p = drive_p - B_p * thd - ml2 * psd * psd * s * co - mgl * co
+            if lim is not None:
+                if th > lim:
+                    tau_p += min(0.0, -stop_k * (th - lim) - stop_c * thd)
+                elif th < -lim:
+                    tau_p += max(0.0, -stop_k * (th + lim) - stop_c * thd)
+            tau_y = drive_y - B_y * psd + ml2 * thd * psd * s * co
+            return tau_p / J_p, tau_y / (J_y + ml2 * co * co)
+
+        return accelerations
+
+    return under
+
+
 class Helicopter2DOF:
     """The rigid body of Eq. 8.2 with the motor voltages as inputs (no feedforward).
 
@@ -214,39 +247,24 @@ class Helicopter2DOF:
             c.J_pitch,
             c.J_eq_y,
         )
+        self._under = _held_voltages(
+            self._k, self.voltage_limits, self.pitch_limit, self._stop_k, self._stop_c
+        )
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "_under"}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._under = _held_voltages(
+            self._k, self.voltage_limits, self.pitch_limit, self._stop_k, self._stop_c
+        )
 
     def _accelerations(
         self, th: float, thd: float, psd: float, Vp: float, Vy: float
     ) -> tuple[float, float]:
         """``(theta'', psi'')`` of Eq. 8.2 (floats) for voltages saturated at the limits."""
         return self._under(Vp, Vy)(th, thd, psd)
-
-    def _under(self, Vp: float, Vy: float):
-        """``(theta, theta', psi') -> (theta'', psi'')`` of Eq. 8.2 on floats under the voltages
-        ``Vp``, ``Vy`` held (saturated at the limits): the voltages' torques are computed once,
-        not at every evaluation."""
-        K_pp, K_py, K_yp, K_yy, B_p, B_y, ml2, mgl, J_p, J_y = self._k
-        if self.voltage_limits is not None:
-            lp, ly = self.voltage_limits
-            Vp = -lp if Vp < -lp else (lp if Vp > lp else Vp)
-            Vy = -ly if Vy < -ly else (ly if Vy > ly else Vy)
-        drive_p = K_pp * Vp + K_py * Vy
-        drive_y = K_yp * Vp + K_yy * Vy
-        lim, stop_k, stop_c = self.pitch_limit, self._stop_k, self._stop_c
-        sin, cos = math.sin, math.cos
-
-        def accelerations(th: float, thd: float, psd: float) -> tuple[float, float]:
-            s, co = sin(th), cos(th)
-            tau_p = drive_p - B_p * thd - ml2 * psd * psd * s * co - mgl * co
-            if lim is not None:
-                if th > lim:
-                    tau_p += min(0.0, -stop_k * (th - lim) - stop_c * thd)
-                elif th < -lim:
-                    tau_p += max(0.0, -stop_k * (th + lim) - stop_c * thd)
-            tau_y = drive_y - B_y * psd + ml2 * thd * psd * s * co
-            return tau_p / J_p, tau_y / (J_y + ml2 * co * co)
-
-        return accelerations
 
     def _derivative(self, x, Vp: float, Vy: float) -> np.ndarray:
         th, _, thd, psd = x.tolist() if isinstance(x, np.ndarray) else map(float, x)

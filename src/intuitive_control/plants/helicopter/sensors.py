@@ -75,6 +75,7 @@ class RateFilter:
         self.frequency = frequency
         self.damping = damping
         self._w = 2 * math.pi * frequency
+        self._gains = (self._w * self._w, 2 * damping * self._w)  # omega_f^2, 2 zeta_f omega_f
         self._t = None
         self._states = None  # [theta_f, theta_f', psi_f, psi_f']
         self._inputs = None
@@ -129,7 +130,7 @@ class RateFilter:
             if h > self._h_checked * (1 + 1e-6):
                 self.check_sample_rate(1.0 / h)  # a longer interval is the less stable one
                 self._h_checked = h
-            w2, c = self._w * self._w, 2 * self.damping * self._w
+            w2, c = self._gains
             th_in, ps_in = self._inputs
             pos, rate, pos_y, rate_y = self._states
             self._states = [
