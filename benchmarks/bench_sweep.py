@@ -6,8 +6,8 @@ directory and as a user would run them (``python -m intuitive_control.cli.main s
 --runs R --workers W``, process start, imports and worker start-up included):
 
 1. the baseline: the package's ``src`` at ``--baseline`` (a git revision, by default the
-   commit before the last pass over the sweep's speed), extracted by ``git archive`` into a temporary
-   directory;
+   commit before the last pass over the sweep's speed), extracted by ``git archive`` into a
+   temporary directory;
 2. this checkout's code.
 
 Both draw the same seeds (run ``r`` of every setting, ``docs/helicopter.md``), so their
@@ -143,8 +143,9 @@ def figures(summary: dict) -> dict:
     return worst
 
 
-def _timed_parts(scenario: str) -> list[tuple[str, float, int]]:
-    """``(part, CPU seconds, calls)`` of one run of ``scenario`` (see the module's ``--parts``)."""
+def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
+    """``(part, CPU seconds, calls)`` of one run of ``scenario``, the least over ``repeat``
+    runs of each (see the module's ``--parts``)."""
     from time import thread_time_ns
 
     from intuitive_control.config.scenario import load_scenario
@@ -179,7 +180,7 @@ def _timed_parts(scenario: str) -> list[tuple[str, float, int]]:
         return run_scenario(load_scenario(scenario), gains=False)
 
     run()  # first-call costs (imports inside functions, caches) out of the way
-    _, untimed = cpu(run)
+    untimed = min(cpu(run)[1] for _ in range(repeat))
     parts = {
         "rig integration (advance)": (rig.FeedforwardPitchRig, "advance"),
         "rig loop (sensors, feedforward, noise)": (loop.RealTimeLoop, "__call__"),
@@ -199,8 +200,15 @@ def _timed_parts(scenario: str) -> list[tuple[str, float, int]]:
     for _ in range(100_000):
         empty.call()
     cost = spent.pop("calibration")[0] / 100_000  # ns per timed call, timer included
-    result, _ = cpu(run)
-    rows = [(p, max(ns - cost * n, 0.0) / 1e9, n) for p, (ns, n) in spent.items()]
+    least: dict[str, tuple[float, int]] = {}
+    for _ in range(repeat):
+        for tally in spent.values():
+            tally[:] = [0, 0]
+        result, _ = cpu(run)
+        for p, (ns, n) in spent.items():
+            net = max(ns - cost * n, 0.0) / 1e9
+            least[p] = min(least.get(p, (net, n)), (net, n))
+    rows = [(p, t, n) for p, (t, n) in least.items()]
     top = sum(t for p, t, _ in rows if not p.startswith(" "))
     rows.append(("simulator loop (the rest)", untimed - top, len(result.simulation.t)))
     rows.append(("run, untimed", untimed, 1))
@@ -210,18 +218,23 @@ def _timed_parts(scenario: str) -> list[tuple[str, float, int]]:
     return rows
 
 
-def parts(scenario: str) -> None:
-    """Print the CPU split of one run of ``scenario``."""
-    os.environ.update({v: "1" for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")})
+def parts(scenario: str, repeat: int = 3) -> None:
+    """Print the CPU split of one run of ``scenario`` (the least of ``repeat`` runs)."""
+    from threadpoolctl import threadpool_limits
+
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     start = time.process_time()
     import intuitive_control  # noqa: F401  (the imports a worker pays once)
 
     imports = time.process_time() - start
-    rows = _timed_parts(scenario)
+    with threadpool_limits(limits=1):  # one BLAS thread, as in a sweep's worker
+        rows = _timed_parts(scenario, repeat)
     samples = rows[-3][2]
-    print(f"icf run {scenario} as a sweep runs it: {samples} samples; {os.cpu_count()} cores, "
-          f"load average {load:.1f} at the start; package imports {imports:.2f} s CPU")
+    print(
+        f"icf run {scenario} as a sweep runs it: {samples} samples, least of {repeat} runs; "
+        f"{os.cpu_count()} cores, load average {load:.1f} at the start; package imports "
+        f"{imports:.2f} s CPU"
+    )
     print()
     print("| part | CPU (s) | us per sample | calls |")
     print("| --- | --- | --- | --- |")

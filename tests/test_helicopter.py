@@ -239,7 +239,8 @@ def test_plants_pickle_and_copy_with_their_integration():
     rig = FeedforwardPitchRig(settings=RigSettings(feedforward="true"))
     for plant, v in ((body, u), (rig, u[:1])):
         for other in (pickle.loads(pickle.dumps(plant)), copy.deepcopy(plant)):
-            assert np.array_equal(other.advance(0.0, x, v, 1e-3, 2), plant.advance(0.0, x, v, 1e-3, 2))
+            step = other.advance(0.0, x, v, 1e-3, 2)
+            assert np.array_equal(step, plant.advance(0.0, x, v, 1e-3, 2))
 
 
 # ----------------------------------------------------------------------------- sensors, loop
