@@ -283,3 +283,22 @@ def test_interop_examples_print_what_the_page_quotes(control, capsys):
     assert len(printed) == 6
     missing = [line for line in printed if f"`{line}`" not in page]
     assert not missing, f"docs/interop.md does not quote {missing}"
+
+
+def test_a_diverged_state_stops_the_run_and_a_huge_finite_one_does_not():
+    """The simulator raises at the first sample whose state is not finite, with its time, and
+    runs on with finite states whose sum of entries overflows (without warnings)."""
+
+    class Hold:
+        def step(self, t, y):
+            return np.zeros(1)
+
+    big = as_plant(lambda t, x, u: np.zeros(2), n_states=2, n_inputs=1)
+    with np.errstate(all="raise"):
+        run = simulate(big, Hold(), [1.7e308, 1.7e308], t_final=0.01, sample_rate=1000.0)
+    assert run.x.shape == (11, 2) and np.all(run.x == 1.7e308)
+    # x' = x^2 from 1 blows up at t = 1 s; one RK4 step per 10 ms overflows at 1.03 s
+    blow = as_plant(lambda t, x, u: x * x, n_states=1, n_inputs=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        with pytest.raises(FloatingPointError, match=r"diverged at t = 1\.030 s"):
+            simulate(blow, Hold(), [1.0], t_final=2.0, sample_rate=100.0, substeps=1)

@@ -258,9 +258,10 @@ def simulate(
         u = np.asarray(controller.step(t, y), dtype=float)
         if delay:
             u, waiting = waiting, u
-        # x @ x is finite when x is (one product, not two array calls); an overflow of a
-        # finite x is told apart by the exact test
-        if not isfinite(x @ x) and not np.isfinite(x).all():
+        # the floats' sum is finite when x is (Python floats overflow silently, NumPy would
+        # warn), and cheaper than two array calls; a finite x whose sum overflows is told
+        # apart by the exact test
+        if not isfinite(sum(x.tolist())) and not np.isfinite(x).all():
             raise FloatingPointError(f"the simulation diverged at t = {t:.3f} s")
         if Y is None:
             Y = np.empty((n_max + 1, np.size(y)))
