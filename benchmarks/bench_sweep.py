@@ -6,8 +6,8 @@ directory and as a user would run them (``python -m intuitive_control.cli.main s
 --runs R --workers W``, process start, imports and worker start-up included):
 
 1. the baseline: the package's ``src`` at ``--baseline`` (a git revision, by default the
-   commit before the sweep was made fast), extracted by ``git archive`` into a temporary
-   directory;
+   commit before the last pass over the sweep's speed), extracted by ``git archive`` into a
+   temporary directory;
 2. this checkout's code.
 
 Both draw the same seeds (run ``r`` of every setting, ``docs/helicopter.md``), so their
@@ -20,7 +20,13 @@ relative bias of the mean phase-1 ``K`` and ``P`` over the settings (against ``K
 Frobenius error of the mean identified ``A`` and ``B``.
 
 Usage: ``python benchmarks/bench_sweep.py [--runs 10] [--workers 2] [--baseline REV]
-[--spec helicopter-sampling]``; ``--baseline none`` times this checkout alone. The full sweep
+[--spec helicopter-sampling]``; ``--baseline none`` times this checkout alone. ``--parts``
+instead splits the CPU time of one run of ``--scenario`` as a sweep's worker runs it (in this
+process, this checkout's code, one BLAS thread): timers of thread CPU time around the rig's
+integration, its real-time loop (sensors, feedforward, noise), the controller's ``step()`` and,
+within it, the solves and the bootstrap; the simulator's own loop is the rest of the run's CPU
+time measured without timers (each part is net of its timers' own cost, calibrated on an empty
+call). The full sweep
 (10 runs per setting, 50 runs) took 301 s on two cores before; the ratios measured are in
 docs/helicopter.md, "Sweep wall time".
 """
@@ -42,8 +48,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The last commit before the sweep work of issue 23 (item 3).
-BASELINE = "ecd65c3"
+#: The main branch before the second pass over the sweep's runs (issue 23, item 3); the first
+#: pass started from ecd65c3.
+BASELINE = "d535e94"
 
 
 def _extract(rev: str, into: Path) -> Path:
@@ -136,6 +143,105 @@ def figures(summary: dict) -> dict:
     return worst
 
 
+def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
+    """``(part, CPU seconds, calls)`` of one run of ``scenario``, the least over ``repeat``
+    runs of each (see the module's ``--parts``)."""
+    from time import thread_time_ns
+
+    from intuitive_control.config.scenario import load_scenario
+    from intuitive_control.experiments.record import result_to_dict
+    from intuitive_control.experiments.run import run_scenario
+    from intuitive_control.method import conclude, controller, solver
+    from intuitive_control.plants.helicopter import loop, rig
+    from intuitive_control.sweep.store import pack_series
+
+    spent: dict[str, list] = {}
+
+    def wrap(owner, name: str, part: str) -> None:
+        inner = getattr(owner, name)
+        tally = spent.setdefault(part, [0, 0])
+
+        def timed(*args, **kwargs):
+            start = thread_time_ns()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                tally[0] += thread_time_ns() - start
+                tally[1] += 1
+
+        setattr(owner, name, timed)
+
+    def cpu(fn):
+        start = thread_time_ns()
+        out = fn()
+        return out, (thread_time_ns() - start) / 1e9
+
+    def run():
+        return run_scenario(load_scenario(scenario), gains=False)
+
+    run()  # first-call costs (imports inside functions, caches) out of the way
+    untimed = min(cpu(run)[1] for _ in range(repeat))
+    parts = {
+        "rig integration (advance)": (rig.FeedforwardPitchRig, "advance"),
+        "rig loop (sensors, feedforward, noise)": (loop.RealTimeLoop, "__call__"),
+        "controller step()": (controller.HybridController, "step"),
+        "  of it, solves (inline)": (solver.Solver, "submit"),
+        "    of them, the bootstrap": (conclude, "bootstrap_errors"),
+    }
+    for part, (owner, name) in parts.items():
+        wrap(owner, name, part)
+
+    class Empty:
+        def call(self):
+            return None
+
+    wrap(Empty, "call", "calibration")
+    empty = Empty()
+    for _ in range(100_000):
+        empty.call()
+    cost = spent.pop("calibration")[0] / 100_000  # ns per timed call, timer included
+    least: dict[str, tuple[float, int]] = {}
+    for _ in range(repeat):
+        for tally in spent.values():
+            tally[:] = [0, 0]
+        result, _ = cpu(run)
+        for p, (ns, n) in spent.items():
+            net = max(ns - cost * n, 0.0) / 1e9
+            least[p] = min(least.get(p, (net, n)), (net, n))
+    rows = [(p, t, n) for p, (t, n) in least.items()]
+    top = sum(t for p, t, _ in rows if not p.startswith(" "))
+    rows.append(("simulator loop (the rest)", untimed - top, len(result.simulation.t)))
+    rows.append(("run, untimed", untimed, 1))
+    _, record = cpu(lambda: result_to_dict(result))
+    _, pack = cpu(lambda: pack_series(result.simulation))
+    rows.append(("record and series (result_to_dict, pack_series)", record + pack, 1))
+    return rows
+
+
+def parts(scenario: str, repeat: int = 3) -> None:
+    """Print the CPU split of one run of ``scenario`` (the least of ``repeat`` runs)."""
+    from threadpoolctl import threadpool_limits
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    start = time.process_time()
+    import intuitive_control  # noqa: F401  (the imports a worker pays once)
+
+    imports = time.process_time() - start
+    with threadpool_limits(limits=1):  # one BLAS thread, as in a sweep's worker
+        rows = _timed_parts(scenario, repeat)
+    samples = rows[-3][2]
+    print(
+        f"icf run {scenario} as a sweep runs it: {samples} samples, least of {repeat} runs; "
+        f"{os.cpu_count()} cores, load average {load:.1f} at the start; package imports "
+        f"{imports:.2f} s CPU"
+    )
+    print()
+    print("| part | CPU (s) | us per sample | calls |")
+    print("| --- | --- | --- | --- |")
+    for part, seconds, calls in rows:
+        print(f"| {part} | {seconds:.3f} | {seconds / samples * 1e6:.1f} | {calls} |")
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10, help="repeats per setting")
@@ -143,7 +249,13 @@ def main(argv=None) -> None:
     ap.add_argument("--baseline", default=BASELINE, help="git revision, or 'none'")
     ap.add_argument("--spec", default="helicopter-sampling")
     ap.add_argument("--scenario", default="helicopter-pitch", help="also timed by icf run")
+    ap.add_argument(
+        "--parts", action="store_true", help="split one run's CPU time instead (this checkout)"
+    )
     args = ap.parse_args(argv)
+    if args.parts:
+        parts(args.scenario)
+        return
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     sweeps, runs = [], []
     with tempfile.TemporaryDirectory() as tmp:
