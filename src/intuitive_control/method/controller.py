@@ -358,15 +358,15 @@ class HybridController:
 
 def _gain_in(stage: Stage, sequence: StageSequence, stab: StabilizeStage, shape) -> np.ndarray:
     """A copy of the gain that ``stage`` applies (NaN in ``failed``)."""
-    gains = {
-        Stage.STABILIZE: lambda: stab.mrac.K,
-        Stage.OPTIMIZE: lambda: sequence.optimize.learner.K_apply,
-        Stage.VALIDATE: lambda: sequence.validating.K,
-        Stage.IDENTIFIED: lambda: sequence.K_final,
-        Stage.UNVERIFIED: lambda: sequence.K_final,
-    }
-    get = gains.get(stage)
-    return np.full(shape, np.nan) if get is None else get().copy()
+    if stage == Stage.STABILIZE:
+        return stab.mrac.K.copy()
+    if stage == Stage.OPTIMIZE:
+        return sequence.optimize.learner.K_apply.copy()
+    if stage == Stage.VALIDATE:
+        return sequence.validating.K.copy()
+    if stage == Stage.IDENTIFIED or stage == Stage.UNVERIFIED:
+        return sequence.K_final.copy()
+    return np.full(shape, np.nan)
 
 
 def _recorder_in(stage: Stage, sequence: StageSequence, stab: StabilizeStage) -> WindowRecorder:
