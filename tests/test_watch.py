@@ -182,17 +182,17 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     often as ``exp(-2 k h)`` per block, one per 10 blocks allowed here."""
     from intuitive_control.method.excitation import SumOfSines
     from intuitive_control.method.recorder import WindowRecorder
-    from intuitive_control.method.watch import IdentifiedModel, WatchStage, _sines_at
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage
 
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K, rate, sigma = np.array([[0.4, 0.9]]), 50.0, 0.02
     sines, placebo = (
         SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=seed) for seed in (3, 4)
     )
-    both = lambda ts: np.hstack([_sines_at(sines, ts), _sines_at(placebo, ts)])  # noqa: E731
     settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
     rec = WindowRecorder(2, 1, window=0.04, hold=2)
-    stage = WatchStage(rec, IdentifiedModel(0.0, A, B, K, "riccati"), sines, settings, both)
+    model = IdentifiedModel(0.0, A, B, K, "riccati")
+    stage = WatchStage(rec, model, sines, settings, (sines, placebo))
     F, G = zoh_discretize(A, B, 1 / rate)
     rng = np.random.default_rng(np.random.SeedSequence(23))
     x, u, alarms = np.zeros(2), np.zeros(1), 0
@@ -201,7 +201,8 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
         x = F @ x + G @ u
         u, changed = stage.step(k / rate, x + sigma * rng.standard_normal(2), u)
         if changed:
-            alarms, stage.statistic = alarms + 1, 0.0
+            alarms += 1
+            stage.restart()
     blocks = stage.blocks - 2  # after the calibration
     assert blocks == 798
     assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens

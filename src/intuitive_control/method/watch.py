@@ -5,22 +5,24 @@ persistent exploration of its own (a sum of slow sines) and keeps recording wind
 block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/method.md,
 "Watching the identified plant"):
 
-* ``count = 2 (n + m)`` test functions ``phi_k``, ``sin(k pi (t - t_0) / D)`` interpolated
+* ``count = 3 (n + m)`` test functions ``phi_k``, ``sin(k pi (t - t_0) / D)`` interpolated
   linearly inside each window, turn ``xdot = A x + B u`` into exact rows
   ``-int phi_k' x = A int phi_k x + B int phi_k u`` of the windows' integrals; the residuals
-  ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are noise while the model is
-  right. Each row is scaled by its noise shape ``sqrt(int phi_k'^2)``: white measurement noise
-  then gives every row of a state the same variance, independent between rows;
+  ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are the model's misfit and
+  noise. Each row is scaled by its noise shape ``sqrt(int phi_k'^2)``: white measurement
+  noise then gives every row of a state the same variance, independent between rows;
 * per state ``i`` the residuals are projected on ``q`` instruments that the noise does not
   enter: the exploration ``d`` and the model's closed-loop response to it, under the same
-  test functions. A changed plant puts ``dA int phi x + dB int phi u`` into the residuals,
-  which correlates with the exploration; the noise (and the feedback's echo of it in ``u``
-  and ``x``) does not. ``E_i`` is the explained energy, the rest ``RSS_i`` (``count - q``
-  degrees of freedom) estimates the noise per row;
-* ``c = sum_i E_i / s_i^2 / (n q)`` with ``s_i^2`` the pooled ``RSS_i / dof`` of the earlier
-  blocks that looked unchanged (at least ``floor^2 |pred_i|^2 / q`` on clean samples), plus
-  the misfit the calibration found: under the null ``c`` is at most as heavy-tailed as
-  ``F(n q, dof)``;
+  test functions. Along them the residuals are ``W theta_i`` plus noise: ``theta`` is the
+  model's misfit (``dA``, ``dB`` in the instruments' coordinates), the same in every block
+  while the plant stays; a changed plant moves it. The placebos (a second exploration never
+  applied, weighed alike) give each state's noise ``s_i^2`` in the instruments' band;
+* the first ``calibration`` seconds of blocks are the reference; each later block's
+  departure from the reference's least-squares ``theta``, ``E_i`` with the reference's own
+  error counted (recursive residuals), makes ``c = sum_i E_i / s_i^2 / (n q)``, at most as
+  heavy-tailed as ``F(n q, dof)`` under the null; a block after which the CUSUM is at zero
+  joins the reference and the pooled noise (at least ``floor^2 |pred_i|^2 / q`` on clean
+  samples);
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
   ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -39,12 +42,10 @@ from ..checks import ConfigError
 from .excitation import SampledSines, SumOfSines
 from .recorder import WindowRecorder
 from .reference import zoh_discretize
-from .watch_score import ROWS_PER_INSTRUMENT, block_score
-from .windows import WindowData
+from .watch_block import WatchState, next_state
+from .watch_score import ROWS_PER_INSTRUMENT
 
 __all__ = [
-    "CALIBRATION_MARGIN",
-    "PULSE_ENTRIES",
     "WATCH_SINES",
     "IdentifiedModel",
     "Watch",
@@ -52,13 +53,6 @@ __all__ = [
     "WatchStage",
     "cusum_threshold",
 ]
-
-#: Factor on the explained energy beyond noise of the calibration blocks (a misfit the
-#: verified model already has: a plant that no linear model fits exactly, or the error of a
-#: model learned from noisy samples): the misfit may grow twofold before a block scores its
-#: null mean.
-CALIBRATION_MARGIN = 4.0
-
 
 #: Sines per input of the watch's exploration.
 WATCH_SINES = 50
@@ -92,8 +86,9 @@ class WatchSettings:
         Relative model error that the statistic counts as its null mean on clean samples
         (rounding and quadrature errors far below it decide nothing).
     calibration : float
-        Seconds (whole blocks) after verification that only calibrate: a misfit the model
-        already shows then is the plant's, not a change (:data:`CALIBRATION_MARGIN`).
+        Seconds (whole blocks) after verification that only form the reference: the misfit
+        the model shows then is its own, not a change, and later blocks are tested against
+        it (:func:`~.watch_score.departure_score`).
     """
 
     enabled: bool = True
@@ -163,30 +158,15 @@ def cusum_threshold(settings: WatchSettings) -> float:
     return max(math.log(blocks_per_alarm), 0.0) / (2.0 * settings.reference)
 
 
-#: Largest matrix of pulse responses a block's instruments are computed with at once.
-PULSE_ENTRIES = 1_000_000
-
-
-def _pulse_responses(F: np.ndarray, G: np.ndarray, L: int) -> tuple:
-    """``F^j`` for ``j`` = 0 to ``L``, and the matrix that maps ``L`` inputs ``d_i`` to the
-    states ``sum_{i<j} F^(j-1-i) G d_i`` at ``j`` = 0 to ``L``."""
-    n, m = G.shape
-    powers = [np.eye(n)]
-    for _ in range(L):
-        powers.append(F @ powers[-1])
-    powers = np.array(powers)
-    lag = np.arange(L + 1)[:, None] - 1 - np.arange(L)[None, :]
-    pulse = (powers[np.maximum(lag, 0)] @ G) * (lag >= 0)[..., None, None]
-    return powers, pulse.transpose(0, 2, 1, 3).reshape((L + 1) * n, L * m)
-
-
-def _sines_at(sines: SumOfSines, ts: np.ndarray) -> np.ndarray:
-    """``sines`` at an array of times, shape ``(len, n_channels)``."""
-    return sines.amplitude * np.sin(sines.omega * ts[:, None, None]).sum(axis=-1)
-
-
 class WatchStage:
     """The identified model's gain with a small exploration, and the CUSUM on its residuals.
+
+    Each closed block is tested by :func:`~.watch_block.next_state`, a solve through
+    ``solver`` like the stages' others: inline on the sampling path, or off it, its answer
+    (the watch's next state) applied when it is due. The decisions are the same in every
+    mode; off the sampling path an alarm comes as many samples later as the answer does. A
+    block that closes while the one before is still being tested is not tested (nor its
+    response carried: the next one starts from the state before).
 
     Parameters
     ----------
@@ -198,23 +178,22 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
-    instrument : callable, optional
-        ``instrument(times)``: at an array of times, the exploration and a placebo of the same
-        spectrum that is never applied, shape ``(len, 2 m)``; the test's instruments are the
-        first and the model's closed-loop response to it, the placebos the same of the
-        second (without one, a block determines nothing).
+    signals : tuple of SumOfSines, optional
+        The exploration's sines (before ``scale``) and a placebo of the same spectrum that is
+        never applied; the test's instruments are the first and the model's closed-loop
+        response to it, the placebos the same of the second (without them no block is
+        tested).
+    scale : callable, optional
+        ``scale()``: each input's scale of the exploration, as it is when a block closes.
+    solver : Solver, optional
+        Where the blocks' tests run (inline without one).
 
     Attributes
     ----------
-    statistic : float
-        The CUSUM ``S`` after the last block.
+    state : WatchState
+        The CUSUM, the reference and the pooled noise after the last tested block.
     threshold : float
         ``h``.
-    blocks : int
-        Blocks tested (the calibration's included).
-    misfit : ndarray or None
-        Each state's misfit energy per instrument found while calibrating (zero where the
-        model fit within its noise), added to the noise of later blocks.
     """
 
     def __init__(
@@ -223,24 +202,26 @@ class WatchStage:
         model: IdentifiedModel,
         exploration,
         settings,
-        instrument=None,
+        signals=None,
+        scale=None,
+        solver=None,
     ):
         self.recorder, self.model, self._exploration = recorder, model, exploration
-        self.settings, self._instrument = settings, instrument
+        self.settings, self._signals, self._solver = settings, signals, solver
+        self._scale = scale or (lambda: np.ones(model.B.shape[1]))
         n, m = model.B.shape
-        self._count = ROWS_PER_INSTRUMENT * (n + m)
-        self._windows = max(self._count, int(round(settings.block / recorder.window)))
-        self.statistic, self.threshold = 0.0, cusum_threshold(settings)
-        self.blocks = 0
-        self._calibrating = int(np.ceil(settings.calibration / settings.block - 1e-9))
-        self.misfit: np.ndarray | None = None
-        self._calibration: list = []
-        self._pooled: tuple | None = None  # residual sums of squares beyond the instruments
+        self._windows = max(ROWS_PER_INSTRUMENT * (n + m), int(round(settings.block / recorder.window)))
+        self.threshold = cusum_threshold(settings)
+        self.state = WatchState()
         self._u = np.zeros(m)
         self._negative_K = -model.K  # the control in one product
-        F, G = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
-        self._response = F, G, np.zeros((n, 2))  # the model's response to both signals
-        self._powers: tuple | None = None  # F^j and F^j G over a block
+        self._loop = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
+        self._alarm = ""
+
+    #: The CUSUM ``S`` after the last tested block.
+    statistic = property(lambda self: self.state.statistic)
+    #: Blocks tested (the calibration's included).
+    blocks = property(lambda self: self.state.blocks)
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -253,43 +234,6 @@ class WatchStage:
             Measured state.
         """
         self.recorder.start(t, x)
-
-    def _instruments(self, data: WindowData) -> tuple[np.ndarray, np.ndarray]:
-        """Per window, the exploration and the model's closed-loop response to it, at the
-        window's middle: signals the noise does not enter; and the same of the placebo
-        exploration, which the plant never sees (:func:`block_score`)."""
-        n, m = self.model.B.shape
-        if self._instrument is None:
-            return np.zeros((data.n_windows, m + n)), np.zeros((data.n_windows, m + n))
-        both = self._instrument(data.t0 + 0.5 * data.duration)
-        F, G, z0 = self._response
-        L = both.shape[0]
-        if (L + 1) * n * L * m > PULSE_ENTRIES:  # long blocks: the recursion itself
-            z = np.empty((L + 1, n, 2))
-            z[0] = z0
-            for j, dj in enumerate(both):
-                z[j + 1] = F @ z[j] + G @ dj.reshape(2, m).T
-        else:
-            if self._powers is None or self._powers[0].shape[0] != L + 1:
-                self._powers = _pulse_responses(F, G, L)
-            # z_j = F^j z_0 + sum_{i<j} F^(j-1-i) G d_i, every window's start and the end
-            powers, pulse = self._powers
-            d2 = both.reshape(L, 2, m).transpose(0, 2, 1).reshape(L * m, 2)
-            z = powers @ z0 + (pulse @ d2).reshape(L + 1, n, 2)
-        self._response = F, G, z[-1]
-        mid = 0.5 * (z[:-1] + z[1:])
-        return np.hstack([both[:, :m], mid[..., 0]]), np.hstack([both[:, m:], mid[..., 1]])
-
-    def _calibrated(self) -> np.ndarray:
-        """:data:`CALIBRATION_MARGIN` times each state's explained energy per instrument in
-        the calibration blocks beyond its noise, where that excess is significant (beyond
-        three standard deviations of the noise's own mean energy)."""
-        rss, dof = self._pooled
-        noise = rss / dof
-        energy = np.mean(self._calibration, axis=0)
-        p = (self.model.A.shape[0] + self.model.B.shape[1]) * len(self._calibration)
-        excess = energy - noise * (1.0 + 3.0 * math.sqrt(2.0 / p))
-        return CALIBRATION_MARGIN * np.maximum(excess, 0.0)
 
     def input(self, t: float, x: np.ndarray) -> np.ndarray:
         """``-K x`` plus the exploration, updated at the start of each input block.
@@ -305,6 +249,36 @@ class WatchStage:
             self._u = self._negative_K.dot(x) + self._exploration(t)
         return self._u
 
+    def restart(self, statistic: float = 0.0) -> None:
+        """Set the CUSUM to ``statistic`` (after an alarm that is let go on, as a Monte Carlo
+        of the false-alarm rate does); the reference and the pooled noise stay.
+
+        Parameters
+        ----------
+        statistic : float
+            The new ``S``.
+        """
+        self.state = replace(self.state, statistic=float(statistic))
+
+    def _tested(self, t: float, x: np.ndarray, state: WatchState) -> np.ndarray:
+        """Apply a block's answer: the next state, and the alarm if the CUSUM crossed ``h``."""
+        self.state = state
+        if state.statistic > self.threshold:
+            c, w = state.last
+            self._alarm = (
+                f"plant changed: the CUSUM of the watch's residual scores reached "
+                f"{state.statistic:.3g} > threshold {self.threshold:.3g} (at most "
+                f"{self.settings.false_alarm_rate:g} false alarms per hour) after "
+                f"{state.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
+            )
+        return self.input(t, x)
+
+    def _request(self):
+        """The closed block's test, a function of data frozen now."""
+        m = self.model
+        args = (self.recorder.frozen(), m.A, m.B, *self._loop, self._signals)
+        return partial(next_state, *args, np.asarray(self._scale(), float), self.settings, self.state)
+
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> tuple[np.ndarray, str]:
         """Record the sample, test a completed block; return the input and, when the plant
         changed, the evidence (else ``""``).
@@ -318,40 +292,22 @@ class WatchStage:
         u_held : ndarray
             The input that acted since the last sample.
         """
-        rec = self.recorder
+        rec, solver = self.recorder, self._solver
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
-            data = rec.data()
+            request = self._request() if self._signals is not None else None
             rec.start(t, x)  # the next block begins where this one closed
-            c, w, energy, rss, dof = block_score(
-                data,
-                self.model.A,
-                self.model.B,
-                self.settings.floor,
-                *self._instruments(data),
-                self._count,
-                self._pooled,
-                self.misfit,
-            )
-            self.blocks += 1
-            calibrating = self.blocks <= self._calibrating
-            if dof and (calibrating or self.statistic + w - self.settings.reference <= 0):
-                p = self._pooled  # the noise of blocks that look unchanged
-                self._pooled = (rss, dof) if p is None else (p[0] + rss, p[1] + dof)
-            if calibrating:
-                if energy is not None:  # the model's own misfit, not a change
-                    self._calibration.append(energy)
-                if self.blocks == self._calibrating and self._calibration:
-                    self.misfit = self._calibrated()
-                return self.input(t, x), ""
-            self.statistic = max(0.0, self.statistic + w - self.settings.reference)
-            if self.statistic > self.threshold:
-                return self.input(t, x), (
-                    f"plant changed: the CUSUM of the watch's residual scores reached "
-                    f"{self.statistic:.3g} > threshold {self.threshold:.3g} (at most "
-                    f"{self.settings.false_alarm_rate:g} false alarms per hour) after "
-                    f"{self.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
-                )
-        return self.input(t, x), ""
+            if request is None or (solver is not None and solver.waiting):
+                u = self.input(t, x)  # no exploration, or the last block still in its test
+            elif solver is None:
+                u = self._tested(t, x, request())
+            else:
+                u = solver.request(request, self._tested, t, x, self.input)
+        elif solver is not None and solver.waiting:
+            u = solver.poll(t, x, self.input)
+        else:
+            u = self.input(t, x)
+        alarm, self._alarm = self._alarm, ""
+        return u, alarm
 
 
 class Watch:
@@ -366,6 +322,8 @@ class Watch:
         gyroscopic ``A``), so residuals of a right model are noise: only then is it watched.
     sample_interval : float
         Seconds between samples.
+    solver : Solver, optional
+        Where the blocks' tests run (:class:`WatchStage`; inline without one).
 
     Attributes
     ----------
@@ -375,8 +333,11 @@ class Watch:
         The watch on the last model, while it holds.
     """
 
-    def __init__(self, settings: WatchSettings, *, linear: bool, sample_interval: float):
+    def __init__(
+        self, settings: WatchSettings, *, linear: bool, sample_interval: float, solver=None
+    ):
         self.settings, self._linear, self._h = settings, linear, sample_interval
+        self._solver = solver
         self.models: list[IdentifiedModel] = []
         self.stage: WatchStage | None = None
 
@@ -424,7 +385,9 @@ class Watch:
             model,
             lambda s: scale() * signal(s),
             self.settings,
-            lambda ts: np.hstack([scale() * _sines_at(own, ts), scale() * _sines_at(placebo, ts)]),
+            (own, placebo),
+            scale,
+            self._solver,
         )
         self.stage.start(t, x)
         return self.stage.input(t, x)
