@@ -186,13 +186,11 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
 
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K, rate, sigma = np.array([[0.4, 0.9]]), 50.0, 0.02
-    sines, placebo = (
-        SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=seed) for seed in (3, 4)
-    )
+    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
     settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
     rec = WindowRecorder(2, 1, window=0.04, hold=2)
     model = IdentifiedModel(0.0, A, B, K, "riccati")
-    stage = WatchStage(rec, model, sines, settings, (sines, placebo))
+    stage = WatchStage(rec, model, sines, settings, sines)
     F, G = zoh_discretize(A, B, 1 / rate)
     rng = np.random.default_rng(np.random.SeedSequence(23))
     x, u, alarms = np.zeros(2), np.zeros(1), 0

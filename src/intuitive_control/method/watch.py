@@ -9,20 +9,21 @@ block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/me
   linearly inside each window, turn ``xdot = A x + B u`` into exact rows
   ``-int phi_k' x = A int phi_k x + B int phi_k u`` of the windows' integrals; the residuals
   ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are the model's misfit and
-  noise. Each row is scaled by its noise shape ``sqrt(int phi_k'^2)``: white measurement
-  noise then gives every row of a state the same variance, independent between rows;
-* per state ``i`` the residuals are projected on ``q`` instruments that the noise does not
-  enter: the exploration ``d`` and the model's closed-loop response to it, under the same
-  test functions. Along them the residuals are ``W theta_i`` plus noise: ``theta`` is the
-  model's misfit (``dA``, ``dB`` in the instruments' coordinates), the same in every block
-  while the plant stays; a changed plant moves it. The placebos (a second exploration never
-  applied, weighed alike) give each state's noise ``s_i^2`` in the instruments' band;
+  noise. Each row is scaled by its white-noise shape ``sqrt(int phi_k'^2)``;
+* the noise is not flat over the rows (the model's ``A_hat int phi_k e`` and a process
+  disturbance's ``int phi_k dw`` weigh the slow sines more): each state's row variance is
+  fitted as ``a_i + b_i / k^2`` over the reference blocks, and the rows are whitened by it;
+* per state ``i`` the whitened residuals are projected on ``q`` instruments that the noise
+  does not enter: the exploration ``d`` and the model's closed-loop response to it, under
+  the same test functions. Along them the residuals are ``W theta_i`` plus noise: ``theta``
+  is the model's own misfit (``dA``, ``dB`` in the instruments' coordinates), the same in
+  every block while the plant stays; a changed plant moves it;
 * the first ``calibration`` seconds of blocks are the reference; each later block's
-  departure from the reference's least-squares ``theta``, ``E_i`` with the reference's own
-  error counted (recursive residuals), makes ``c = sum_i E_i / s_i^2 / (n q)``, at most as
-  heavy-tailed as ``F(n q, dof)`` under the null; a block after which the CUSUM is at zero
-  joins the reference and the pooled noise (at least ``floor^2 |pred_i|^2 / q`` on clean
-  samples);
+  departure from the reference's weighted least-squares ``theta``, ``E_i`` with the
+  reference's own error counted (recursive residuals), makes ``c = sum_i E_i / (n q)``,
+  about ``F(n q, dof)`` under the null; a block before which the CUSUM was at zero and whose
+  score is below 3 joins the reference (each row's noise at least ``floor^2 |pred_i|^2 / q``
+  on clean samples);
 * its normal score ``w = Phi^-1(F(c))`` drives Page's CUSUM ``S = max(0, S + w - k)``, which
   signals "plant changed" above ``h = ln(3600 / (block rate)) / (2 k)``: with increments
   ``N(-k, 1)`` under the null, ``E exp(2k (w - k)) = 1``, so each block starts an excursion
@@ -164,9 +165,10 @@ class WatchStage:
     Each closed block is tested by :func:`~.watch_block.next_state`, a solve through
     ``solver`` like the stages' others: inline on the sampling path, or off it, its answer
     (the watch's next state) applied when it is due. The decisions are the same in every
-    mode; off the sampling path an alarm comes as many samples later as the answer does. A
-    block that closes while the one before is still being tested is not tested (nor its
-    response carried: the next one starts from the state before).
+    mode; off the sampling path the test is asked for at the sample after the block closed,
+    and an alarm comes that many samples later, and as many as the answer takes. A block
+    that closes while the one before is still in its test is not tested (nor its response
+    carried: the next one starts from the state before).
 
     Parameters
     ----------
@@ -178,11 +180,9 @@ class WatchStage:
         ``exploration(t)``: the input added to ``-K x`` at the start of each input block.
     settings : WatchSettings
         Block, drift, false-alarm rate and floor.
-    signals : tuple of SumOfSines, optional
-        The exploration's sines (before ``scale``) and a placebo of the same spectrum that is
-        never applied; the test's instruments are the first and the model's closed-loop
-        response to it, the placebos the same of the second (without them no block is
-        tested).
+    signals : SumOfSines, optional
+        The exploration's sines (before ``scale``); the test's instruments are they and the
+        model's closed-loop response to them (without them no block is tested).
     scale : callable, optional
         ``scale()``: each input's scale of the exploration, as it is when a block closes.
     solver : Solver, optional
@@ -217,11 +217,18 @@ class WatchStage:
         self._negative_K = -model.K  # the control in one product
         self._loop = zoh_discretize(model.A - model.B @ model.K, model.B, recorder.window)
         self._alarm = ""
+        self._next = None  # the test of the block closed at the last sample, to ask for
 
     #: The CUSUM ``S`` after the last tested block.
     statistic = property(lambda self: self.state.statistic)
     #: Blocks tested (the calibration's included).
     blocks = property(lambda self: self.state.blocks)
+
+    @property
+    def testing(self) -> bool:
+        """``True`` while a closed block's test is still to be asked for or answered."""
+        solver = self._solver
+        return self._next is not None or (solver is not None and solver.waiting)
 
     def start(self, t: float, x: np.ndarray) -> None:
         """Begin watching at the sample ``(t, x)``.
@@ -260,7 +267,7 @@ class WatchStage:
         """
         self.state = replace(self.state, statistic=float(statistic))
 
-    def _tested(self, t: float, x: np.ndarray, state: WatchState) -> np.ndarray:
+    def _tested(self, t: float, x: np.ndarray, state: WatchState) -> None:
         """Apply a block's answer: the next state, and the alarm if the CUSUM crossed ``h``."""
         self.state = state
         if state.statistic > self.threshold:
@@ -271,17 +278,19 @@ class WatchStage:
                 f"{self.settings.false_alarm_rate:g} false alarms per hour) after "
                 f"{state.blocks} blocks; last block F = {c:.3g}, score {w:.3g}"
             )
-        return self.input(t, x)
 
     def _request(self):
         """The closed block's test, a function of data frozen now."""
-        m = self.model
-        args = (self.recorder.frozen(), m.A, m.B, *self._loop, self._signals)
-        return partial(next_state, *args, np.asarray(self._scale(), float), self.settings, self.state)
+        m, scale = self.model, np.asarray(self._scale(), float)
+        args = (self.recorder.frozen(), m.A, m.B, *self._loop, self._signals, scale)
+        return partial(next_state, *args, self.settings, self.state)
 
     def step(self, t: float, x: np.ndarray, u_held: np.ndarray) -> tuple[np.ndarray, str]:
         """Record the sample, test a completed block; return the input and, when the plant
         changed, the evidence (else ``""``).
+
+        Off the sampling path the closing sample freezes the block and the next one asks for
+        its test, so that neither spends more than one of the two on it.
 
         Parameters
         ----------
@@ -292,22 +301,28 @@ class WatchStage:
         u_held : ndarray
             The input that acted since the last sample.
         """
-        rec, solver = self.recorder, self._solver
+        rec, solver, u = self.recorder, self._solver, None
         if rec.add(t, x, u_held) and rec.n_windows >= self._windows:
-            request = self._request() if self._signals is not None else None
+            request = self._request() if self._signals is not None and not self.testing else None
             rec.start(t, x)  # the next block begins where this one closed
-            if request is None or (solver is not None and solver.waiting):
-                u = self.input(t, x)  # no exploration, or the last block still in its test
-            elif solver is None:
-                u = self._tested(t, x, request())
-            else:
-                u = solver.request(request, self._tested, t, x, self.input)
+            if request is not None and solver is None:
+                self._tested(t, x, request())
+            elif request is not None and solver.mode == "inline":
+                u = solver.request(request, self._tested, t, x, _nothing)
+            else:  # asked for at the next sample (none while the last block is in its test)
+                self._next = request
+        elif self._next is not None:
+            request, self._next = self._next, None
+            u = solver.request(request, self._tested, t, x, _nothing)
         elif solver is not None and solver.waiting:
-            u = solver.poll(t, x, self.input)
-        else:
-            u = self.input(t, x)
+            u = solver.poll(t, x, _nothing)
         alarm, self._alarm = self._alarm, ""
-        return u, alarm
+        return (self.input(t, x) if u is None else u), alarm
+
+
+def _nothing(t, x) -> None:
+    """The law held while a block is in its test: the watch's own (``None``)."""
+    return None
 
 
 class Watch:
@@ -378,14 +393,13 @@ class Watch:
             max_frequency=self.settings.max_frequency,
             seed=sines.seed,
         )
-        placebo = replace(own, seed=sines.seed + 1)  # never applied: the noise's yardstick
         signal = SampledSines(own, 1.0 / self._h)
         self.stage = WatchStage(
             recorder,
             model,
             lambda s: scale() * signal(s),
             self.settings,
-            (own, placebo),
+            own,
             scale,
             self._solver,
         )

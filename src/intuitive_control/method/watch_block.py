@@ -15,9 +15,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .excitation import SumOfSines
-from .watch_score import MAX_SCORE, ROWS_PER_INSTRUMENT, block_evidence, departure_score
+from .watch_score import MAX_SCORE, ROWS_PER_INSTRUMENT, Reference, block_rows, departure_score
 
-__all__ = ["WatchState", "next_state", "sines_at"]
+__all__ = ["JOIN_SCORE", "WatchState", "next_state", "sines_at"]
+
+#: Largest normal score of a block that joins the reference and the pooled noise (when the
+#: CUSUM was at zero before it): a cut this far in the null's tail (0.13 % of its blocks)
+#: leaves the noise fit unbiased, though its rows include the instruments'.
+JOIN_SCORE = 3.0
 
 
 @dataclass(frozen=True)
@@ -30,24 +35,20 @@ class WatchState:
         The CUSUM ``S`` after the last block.
     blocks : int
         Blocks closed (the calibration's included).
-    pooled : tuple or None
-        ``(rss, dof)``: each state's energy along the placebos and its degrees of freedom,
-        summed over the blocks that looked unchanged.
-    reference : tuple or None
-        ``(G, C)``: ``sum W'W`` and ``sum W'r`` of the reference blocks (the calibration and
-        every later block after which the CUSUM stayed at zero), whose least-squares
-        coefficients are the model's own misfit along the instruments.
-    response : ndarray, shape (n, 2)
-        The model's closed-loop response to the exploration and to the placebo at the
-        block's end (the next block's instruments start from it).
+    reference : Reference or None
+        The sums of the reference blocks (the calibration and every later block that looked
+        unchanged, :data:`JOIN_SCORE`): the rows' noise shape and the model's own misfit
+        along the instruments.
+    response : ndarray or None
+        The model's closed-loop response to the exploration at the block's end (the next
+        block's instruments start from it).
     last : tuple
         ``(c, w)`` of the last tested block (``()`` before any).
     """
 
     statistic: float = 0.0
     blocks: int = 0
-    pooled: tuple | None = None
-    reference: tuple | None = None
+    reference: Reference | None = None
     response: np.ndarray | None = None
     last: tuple = ()
 
@@ -66,28 +67,25 @@ def sines_at(sines: SumOfSines, ts: np.ndarray) -> np.ndarray:
     return sines.amplitude * np.sin(arg).sum(axis=-1)
 
 
-def _instruments(data, F, G, signals, scale, z0) -> tuple:
+def _instruments(data, F, G, sines, scale, z0) -> tuple:
     """Per window, the exploration and the model's closed-loop response to it, at the
-    window's middle; the same of the placebo, which the plant never sees; the responses at
-    the block's end."""
-    m = G.shape[1]
-    mid = data.t0 + 0.5 * data.duration
-    both = np.hstack([scale * sines_at(signals[0], mid), scale * sines_at(signals[1], mid)])
-    z = np.empty((len(both) + 1,) + z0.shape)
+    window's middle; the response at the block's end."""
+    d = scale * sines_at(sines, data.t0 + 0.5 * data.duration)
+    z = np.empty((len(d) + 1, len(z0)))
     z[0] = z0
-    for j, dj in enumerate(both):  # z_(j+1) = F z_j + G d_j, for both signals at once
-        z[j + 1] = F @ z[j] + G @ dj.reshape(2, m).T
-    half = 0.5 * (z[:-1] + z[1:])
-    return np.hstack([both[:, :m], half[..., 0]]), np.hstack([both[:, m:], half[..., 1]]), z[-1]
+    for j, dj in enumerate(d):  # z_(j+1) = F z_j + G d_j
+        z[j + 1] = F @ z[j] + G @ dj
+    return np.hstack([d, 0.5 * (z[:-1] + z[1:])]), z[-1]
 
 
-def next_state(view, A, B, F, G, signals, scale, settings, state: WatchState) -> WatchState:
+def next_state(view, A, B, F, G, sines, scale, settings, state: WatchState) -> WatchState:
     """The watch's state after one closed block.
 
     The first ``calibration`` seconds of blocks only form the reference; every later block's
-    residual projections are tested against it (:func:`~.watch_score.departure_score`), its
-    normal score drives the CUSUM, and a block after which the CUSUM is at zero joins the
-    reference and the pooled noise.
+    residuals along the instruments are tested against it
+    (:func:`~.watch_score.departure_score`), its normal score drives the CUSUM, and a block
+    before which the CUSUM was at zero and whose score is below :data:`JOIN_SCORE` joins the
+    reference.
 
     Parameters
     ----------
@@ -97,8 +95,8 @@ def next_state(view, A, B, F, G, signals, scale, settings, state: WatchState) ->
         The model watched.
     F, G : ndarray
         Its closed loop under its gain, sampled over one window.
-    signals : tuple of SumOfSines
-        The exploration and its placebo (never applied).
+    sines : SumOfSines
+        The exploration (before ``scale``).
     scale : ndarray
         Each input's exploration scale while the block was recorded.
     settings : WatchSettings
@@ -107,22 +105,21 @@ def next_state(view, A, B, F, G, signals, scale, settings, state: WatchState) ->
         The state after the block before.
     """
     data = view.data()
-    z0 = np.zeros((A.shape[0], 2)) if state.response is None else state.response
-    instruments, placebos, z_end = _instruments(data, F, G, signals, scale, z0)
+    z0 = np.zeros(A.shape[0]) if state.response is None else state.response
+    instruments, z_end = _instruments(data, F, G, sines, scale, z0)
     count = ROWS_PER_INSTRUMENT * (A.shape[0] + B.shape[1])
-    evidence = block_evidence(data, A, B, instruments, placebos, count)
+    rows = block_rows(data, A, B, instruments, count)
     blocks = state.blocks + 1
-    if evidence is None:
+    if rows is None:
         return replace(state, blocks=blocks, response=z_end, last=(0.0, -MAX_SCORE))
-    if blocks <= math.ceil(settings.calibration / settings.block - 1e-9):
-        S, last = 0.0, ()
-    else:
-        c, w = departure_score(evidence, state.reference, state.pooled, settings.floor)
+    W, r, pred = rows
+    joins, S, last = True, 0.0, ()
+    calibrating = blocks <= math.ceil(settings.calibration / settings.block - 1e-9)
+    if not calibrating and state.reference is not None:
+        c, w = departure_score(W, r, pred, state.reference, settings.floor)
         S, last = max(0.0, state.statistic + w - settings.reference), (c, w)
-    pooled, reference = state.pooled, state.reference
-    if S == 0.0:  # looks unchanged: its noise and its misfit join the reference
-        rss, dof = evidence.rss, evidence.dof
-        pooled = (rss, dof) if pooled is None else (pooled[0] + rss, pooled[1] + dof)
-        GC = evidence.gram, evidence.cross
-        reference = GC if reference is None else (reference[0] + GC[0], reference[1] + GC[1])
-    return WatchState(S, blocks, pooled, reference, z_end, last)
+        joins = state.statistic == 0.0 and w < JOIN_SCORE
+    reference = state.reference
+    if joins:  # looks unchanged: its noise and its misfit join the reference
+        reference = Reference.of(W, r) if reference is None else reference.plus(W, r)
+    return WatchState(S, blocks, reference, z_end, last)

@@ -1,10 +1,11 @@
-"""The watch's test of one block: sine test functions over it, and the projection of their
-residuals on instruments the measurement noise does not enter (:mod:`~.watch`; docs/method.md,
-"Watching the identified plant")."""
+"""The watch's test of one block: sine test functions over it, the rows' noise shape fitted
+over the reference blocks, and the projection of the whitened residuals on instruments the
+measurement noise does not enter, less the model's own misfit along them (:mod:`~.watch`;
+docs/method.md, "Watching the identified plant")."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import special
@@ -16,8 +17,8 @@ from .windows import WindowData
 __all__ = [
     "MAX_SCORE",
     "ROWS_PER_INSTRUMENT",
-    "BlockEvidence",
-    "block_evidence",
+    "Reference",
+    "block_rows",
     "departure_score",
     "sine_rows",
 ]
@@ -25,8 +26,8 @@ __all__ = [
 #: Largest normal score of one block (a changed plant's F statistic underflows its tail).
 MAX_SCORE = 40.0
 
-#: Sine test functions per block and instrument (:func:`block_evidence`): one for the
-#: instrument, one for its placebo, one left over.
+#: Sine test functions per block and instrument (:func:`block_rows`): the rows beyond the
+#: instruments' fix the noise's shape over the rows.
 ROWS_PER_INSTRUMENT = 3
 
 
@@ -70,47 +71,10 @@ def sine_rows(data: WindowData, count: int) -> tuple | None:
     )
 
 
-@dataclass(frozen=True)
-class BlockEvidence:
-    """What one block says about the model, before any comparison with earlier blocks
-    (:func:`block_evidence`).
-
-    Parameters
-    ----------
-    projection : ndarray, shape (p, n)
-        The residuals projected on an orthonormal basis ``U`` of the instruments' rows.
-    loading : ndarray, shape (p, q)
-        ``U'W``: the instruments' rows ``W`` in that basis.
-    gram : ndarray, shape (q, q)
-        ``W'W``.
-    cross : ndarray, shape (q, n)
-        ``W'r``.
-    rss : ndarray, shape (n,)
-        Each state's residual energy along the placebos (beyond the instruments).
-    dof : int
-        The placebos' degrees of freedom.
-    predicted : ndarray, shape (n,)
-        Each state's energy of the model's prediction over the rows.
-    """
-
-    projection: np.ndarray
-    loading: np.ndarray
-    gram: np.ndarray
-    cross: np.ndarray
-    rss: np.ndarray
-    dof: int
-    predicted: np.ndarray
-
-
-def block_evidence(
-    data: WindowData,
-    A: np.ndarray,
-    B: np.ndarray,
-    instruments: np.ndarray,
-    placebos: np.ndarray,
-    count: int,
-) -> BlockEvidence | None:
-    """The block's residuals along its instruments and its placebos (module docstring).
+def block_rows(
+    data: WindowData, A: np.ndarray, B: np.ndarray, instruments: np.ndarray, count: int
+) -> tuple | None:
+    """The block's rows: its instruments, its residuals and the model's prediction.
 
     Parameters
     ----------
@@ -120,30 +84,17 @@ def block_evidence(
         The model watched.
     instruments : ndarray, shape (l, q)
         Per window, signals independent of the noise (the exploration and the model's
-        response to it), averaged over the window.
-    placebos : ndarray, shape (l, q)
-        Signals of the same kind and spectrum that the plant never saw (an exploration not
-        applied, and the model's response to it).
+        response to it), at the window's middle.
     count : int
-        Sine test functions over the block (:func:`sine_rows`), more than ``2 q``.
+        Sine test functions over the block (:func:`sine_rows`).
 
     Returns
     -------
-    BlockEvidence or None
-        ``None`` for a block that determines nothing (a gap, no exploration).
-
-    Notes
-    -----
-    The rows are scaled by their noise shape, so that white measurement noise gives every row
-    of a state the same variance, and neighbouring sines' noises are orthogonal
-    (``int phi_k' phi_l' dt = 0``). The instruments do not see the noise, so under the null
-    the residuals along them are the model's misfit ``W theta`` (``theta`` the same in every
-    block while plant and model stay) plus noise of each state's variance per row, whatever
-    the feedback does with the noise. The placebos weigh the rows as the instruments do, so
-    their energy estimates that noise in the same band, whatever its shape over the rows:
-    white measurement noise is flat in them, a process disturbance's grows as ``1 / k^2``
-    with the sine's order. A changed plant moves ``theta``; it does not correlate the
-    residuals with the placebos.
+    tuple or None
+        ``(W, r, pred)``, each row scaled by its white-noise shape: the instruments under the
+        test functions ``(count, q)``, the residuals ``-int phi' y - A int phi y - B int phi u``
+        ``(count, n)`` and the model's prediction ``(count, n)``; ``None`` for a block with
+        a gap or without exploration.
     """
     rows = sine_rows(data, count)
     if rows is None:
@@ -151,46 +102,131 @@ def block_evidence(
     dx, Ix, Iu, phi, norm = rows
     weight = (phi * data.duration) / norm[:, None]
     pred = (Ix @ A.T + Iu @ B.T) / norm[:, None]
-    resid = dx / norm[:, None] - pred
     W = weight @ instruments
-    U = _basis(W)
-    p = U.shape[1]
-    if p == 0 or count <= 2 * p:
+    if not np.any(W):
         return None
-    Wp = weight @ placebos
-    V = _basis(Wp - U @ (U.T @ Wp))
-    if V.shape[1] == 0:
-        return None
-    return BlockEvidence(
-        U.T @ resid,
-        U.T @ W,
-        W.T @ W,
-        W.T @ resid,
-        ((V.T @ resid) ** 2).sum(axis=0),
-        V.shape[1],
-        (pred**2).sum(axis=0),
-    )
+    return W, dx / norm[:, None] - pred, pred
 
 
-def departure_score(
-    evidence: BlockEvidence,
-    reference: tuple | None,
-    pooled: tuple | None,
-    floor: float,
-) -> tuple[float, float]:
-    """The block's statistic ``c`` and its normal score ``w``: how far its residuals along
-    the instruments depart from the reference's misfit.
+@dataclass(frozen=True)
+class Reference:
+    """Sums over the reference blocks, row by row (the same sine in every block), from which
+    the rows' noise shape and the model's misfit along the instruments follow.
 
     Parameters
     ----------
-    evidence : BlockEvidence
-        The block.
-    reference : tuple or None
-        ``(G, C)``: ``sum W'W`` and ``sum W'r`` over the reference blocks; without one the
-        residuals are compared with zero.
-    pooled : tuple or None
-        ``(rss, dof)`` of the placebos over earlier blocks that looked unchanged; without them
-        the block's own.
+    WW : ndarray, shape (count, q, q)
+        ``sum_b W_bk W_bk'`` per row ``k``.
+    Wr : ndarray, shape (count, q, n)
+        ``sum_b W_bk r_bk'``.
+    rr : ndarray, shape (count, n)
+        ``sum_b r_bk^2``.
+    blocks : int
+        Blocks summed.
+    """
+
+    WW: np.ndarray
+    Wr: np.ndarray
+    rr: np.ndarray
+    blocks: int = 1
+    _fit: list = field(default_factory=list, compare=False, repr=False)
+
+    @classmethod
+    def of(cls, W: np.ndarray, r: np.ndarray) -> Reference:
+        """The sums of one block.
+
+        Parameters
+        ----------
+        W, r : ndarray
+            Its instruments and residuals (:func:`block_rows`).
+        """
+        return cls(W[:, :, None] * W[:, None, :], W[:, :, None] * r[:, None, :], r**2)
+
+    def plus(self, W: np.ndarray, r: np.ndarray) -> Reference:
+        """The sums with one more block.
+
+        Parameters
+        ----------
+        W, r : ndarray
+            Its instruments and residuals (:func:`block_rows`).
+        """
+        one = Reference.of(W, r)
+        return Reference(self.WW + one.WW, self.Wr + one.Wr, self.rr + one.rr, self.blocks + 1)
+
+    def fit(self) -> tuple:
+        """``(v, G_plus, theta, dof)``: each row's noise variance per state ``(count, n)``
+        (``a_i + b_i / k^2``, fitted to the residual energy left by the misfit), and per state
+        the weighted ``G^+``, the misfit ``theta_i`` along the instruments, and the fit's
+        degrees of freedom (module docstring of :mod:`~.watch`)."""
+        if not self._fit:
+            self._fit.append(_fit(self))
+        return self._fit[0]
+
+
+def _misfit(ref: Reference, weights: np.ndarray) -> tuple:
+    """Per state, ``G^+`` and ``theta`` of the rows weighed by ``weights`` ``(count, n)``."""
+    G_plus = [_pseudo_inverse(np.tensordot(w, ref.WW, axes=1)) for w in weights.T]
+    theta = [
+        Gp @ np.tensordot(w, ref.Wr[:, :, i], axes=1)
+        for i, (w, Gp) in enumerate(zip(weights.T, G_plus, strict=True))
+    ]
+    return G_plus, theta
+
+
+def _left(ref: Reference, theta: list) -> np.ndarray:
+    """Each row's residual energy per state less the misfit ``theta``, ``(count, n)``."""
+    out = np.empty_like(ref.rr)
+    for i, th in enumerate(theta):
+        quadratic = np.einsum("kpq,p,q->k", ref.WW, th, th)
+        out[:, i] = ref.rr[:, i] - 2 * ref.Wr[:, :, i] @ th + quadratic
+    return out
+
+
+def _fit(ref: Reference) -> tuple:
+    count, q, n = ref.Wr.shape
+    k = np.arange(1, count + 1)
+    X = np.column_stack([np.ones(count), 1.0 / k**2])
+    _, theta = _misfit(ref, np.ones((count, n)))  # unweighted first, then weighed by the fit
+    v = np.empty((count, n))
+    for _ in range(2):
+        left = np.maximum(_left(ref, theta), 0.0) / ref.blocks
+        for i in range(n):
+            coef = _nonnegative_fit(X, left[:, i])
+            v[:, i] = np.maximum(X @ coef, np.finfo(float).tiny)
+        G_plus, theta = _misfit(ref, 1.0 / v)
+    dof = ref.blocks * count - q - 2  # rows less the misfit's and the shape's unknowns
+    # the misfit was fitted to the same rows: their energy reads low by its share
+    v = v * (ref.blocks * count) / max(dof, 1)
+    return v, G_plus, theta, dof
+
+
+def _nonnegative_fit(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Least-squares ``coef >= 0`` of ``y ~ X coef`` with two columns."""
+    coef = np.linalg.lstsq(X, y, rcond=None)[0]
+    if np.all(coef >= 0):
+        return coef
+    best = None
+    for j in range(X.shape[1]):  # one column alone
+        c = np.zeros(X.shape[1])
+        c[j] = max(float(X[:, j] @ y) / float(X[:, j] @ X[:, j]), 0.0)
+        r = float(((X @ c - y) ** 2).sum())
+        if best is None or r < best[0]:
+            best = (r, c)
+    return best[1]
+
+
+def departure_score(
+    W: np.ndarray, r: np.ndarray, pred: np.ndarray, reference: Reference, floor: float
+) -> tuple[float, float]:
+    """The block's statistic ``c`` and its normal score ``w``: how far its residuals along
+    the instruments depart from the reference's misfit, in units of the rows' noise.
+
+    Parameters
+    ----------
+    W, r, pred : ndarray
+        The block's rows (:func:`block_rows`).
+    reference : Reference
+        The blocks before that looked unchanged.
     floor : float
         Relative model error counted as the null mean on clean samples.
 
@@ -201,31 +237,35 @@ def departure_score(
 
     Notes
     -----
-    The reference's least-squares misfit is ``theta_hat = G^+ C``. Under the null the block's
-    departure ``d_i = U'r_i - U'W theta_hat_i`` is its own noise less the reference's error
-    along its instruments: ``N(0, s_i^2 (I + U'W G^+ W'U))``, so ``E_i = d_i' M^-1 d_i`` with
-    that ``M`` is ``s_i^2 chi^2_p`` (a two-sample statistic: the reference's estimation error
-    counted), independent of earlier blocks' departures (recursive residuals: each block is
-    compared with the blocks before it only). ``c = sum_i E_i / s_i^2 / (n p)`` with the
-    placebos' ``s_i^2`` is ``F(n p, dof)``-distributed, or lighter in the tail.
+    Each state's rows are whitened by the reference's fitted noise ``v_ik``; in those units
+    the block's departure ``d_i = U_i'(r_i - W theta_i)`` (``U_i`` an orthonormal basis of
+    the whitened instruments) is its own noise less the reference's error along its
+    instruments, ``N(0, I + U_i'W G_i^+ W'U_i)``, so ``E_i = d_i' M_i^-1 d_i`` with that
+    ``M_i`` is ``chi^2_p`` (a two-sample statistic: the reference's estimation error
+    counted), uncorrelated with earlier blocks' departures (recursive residuals: each block
+    is compared with the blocks before it only). ``c = sum_i E_i / (n p)``, with the noise
+    fitted on ``dof`` rows, is about ``F(n p, dof)``.
     """
-    e = evidence
-    p, n = e.projection.shape
-    if reference is None:
-        d, M = e.projection, np.eye(p)
-    else:
-        G_plus = _pseudo_inverse(reference[0])
-        d = e.projection - e.loading @ (G_plus @ reference[1])
-        M = np.eye(p) + e.loading @ G_plus @ e.loading.T
-    z = np.linalg.solve(np.linalg.cholesky(M), d)
-    explained = (z**2).sum(axis=0)
-    rss_all, dof_all = (e.rss, e.dof) if pooled is None else pooled
-    # each state's noise per row, from the energy along the placebos, at least the floor's
-    # share of the model's prediction
-    scale = np.maximum(rss_all / dof_all, floor**2 * e.predicted / p)
-    scale = np.maximum(scale, np.finfo(float).tiny)
-    c = float((explained / scale).sum() / (n * p))
-    logsf = float(f_logsf(c, n * p, dof_all))
+    v, G_plus, theta, dof = reference.fit()
+    n = r.shape[1]
+    total, parts = 0.0, 0
+    for i in range(n):
+        # each row's noise, at least the floor's share of the model's prediction
+        var = np.maximum(v[:, i], floor**2 * float((pred[:, i] ** 2).sum()) / W.shape[1])
+        s = 1.0 / np.sqrt(var)
+        Wi = W * s[:, None]
+        U = _basis(Wi)
+        if U.shape[1] == 0:
+            continue
+        L = U.T @ Wi
+        d = U.T @ (r[:, i] * s) - L @ theta[i]
+        M = np.eye(len(d)) + L @ G_plus[i] @ L.T
+        total += float((np.linalg.solve(np.linalg.cholesky(M), d) ** 2).sum())
+        parts += len(d)
+    if parts == 0:
+        return 0.0, -MAX_SCORE
+    c = total / parts
+    logsf = float(f_logsf(c, parts, dof))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE))
 
@@ -235,7 +275,8 @@ def _pseudo_inverse(G: np.ndarray) -> np.ndarray:
     differ: inputs and states)."""
     d = np.sqrt(np.diag(G))
     d = np.where(d > 0, d, 1.0)
-    inner = np.linalg.pinv(G / np.outer(d, d), rcond=G.shape[0] * np.finfo(float).eps, hermitian=True)
+    eps = G.shape[0] * np.finfo(float).eps
+    inner = np.linalg.pinv(G / np.outer(d, d), rcond=eps, hermitian=True)
     return inner / np.outer(d, d)
 
 
