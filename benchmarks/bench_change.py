@@ -287,7 +287,16 @@ def main(argv=None) -> None:
             for kind, futures in jobs.items():
                 if futures:  # none with --seeds 0 (the unchanged runs alone)
                     print(_change_row(level, kind, [f.result() for f in futures]), flush=True)
-            quiet_res = [f.result() for f in quiet]
+            quiet_res = []
+            for i, f in enumerate(quiet):  # each as it ends: a long run's counts so far
+                quiet_res.append(f.result())
+                r = quiet_res[-1]
+                watched = length - r["t_id"] if r["t_id"] is not None else 0.0
+                print(
+                    f"(level {level:g}, unchanged run {i + 1} of {len(quiet)}: identified at "
+                    f"{r['t_id']}, {watched:.0f} s watched, alarms at {r['alarms']})",
+                    flush=True,
+                )
             ratios = _cost_ratios(quiet_res, [f.result() for f in bare], length, w)
             quiet_rows.append(_quiet_row(level, quiet_res, ratios, length))
             print(f"(level {level:g} done at {time.perf_counter() - start:.0f} s)", flush=True)

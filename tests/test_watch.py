@@ -204,3 +204,47 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     blocks = stage.blocks - 2  # after the calibration
     assert blocks == 798
     assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens
+
+
+def _toy_watch(solver=None, misfit=0.0):
+    """The two-state plant of the Monte Carlo above, its model ``misfit`` off in A."""
+    from intuitive_control.method.excitation import SumOfSines
+    from intuitive_control.method.recorder import WindowRecorder
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage
+
+    A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
+    K = np.array([[0.4, 0.9]])
+    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
+    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
+    model = IdentifiedModel(0.0, A + misfit * np.array([[0.3, -0.5], [0.8, 0.2]]), B, K, "riccati")
+    stage = WatchStage(WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines,
+                       solver=solver)
+    return A, B, stage
+
+
+def test_the_block_test_decides_the_same_off_the_sampling_path():
+    """Through a deferred solver each block's test is asked for at the sample after it
+    closed and applied ``delay`` samples later: the same states, the same alarms, later."""
+    from intuitive_control.method.solver import Solver
+
+    runs = []
+    for solver in (None, Solver("deferred", delay=3)):
+        A, B, stage = _toy_watch(solver, misfit=0.2)
+        F, G = zoh_discretize(A, B, 1 / 50.0)
+        rng = np.random.default_rng(np.random.SeedSequence(5))
+        x, u, alarms, states = np.zeros(2), np.zeros(1), [], []
+        stage.start(0.0, x)
+        for k in range(1, 3001):
+            x = F @ x + G @ u
+            blocks = stage.blocks
+            u, changed = stage.step(k / 50.0, x + 0.02 * rng.standard_normal(2), u)
+            if stage.blocks > blocks:
+                states.append((stage.state.statistic, stage.state.last))
+            if changed:
+                alarms.append(k)
+                stage.restart()
+        runs.append((alarms, states))
+    (alarms, states), (alarms2, states2) = runs
+    assert len(states) == 100 and len(states2) == 99  # the last answer still to come
+    assert states2 == states[:99] and alarms
+    assert alarms2 == [k + 4 for k in alarms]  # the next sample asks, 3 samples later applied

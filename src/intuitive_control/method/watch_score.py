@@ -20,6 +20,7 @@ __all__ = [
     "Reference",
     "block_rows",
     "departure_score",
+    "orders",
     "sine_rows",
 ]
 
@@ -31,11 +32,31 @@ MAX_SCORE = 40.0
 ROWS_PER_INSTRUMENT = 3
 
 
+def orders(count: int) -> np.ndarray:
+    """The orders ``k`` of the block's ``count`` sine test functions: the odd ones, 1, 3, ...
+
+    Parameters
+    ----------
+    count : int
+        Test functions.
+
+    Notes
+    -----
+    Integrated by parts, a row carries the noise ``-int phi_k' e`` and the model's
+    ``-A int phi_k e``; for sines over ``[0, D]`` ``int phi_k phi_l = int phi_k' phi_l' = 0`` for
+    ``k != l``, but ``int phi_k' phi_l = 2 k l / (l^2 - k^2)`` where ``k + l`` is odd: rows of
+    both parities would be correlated (by up to ``0.2 A_ii`` per second of block between
+    the first two), and only sines of one parity leave every row's noise uncorrelated with
+    every other's.
+    """
+    return 2 * np.arange(count) + 1
+
+
 def sine_rows(data: WindowData, count: int) -> tuple | None:
     """The block's equations under ``count`` sine test functions over its whole span.
 
-    ``phi_k`` interpolates ``sin(k pi (t - t_0) / D)`` linearly inside each window (``k`` = 1 to
-    ``count``), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by parts is exact on the
+    ``phi_k`` interpolates ``sin(k pi (t - t_0) / D)`` linearly inside each window (``k`` the
+    odd orders of :func:`orders`), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by parts is exact on the
     windows' integrals and first moments, as the hats of :meth:`~.windows.WindowData.modulated`.
 
     Parameters
@@ -56,7 +77,7 @@ def sine_rows(data: WindowData, count: int) -> tuple | None:
     if data.moments is None or np.any(np.abs(t0[1:] - t0[:-1] - dur[:-1]) > 1e-6 * dur[1:]):
         return None
     edges = np.append(t0, t0[-1] + dur[-1]) - t0[0]
-    k = np.arange(1, count + 1)[:, None]
+    k = orders(count)[:, None]
     at = np.sin(np.pi * k * edges / edges[-1])
     at[:, [0, -1]] = 0.0
     slope = np.diff(at, axis=1) / dur
@@ -111,7 +132,7 @@ def block_rows(
 @dataclass(frozen=True)
 class Reference:
     """Sums over the reference blocks, row by row (the same sine in every block), from which
-    the rows' noise shape and the model's misfit along the instruments follow.
+    the rows' noise covariance and the model's misfit along the instruments follow.
 
     Parameters
     ----------
@@ -119,8 +140,8 @@ class Reference:
         ``sum_b W_bk W_bk'`` per row ``k``.
     Wr : ndarray, shape (count, q, n)
         ``sum_b W_bk r_bk'``.
-    rr : ndarray, shape (count, n)
-        ``sum_b r_bk^2``.
+    rr : ndarray, shape (count, n, n)
+        ``sum_b r_bk r_bk'``.
     blocks : int
         Blocks summed.
     """
@@ -140,7 +161,8 @@ class Reference:
         W, r : ndarray
             Its instruments and residuals (:func:`block_rows`).
         """
-        return cls(W[:, :, None] * W[:, None, :], W[:, :, None] * r[:, None, :], r**2)
+        return cls(W[:, :, None] * W[:, None, :], W[:, :, None] * r[:, None, :],
+                   r[:, :, None] * r[:, None, :])
 
     def plus(self, W: np.ndarray, r: np.ndarray) -> Reference:
         """The sums with one more block.
@@ -154,65 +176,63 @@ class Reference:
         return Reference(self.WW + one.WW, self.Wr + one.Wr, self.rr + one.rr, self.blocks + 1)
 
     def fit(self) -> tuple:
-        """``(v, G_plus, theta, dof)``: each row's noise variance per state ``(count, n)``
-        (``a_i + b_i / k^2``, fitted to the residual energy left by the misfit), and per state
-        the weighted ``G^+``, the misfit ``theta_i`` along the instruments, and the fit's
-        degrees of freedom (module docstring of :mod:`~.watch`)."""
+        """``(S, G_plus, theta, dof)``: each row's noise covariance across the states
+        ``(count, n, n)`` (``S_0 + S_1 / k^2``, fitted to the residuals the misfit leaves),
+        the generalized least-squares misfit ``theta`` ``(q, n)`` along the instruments with
+        the pseudo-inverse of its normal matrix, and ``(blocks, hat)``: the blocks' worth of
+        rows the misfit leaves and the shape fit's hat matrix over the rows (a row's fitted
+        noise has ``blocks / hat_kk`` degrees of freedom)."""
         if not self._fit:
             self._fit.append(_fit(self))
         return self._fit[0]
 
 
-def _misfit(ref: Reference, weights: np.ndarray) -> tuple:
-    """Per state, ``G^+`` and ``theta`` of the rows weighed by ``weights`` ``(count, n)``."""
-    G_plus = [_pseudo_inverse(np.tensordot(w, ref.WW, axes=1)) for w in weights.T]
-    theta = [
-        Gp @ np.tensordot(w, ref.Wr[:, :, i], axes=1)
-        for i, (w, Gp) in enumerate(zip(weights.T, G_plus, strict=True))
-    ]
-    return G_plus, theta
-
-
-def _left(ref: Reference, theta: list) -> np.ndarray:
-    """Each row's residual energy per state less the misfit ``theta``, ``(count, n)``."""
-    out = np.empty_like(ref.rr)
-    for i, th in enumerate(theta):
-        quadratic = np.einsum("kpq,p,q->k", ref.WW, th, th)
-        out[:, i] = ref.rr[:, i] - 2 * ref.Wr[:, :, i] @ th + quadratic
-    return out
+def _misfit(ref: Reference, S_inv: np.ndarray) -> tuple:
+    """``G^+`` and ``theta`` (``q, n``) of the rows weighed by ``S_inv`` ``(count, n, n)``:
+    ``G = sum_k WW_k (x) S_k^-1``, ``theta = G^+ sum_k vec(Wr_k S_k^-1)``."""
+    G = sum(np.kron(WW, Si) for WW, Si in zip(ref.WW, S_inv, strict=True))
+    C = np.einsum("kqi,kij->qj", ref.Wr, S_inv).reshape(-1)
+    G_plus = _pseudo_inverse(G)
+    return G_plus, (G_plus @ C).reshape(ref.Wr.shape[1:])
 
 
 def _fit(ref: Reference) -> tuple:
     count, q, n = ref.Wr.shape
-    k = np.arange(1, count + 1)
+    k = orders(count)
     X = np.column_stack([np.ones(count), 1.0 / k**2])
-    _, theta = _misfit(ref, np.ones((count, n)))  # unweighted first, then weighed by the fit
-    v = np.empty((count, n))
+    S_inv = np.broadcast_to(np.eye(n), (count, n, n))
+    _, theta = _misfit(ref, S_inv)  # unweighted first, then weighed by the fit
+    rows = ref.blocks * count
+    # the blocks' worth of rows left by the misfit, shared by the shape's two unknowns
+    hat = X @ np.linalg.solve(X.T @ X, X.T)
+    dof = ref.blocks * (count - q) / count, hat
     for _ in range(2):
-        left = np.maximum(_left(ref, theta), 0.0) / ref.blocks
-        for i in range(n):
-            coef = _nonnegative_fit(X, left[:, i])
-            v[:, i] = np.maximum(X @ coef, np.finfo(float).tiny)
-        G_plus, theta = _misfit(ref, 1.0 / v)
-    dof = ref.blocks * count - q - 2  # rows less the misfit's and the shape's unknowns
-    # the misfit was fitted to the same rows: their energy reads low by its share
-    v = v * (ref.blocks * count) / max(dof, 1)
-    return v, G_plus, theta, dof
+        Wt = np.einsum("kqi,qj->kij", ref.Wr, theta)
+        left = ref.rr - Wt - Wt.transpose(0, 2, 1)
+        left = left + np.einsum("qi,kqp,pj->kij", theta, ref.WW, theta)
+        # per block; the misfit was fitted to the same rows, which read low by its share
+        left = left / ref.blocks * rows / max(rows - q, 1)
+        coef = np.linalg.lstsq(X, left.reshape(count, -1), rcond=None)[0].reshape(2, n, n)
+        S0, S1 = _semidefinite(coef[0]), _semidefinite(coef[1])
+        S = _positive(S0[None] + S1[None] / k[:, None, None] ** 2, np.trace(left, axis1=1, axis2=2))
+        S_inv = np.linalg.inv(S)
+        G_plus, theta = _misfit(ref, S_inv)
+    return S, G_plus, theta, dof
 
 
-def _nonnegative_fit(X: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Least-squares ``coef >= 0`` of ``y ~ X coef`` with two columns."""
-    coef = np.linalg.lstsq(X, y, rcond=None)[0]
-    if np.all(coef >= 0):
-        return coef
-    best = None
-    for j in range(X.shape[1]):  # one column alone
-        c = np.zeros(X.shape[1])
-        c[j] = max(float(X[:, j] @ y) / float(X[:, j] @ X[:, j]), 0.0)
-        r = float(((X @ c - y) ** 2).sum())
-        if best is None or r < best[0]:
-            best = (r, c)
-    return best[1]
+def _semidefinite(S: np.ndarray) -> np.ndarray:
+    """The symmetric part of ``S`` with its negative eigenvalues set to zero."""
+    lam, V = np.linalg.eigh(0.5 * (S + S.T))
+    return (V * np.maximum(lam, 0.0)) @ V.T
+
+
+def _positive(S: np.ndarray, energy: np.ndarray) -> np.ndarray:
+    """Each covariance with its eigenvalues at least ``1e-9`` of the largest (and of the
+    rows' mean measured energy ``energy`` where all vanish)."""
+    lam, V = np.linalg.eigh(S)
+    low = 1e-9 * np.maximum(lam.max(axis=1, initial=0.0), energy.mean() / S.shape[1])
+    lam = np.maximum(lam, np.maximum(low, np.finfo(float).tiny)[:, None])
+    return (V * lam[:, None, :]) @ V.transpose(0, 2, 1)
 
 
 def departure_score(
@@ -237,35 +257,43 @@ def departure_score(
 
     Notes
     -----
-    Each state's rows are whitened by the reference's fitted noise ``v_ik``; in those units
-    the block's departure ``d_i = U_i'(r_i - W theta_i)`` (``U_i`` an orthonormal basis of
-    the whitened instruments) is its own noise less the reference's error along its
-    instruments, ``N(0, I + U_i'W G_i^+ W'U_i)``, so ``E_i = d_i' M_i^-1 d_i`` with that
-    ``M_i`` is ``chi^2_p`` (a two-sample statistic: the reference's estimation error
-    counted), uncorrelated with earlier blocks' departures (recursive residuals: each block
-    is compared with the blocks before it only). ``c = sum_i E_i / (n p)``, with the noise
-    fitted on ``dof`` rows, is about ``F(n p, dof)``.
+    Row ``k``'s residuals ``r_k = theta' W_k + e_k`` (``n`` states) are whitened by the
+    reference's fitted noise covariance ``S_k``; in those units the rows ``W_k' (x)
+    S_k^-1/2`` of ``vec theta`` span ``P = q n`` directions, and the block's departure along
+    them, ``d = U'(z - X theta_hat)``, is its own noise less the reference's error,
+    ``N(0, I + U'X G^+ X'U)``, so ``E = d' M^-1 d`` with that ``M`` is ``chi^2_P`` (a
+    two-sample statistic: the reference's estimation error counted), uncorrelated with
+    earlier blocks' departures (recursive residuals: each block is compared with the blocks
+    before it only). ``c = E / P`` is about ``F(P, nu)``: the noise it reads is the fit's
+    at the instruments' rows, a mean of the rows' fitted noise with their share ``rho`` of
+    the instruments as weights, whose degrees of freedom are ``blocks / (rho' H rho)`` (``H``
+    the shape fit's hat matrix; Satterthwaite): about one per block where the instruments
+    lie in the slowest row, whose noise the ``1 / k^2`` term fits alone.
     """
-    v, G_plus, theta, dof = reference.fit()
-    n = r.shape[1]
-    total, parts = 0.0, 0
-    for i in range(n):
-        # each row's noise, at least the floor's share of the model's prediction
-        var = np.maximum(v[:, i], floor**2 * float((pred[:, i] ** 2).sum()) / W.shape[1])
-        s = 1.0 / np.sqrt(var)
-        Wi = W * s[:, None]
-        U = _basis(Wi)
-        if U.shape[1] == 0:
-            continue
-        L = U.T @ Wi
-        d = U.T @ (r[:, i] * s) - L @ theta[i]
-        M = np.eye(len(d)) + L @ G_plus[i] @ L.T
-        total += float((np.linalg.solve(np.linalg.cholesky(M), d) ** 2).sum())
-        parts += len(d)
-    if parts == 0:
+    S, G_plus, theta, dof = reference.fit()
+    count, n = r.shape
+    # each state's noise, at least the floor's share of the model's prediction
+    least = floor**2 * (pred**2).sum(axis=0) / W.shape[1]
+    idx = np.arange(n)
+    S = S.copy()
+    S[:, idx, idx] = np.maximum(S[:, idx, idx], least)
+    lam, V = np.linalg.eigh(S)
+    root = (V / np.sqrt(lam)[:, None, :]) @ V.transpose(0, 2, 1)  # S_k^-1/2
+    X = np.einsum("kq,kij->kiqj", W, root).reshape(count * n, -1)
+    z = np.einsum("kij,kj->ki", root, r).reshape(-1)
+    U = _basis(X)
+    P = U.shape[1]
+    if P == 0:
         return 0.0, -MAX_SCORE
-    c = total / parts
-    logsf = float(f_logsf(c, parts, dof))
+    L = U.T @ X
+    # the noise the statistic reads is the fit's at the instruments' rows: its degrees of
+    # freedom those of that weighted mean (Satterthwaite), the rows' weights rho
+    rho = (U**2).reshape(count, n, P).sum(axis=(1, 2)) / P
+    dof = dof[0] / float(rho @ dof[1] @ rho)
+    d = U.T @ z - L @ theta.reshape(-1)
+    M = np.eye(P) + L @ G_plus @ L.T
+    c = float((np.linalg.solve(np.linalg.cholesky(M), d) ** 2).sum()) / P
+    logsf = float(f_logsf(c, P, dof))
     w = -float(special.ndtri_exp(logsf)) if logsf < 0 else MAX_SCORE
     return c, float(np.clip(w, -MAX_SCORE, MAX_SCORE))
 
