@@ -206,8 +206,9 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens
 
 
-def _toy_watch(solver=None, misfit=0.0):
-    """The two-state plant of the Monte Carlo above, its model ``misfit`` off in A."""
+def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10)):
+    """The two-state plant of the Monte Carlo above, its model ``misfit`` off in A, with
+    ``rate`` false alarms per hour allowed."""
     from intuitive_control.method.excitation import SumOfSines
     from intuitive_control.method.recorder import WindowRecorder
     from intuitive_control.method.watch import IdentifiedModel, WatchStage
@@ -215,7 +216,7 @@ def _toy_watch(solver=None, misfit=0.0):
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K = np.array([[0.4, 0.9]])
     sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
-    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
+    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=rate)
     model = IdentifiedModel(0.0, A + misfit * np.array([[0.3, -0.5], [0.8, 0.2]]), B, K, "riccati")
     stage = WatchStage(WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines,
                        solver=solver)
@@ -248,3 +249,25 @@ def test_the_block_test_decides_the_same_off_the_sampling_path():
     assert len(states) == 100 and len(states2) == 99  # the last answer still to come
     assert states2 == states[:99] and alarms
     assert alarms2 == [k + 4 for k in alarms]  # the next sample asks, 3 samples later applied
+
+
+def test_a_model_off_by_its_misfit_raises_no_alarm_on_the_unchanged_plant():
+    """A model 20 % off in A, watched on noisy samples of the unchanged plant for 800 blocks:
+    the reference takes the misfit for the model's own, so the block scores stay standard
+    normal and no alarm comes at the default rate (0.01 per hour); compared with zero, as
+    the test did before, the misfit scores every block far above the drift."""
+    A, B, stage = _toy_watch(misfit=0.2, rate=WatchSettings().false_alarm_rate)
+    F, G = zoh_discretize(A, B, 1 / 50.0)
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
+    stage.start(0.0, x)
+    for k in range(1, 24_001):
+        x = F @ x + G @ u
+        blocks = stage.blocks
+        u, changed = stage.step(k / 50.0, x + 0.02 * rng.standard_normal(2), u)
+        if stage.blocks > blocks and stage.state.last:
+            scores.append(stage.state.last[1])
+        alarms += bool(changed)
+    scores = np.array(scores)
+    assert alarms == 0 and len(scores) == 798
+    assert abs(scores.mean()) < 0.25 and abs(scores.std() - 1.0) < 0.12

@@ -19,9 +19,10 @@ from .watch_score import MAX_SCORE, ROWS_PER_INSTRUMENT, Reference, block_rows, 
 
 __all__ = ["JOIN_SCORE", "WatchState", "next_state", "sines_at"]
 
-#: Largest normal score of a block that joins the reference and the pooled noise (when the
-#: CUSUM was at zero before it): a cut this far in the null's tail (0.13 % of its blocks)
-#: leaves the noise fit unbiased, though its rows include the instruments'.
+#: Largest normal score of a block that joins the reference: under the null nearly every
+#: block does (the cut removes 0.13 % of them, too few to bias the noise fit, whose rows
+#: include the instruments'), so each block is compared with all before it (recursive
+#: residuals, independent); a block that a change scores this high is kept out of it.
 JOIN_SCORE = 3.0
 
 
@@ -84,8 +85,7 @@ def next_state(view, A, B, F, G, sines, scale, settings, state: WatchState) -> W
     The first ``calibration`` seconds of blocks only form the reference; every later block's
     residuals along the instruments are tested against it
     (:func:`~.watch_score.departure_score`), its normal score drives the CUSUM, and a block
-    before which the CUSUM was at zero and whose score is below :data:`JOIN_SCORE` joins the
-    reference.
+    whose score is below :data:`JOIN_SCORE` joins the reference.
 
     Parameters
     ----------
@@ -118,7 +118,7 @@ def next_state(view, A, B, F, G, sines, scale, settings, state: WatchState) -> W
     if not calibrating and state.reference is not None:
         c, w = departure_score(W, r, pred, state.reference, settings.floor)
         S, last = max(0.0, state.statistic + w - settings.reference), (c, w)
-        joins = state.statistic == 0.0 and w < JOIN_SCORE
+        joins = w < JOIN_SCORE
     reference = state.reference
     if joins:  # looks unchanged: its noise and its misfit join the reference
         reference = Reference.of(W, r) if reference is None else reference.plus(W, r)
