@@ -6,8 +6,9 @@ in a loop paced at the scenario's sample rate (a sleep to each sample's instant)
 ``--seconds``, with seeded measurement noise ``--noise`` times each state's RMS in the
 noise-free built-in run. Each mode (``inline``, ``deferred``, ``background``, ``process``)
 watches the same samples. Columns: the step's median, p99 and largest time, the steps over
-100 us and over 1 ms, the largest step of those at which a block closed (its test
-requested, or run inline), the ratio of that to inline's, and whether the watch's states
+100 us and over 1 ms, the largest step of those at which a block closed (its test run
+inline, or its windows frozen), the ratio of that to inline's, the largest of the steps after
+those (the test asked for, off the sampling path), and whether the watch's states
 after the run are the same as inline's (``same``: CUSUM, blocks, reference).
 
 Usage: ``python benchmarks/bench_watch_step.py [--seconds 15] [--noise 1e-3]
@@ -64,13 +65,16 @@ def watch_run(mode: str, seconds: float, noise: float, seed: int = 0) -> dict:
             u, alarm = stage.step(k * h, y, u)
             steps.append(time.perf_counter() - t0)
             if recorder.n_windows < blocks:  # a block closed at this step
-                closing.append(steps[-1])
+                closing.append(len(steps) - 1)
         deadline = time.perf_counter() + 5.0
         while stage.testing and time.perf_counter() < deadline:  # the last answer
             time.sleep(1e-3)
             stage.step((k + 1) * h, y, u)
         state = stage.state
-    return {"steps": np.array(steps) * 1e6, "closing": np.array(closing) * 1e6, "state": state}
+    steps = np.array(steps) * 1e6
+    closing = np.array(closing)
+    asking = closing[closing + 1 < steps.size] + 1
+    return {"steps": steps, "closing": steps[closing], "asking": steps[asking], "state": state}
 
 
 def _same(a, b) -> bool:
@@ -79,7 +83,8 @@ def _same(a, b) -> bool:
         a.blocks == b.blocks
         and a.statistic == b.statistic
         and (ref_a is None) == (ref_b is None)
-        and (ref_a is None or all(np.array_equal(p, q) for p, q in zip(ref_a, ref_b)))
+        and (ref_a is None or all(np.array_equal(getattr(ref_a, f), getattr(ref_b, f))
+                                  for f in ("WW", "Wr", "rr", "blocks")))
     )
 
 
@@ -92,8 +97,8 @@ def main(argv=None) -> None:
     modes = ["inline"] + [m for m in args.modes if m != "inline"]
     print(f"watch step, Harrier, paced {args.seconds:g} s, noise {args.noise:g} x RMS\n")
     print("| mode | steps | median, us | p99, us | max, us | > 100 us | > 1 ms | "
-          "block-closing step max, us | / inline | state as inline |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+          "block-closing step max, us | / inline | next step max, us | state as inline |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     base = None
     for mode in modes:
         r = watch_run(mode, args.seconds, args.noise)
@@ -103,7 +108,7 @@ def main(argv=None) -> None:
         print(
             f"| {mode} | {s.size} | {np.median(s):.1f} | {np.percentile(s, 99):.1f} | "
             f"{s.max():.0f} | {np.sum(s > 100)} | {np.sum(s > 1000)} | {c.max():.0f} | "
-            f"{ratio:.3f} | {'same' if _same(r['state'], base['state']) else 'differs'} |",
+            f"{ratio:.3f} | {r['asking'].max():.0f} | {'same' if _same(r['state'], base['state']) else 'differs'} |",
             flush=True,
         )
 
