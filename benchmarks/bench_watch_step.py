@@ -40,8 +40,13 @@ def watch_run(mode: str, seconds: float, noise: float, seed: int = 0) -> dict:
     h = 1.0 / rate
     K = lqr_gain(truth.A, truth.B, spec.weights[0])
     F, G = zoh_discretize(truth.A, truth.B, h)
-    rms = np.sqrt(np.mean(run_scenario(replace(sc, simulation=replace(
-        sc.simulation, t_final=4.9))).simulation.x ** 2, axis=0))
+    rms = np.sqrt(
+        np.mean(
+            run_scenario(replace(sc, simulation=replace(sc.simulation, t_final=4.9))).simulation.x
+            ** 2,
+            axis=0,
+        )
+    )
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     with build_controller(spec) as ctl:
         seq = ctl._sequence
@@ -49,8 +54,9 @@ def watch_run(mode: str, seconds: float, noise: float, seed: int = 0) -> dict:
         x = 0.01 * rms
         ident = SimpleNamespace(A=truth.A, B=truth.B)
         recorder = opt.recorder(solved=False)
-        u = seq.watch.verified(0.0, x, ident, K, "riccati", recorder, lambda: opt.explore,
-                               opt.excitation)
+        u = seq.watch.verified(
+            0.0, x, ident, K, "riccati", recorder, lambda: opt.explore, opt.excitation
+        )
         stage = seq.watch.stage
         steps, closing = [], []
         start = time.perf_counter()
@@ -83,8 +89,13 @@ def _same(a, b) -> bool:
         a.blocks == b.blocks
         and a.statistic == b.statistic
         and (ref_a is None) == (ref_b is None)
-        and (ref_a is None or all(np.array_equal(getattr(ref_a, f), getattr(ref_b, f))
-                                  for f in ("WW", "Wr", "rr", "blocks")))
+        and (
+            ref_a is None
+            or all(
+                np.array_equal(getattr(ref_a, f), getattr(ref_b, f))
+                for f in ("WW", "Wr", "rr", "blocks")
+            )
+        )
     )
 
 
@@ -96,8 +107,10 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     modes = ["inline"] + [m for m in args.modes if m != "inline"]
     print(f"watch step, Harrier, paced {args.seconds:g} s, noise {args.noise:g} x RMS\n")
-    print("| mode | steps | median, us | p99, us | max, us | > 100 us | > 1 ms | "
-          "block-closing step max, us | / inline | next step max, us | state as inline |")
+    print(
+        "| mode | steps | median, us | p99, us | max, us | > 100 us | > 1 ms | "
+        "block-closing step max, us | / inline | next step max, us | state as inline |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     base = None
     for mode in modes:
@@ -105,10 +118,11 @@ def main(argv=None) -> None:
         s, c = r["steps"], r["closing"]
         base = base or r
         ratio = c.max() / base["closing"].max()
+        same = "same" if _same(r["state"], base["state"]) else "differs"
         print(
             f"| {mode} | {s.size} | {np.median(s):.1f} | {np.percentile(s, 99):.1f} | "
             f"{s.max():.0f} | {np.sum(s > 100)} | {np.sum(s > 1000)} | {c.max():.0f} | "
-            f"{ratio:.3f} | {r['asking'].max():.0f} | {'same' if _same(r['state'], base['state']) else 'differs'} |",
+            f"{ratio:.3f} | {r['asking'].max():.0f} | {same} |",
             flush=True,
         )
 

@@ -218,8 +218,9 @@ def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10)):
     sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
     settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=rate)
     model = IdentifiedModel(0.0, A + misfit * np.array([[0.3, -0.5], [0.8, 0.2]]), B, K, "riccati")
-    stage = WatchStage(WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines,
-                       solver=solver)
+    stage = WatchStage(
+        WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines, solver=solver
+    )
     return A, B, stage
 
 

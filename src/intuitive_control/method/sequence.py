@@ -106,12 +106,7 @@ class StageSequence:
         )
         self.optimize = self._new_optimize(weights=weights)
         self.validating: ValidateStage | None = None
-        self.watch = Watch(
-            settings.watch,
-            linear=not shift and A is None,
-            sample_interval=1 / settings.sample_rate,
-            solver=solver,
-        )
+        self.watch = Watch.of(settings, solver, linear=not shift and A is None)
         self.stabilizing_gain: np.ndarray | None = None
         self.t_stabilized: float | None = None
         self.model_source = "riccati"

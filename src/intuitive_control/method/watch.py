@@ -210,7 +210,9 @@ class WatchStage:
         self.settings, self._signals, self._solver = settings, signals, solver
         self._scale = scale or (lambda: np.ones(model.B.shape[1]))
         n, m = model.B.shape
-        self._windows = max(ROWS_PER_INSTRUMENT * (n + m), int(round(settings.block / recorder.window)))
+        self._windows = max(
+            ROWS_PER_INSTRUMENT * (n + m), int(round(settings.block / recorder.window))
+        )
         self.threshold = cusum_threshold(settings)
         self.state = WatchState()
         self._u = np.zeros(m)
@@ -355,6 +357,23 @@ class Watch:
         self._solver = solver
         self.models: list[IdentifiedModel] = []
         self.stage: WatchStage | None = None
+
+    @classmethod
+    def of(cls, settings, solver, *, linear: bool) -> Watch:
+        """The watch of a controller.
+
+        Parameters
+        ----------
+        settings : ControllerSettings
+            The controller's settings (its ``watch`` and ``sample_rate``).
+        solver : Solver
+            The controller's solver, which runs the blocks' tests.
+        linear : bool
+            The plant is modelled by ``(A, B)`` alone.
+        """
+        return cls(
+            settings.watch, linear=linear, sample_interval=1 / settings.sample_rate, solver=solver
+        )
 
     def verified(self, t, x, ident, K, source, recorder, scale, excitation) -> np.ndarray:
         """Record a verified model and begin watching it; return the input at ``(t, x)``.

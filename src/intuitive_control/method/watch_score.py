@@ -56,8 +56,9 @@ def sine_rows(data: WindowData, count: int) -> tuple | None:
     """The block's equations under ``count`` sine test functions over its whole span.
 
     ``phi_k`` interpolates ``sin(k pi (t - t_0) / D)`` linearly inside each window (``k`` the
-    odd orders of :func:`orders`), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by parts is exact on the
-    windows' integrals and first moments, as the hats of :meth:`~.windows.WindowData.modulated`.
+    odd orders of :func:`orders`), so that integrating ``phi_k xdot = phi_k (A x + B u)`` by
+    parts is exact on the windows' integrals and first moments, as the hats of
+    :meth:`~.windows.WindowData.modulated`.
 
     Parameters
     ----------
@@ -150,7 +151,7 @@ class Reference:
     Wr: np.ndarray
     rr: np.ndarray
     blocks: int = 1
-    _fit: list = field(default_factory=list, compare=False, repr=False)
+    _fit: list = field(default_factory=list, init=False, compare=False, repr=False)
 
     @classmethod
     def of(cls, W: np.ndarray, r: np.ndarray) -> Reference:
@@ -161,8 +162,11 @@ class Reference:
         W, r : ndarray
             Its instruments and residuals (:func:`block_rows`).
         """
-        return cls(W[:, :, None] * W[:, None, :], W[:, :, None] * r[:, None, :],
-                   r[:, :, None] * r[:, None, :])
+        return cls(
+            W[:, :, None] * W[:, None, :],
+            W[:, :, None] * r[:, None, :],
+            r[:, :, None] * r[:, None, :],
+        )
 
     def plus(self, W: np.ndarray, r: np.ndarray) -> Reference:
         """The sums with one more block.

@@ -235,8 +235,8 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         ),
         "calibration": Field(
             "number",
-            "seconds (whole blocks) after verification that only calibrate the test: a misfit "
-            "the model already shows then is the plant's own, not a change",
+            "seconds (whole blocks) after verification that only form the test's reference: "
+            "the misfit the model shows then is its own, and later blocks are tested against it",
             "3",
             low=0,
             high=1e6,
