@@ -20,6 +20,8 @@ envelopes. The unchanged rows run ``--quiet`` seeds of ``--quiet-length`` second
 false alarms (target: none), and compare the identified stage's quadratic cost
 ``int x'Q1x + u'R1u`` with the watch's default exploration against the same runs without it
 (``[watch] excitation = 0``, up to that run's first alarm, if any; ``--cost-seeds`` seeds).
+Each unchanged run prints a line as it ends (its identification time, seconds watched and
+alarms), so that a long run stopped early still gives its counts.
 
 Usage: ``python benchmarks/bench_change.py [--seeds 10] [--quiet 20] [--quiet-length 300]
 [--levels 0 1e-3] [--excitation X] [--max-frequency HZ] [--disturbance REL] [--workers 2]``
