@@ -20,6 +20,8 @@ envelopes. The unchanged rows run ``--quiet`` seeds of ``--quiet-length`` second
 false alarms (target: none), and compare the identified stage's quadratic cost
 ``int x'Q1x + u'R1u`` with the watch's default exploration against the same runs without it
 (``[watch] excitation = 0``, up to that run's first alarm, if any; ``--cost-seeds`` seeds).
+Each unchanged run prints a line as it ends (its identification time, seconds watched and
+alarms), so that a long run stopped early still gives its counts.
 
 Usage: ``python benchmarks/bench_change.py [--seeds 10] [--quiet 20] [--quiet-length 300]
 [--levels 0 1e-3] [--excitation X] [--max-frequency HZ] [--disturbance REL] [--workers 2]``
@@ -287,7 +289,16 @@ def main(argv=None) -> None:
             for kind, futures in jobs.items():
                 if futures:  # none with --seeds 0 (the unchanged runs alone)
                     print(_change_row(level, kind, [f.result() for f in futures]), flush=True)
-            quiet_res = [f.result() for f in quiet]
+            quiet_res = []
+            for i, f in enumerate(quiet):  # each as it ends: a long run's counts so far
+                quiet_res.append(f.result())
+                r = quiet_res[-1]
+                watched = length - r["t_id"] if r["t_id"] is not None else 0.0
+                print(
+                    f"(level {level:g}, unchanged run {i + 1} of {len(quiet)}: identified at "
+                    f"{r['t_id']}, {watched:.0f} s watched, alarms at {r['alarms']})",
+                    flush=True,
+                )
             ratios = _cost_ratios(quiet_res, [f.result() for f in bare], length, w)
             quiet_rows.append(_quiet_row(level, quiet_res, ratios, length))
             print(f"(level {level:g} done at {time.perf_counter() - start:.0f} s)", flush=True)

@@ -182,17 +182,15 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     often as ``exp(-2 k h)`` per block, one per 10 blocks allowed here."""
     from intuitive_control.method.excitation import SumOfSines
     from intuitive_control.method.recorder import WindowRecorder
-    from intuitive_control.method.watch import IdentifiedModel, WatchStage, _sines_at
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage
 
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K, rate, sigma = np.array([[0.4, 0.9]]), 50.0, 0.02
-    sines, placebo = (
-        SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=seed) for seed in (3, 4)
-    )
-    both = lambda ts: np.hstack([_sines_at(sines, ts), _sines_at(placebo, ts)])  # noqa: E731
+    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
     settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=3600 / (0.6 * 10))
     rec = WindowRecorder(2, 1, window=0.04, hold=2)
-    stage = WatchStage(rec, IdentifiedModel(0.0, A, B, K, "riccati"), sines, settings, both)
+    model = IdentifiedModel(0.0, A, B, K, "riccati")
+    stage = WatchStage(rec, model, sines, settings, sines)
     F, G = zoh_discretize(A, B, 1 / rate)
     rng = np.random.default_rng(np.random.SeedSequence(23))
     x, u, alarms = np.zeros(2), np.zeros(1), 0
@@ -201,7 +199,76 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
         x = F @ x + G @ u
         u, changed = stage.step(k / rate, x + sigma * rng.standard_normal(2), u)
         if changed:
-            alarms, stage.statistic = alarms + 1, 0.0
+            alarms += 1
+            stage.restart()
     blocks = stage.blocks - 2  # after the calibration
     assert blocks == 798
     assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens
+
+
+def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10)):
+    """The two-state plant of the Monte Carlo above, its model ``misfit`` off in A, with
+    ``rate`` false alarms per hour allowed."""
+    from intuitive_control.method.excitation import SumOfSines
+    from intuitive_control.method.recorder import WindowRecorder
+    from intuitive_control.method.watch import IdentifiedModel, WatchStage
+
+    A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
+    K = np.array([[0.4, 0.9]])
+    sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
+    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=rate)
+    model = IdentifiedModel(0.0, A + misfit * np.array([[0.3, -0.5], [0.8, 0.2]]), B, K, "riccati")
+    stage = WatchStage(
+        WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines, solver=solver
+    )
+    return A, B, stage
+
+
+def test_the_block_test_decides_the_same_off_the_sampling_path():
+    """Through a deferred solver each block's test is asked for at the sample after it
+    closed and applied ``delay`` samples later: the same states, the same alarms, later."""
+    from intuitive_control.method.solver import Solver
+
+    runs = []
+    for solver in (None, Solver("deferred", delay=3)):
+        A, B, stage = _toy_watch(solver, misfit=0.2)
+        F, G = zoh_discretize(A, B, 1 / 50.0)
+        rng = np.random.default_rng(np.random.SeedSequence(5))
+        x, u, alarms, states = np.zeros(2), np.zeros(1), [], []
+        stage.start(0.0, x)
+        for k in range(1, 3001):
+            x = F @ x + G @ u
+            blocks = stage.blocks
+            u, changed = stage.step(k / 50.0, x + 0.02 * rng.standard_normal(2), u)
+            if stage.blocks > blocks:
+                states.append((stage.state.statistic, stage.state.last))
+            if changed:
+                alarms.append(k)
+                stage.restart()
+        runs.append((alarms, states))
+    (alarms, states), (alarms2, states2) = runs
+    assert len(states) == 100 and len(states2) == 99  # the last answer still to come
+    assert states2 == states[:99] and alarms
+    assert alarms2 == [k + 4 for k in alarms]  # the next sample asks, 3 samples later applied
+
+
+def test_a_model_off_by_its_misfit_raises_no_alarm_on_the_unchanged_plant():
+    """A model 20 % off in A, watched on noisy samples of the unchanged plant for 800 blocks:
+    the reference takes the misfit for the model's own, so the block scores stay standard
+    normal and no alarm comes at the default rate (0.01 per hour); compared with zero, as
+    the test did before, the misfit scores every block far above the drift."""
+    A, B, stage = _toy_watch(misfit=0.2, rate=WatchSettings().false_alarm_rate)
+    F, G = zoh_discretize(A, B, 1 / 50.0)
+    rng = np.random.default_rng(np.random.SeedSequence(11))
+    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
+    stage.start(0.0, x)
+    for k in range(1, 24_001):
+        x = F @ x + G @ u
+        blocks = stage.blocks
+        u, changed = stage.step(k / 50.0, x + 0.02 * rng.standard_normal(2), u)
+        if stage.blocks > blocks and stage.state.last:
+            scores.append(stage.state.last[1])
+        alarms += bool(changed)
+    scores = np.array(scores)
+    assert alarms == 0 and len(scores) == 798
+    assert abs(scores.mean()) < 0.25 and abs(scores.std() - 1.0) < 0.12
