@@ -57,8 +57,15 @@ def test_the_same_plant_in_a_longer_time_unit_gets_scaled_settings():
     assert s.excitation.max_frequency == pytest.approx(
         given.excitation.max_frequency / factor, rel=1e-12
     )
+    # the stabilize stage's exit tests and its wait for a replacement gain follow it too
+    assert s.stabilize.check_interval == pytest.approx(
+        given.stabilize.check_interval * factor, rel=1e-12
+    )
+    assert s.stabilize.replacement_after == pytest.approx(
+        given.stabilize.replacement_after * factor, rel=1e-12
+    )
     # what does not follow the time scale stays
-    assert s.stabilize.check_interval == given.stabilize.check_interval
+    assert s.stabilize.settle_ratio == given.stabilize.settle_ratio
     assert s.optimize.max_windows == given.optimize.max_windows
     assert slow.longest_run == pytest.approx(RUN_LENGTH * factor, rel=1e-12)
     assert "times slower than the defaults are made for" in ctrl.time_scale.note
@@ -67,14 +74,16 @@ def test_the_same_plant_in_a_longer_time_unit_gets_scaled_settings():
 def test_values_the_file_gives_win_over_the_time_scale():
     case = _slowed(suite_case("default", 0, 3), 1000.0)
     case["optimize"] = {"window": 0.05}
+    case["stabilize"] = {"T": 2.0}
     case["simulation"] = {"t_max": 300.0}
     scenario = parse_scenario(case)
     s = build_controller(scenario.spec).settings
     assert s.optimize.window == 0.05
+    assert s.stabilize.check_interval == 2.0
     assert s.stabilize.max_time > 60.0  # not given: scaled
     assert scenario.longest_run == 300.0
     assert scenario.spec.settings.time_scaled == tuple(
-        name for name in TIME_SCALED if name != "optimize.window"
+        name for name in TIME_SCALED if name not in ("optimize.window", "stabilize.check_interval")
     )
 
 

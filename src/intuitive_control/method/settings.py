@@ -33,7 +33,13 @@ __all__ = [
 #: (:mod:`~intuitive_control.method.timescale`), each with the power of the factor that
 #: multiplies it: windows and the time to certify a gain grow with the time scale, the
 #: exploration's frequencies shrink.
-TIME_SCALED = {"optimize.window": 1, "stabilize.max_time": 1, "excitation.max_frequency": -1}
+TIME_SCALED = {
+    "optimize.window": 1,
+    "stabilize.check_interval": 1,
+    "stabilize.max_time": 1,
+    "stabilize.replacement_after": 1,
+    "excitation.max_frequency": -1,
+}
 
 
 @dataclass(frozen=True)

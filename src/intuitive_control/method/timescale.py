@@ -154,5 +154,6 @@ class TimeScale:
             f"; the reference model's slowest mode, {self.rate:.3g} rad/s, is "
             f"{self.factor:.3g} times slower than the defaults are made for: windows of "
             f"{s.optimize.window:.3g} s, exploration up to {s.excitation.max_frequency:.3g} Hz, "
+            f"exit tests every {s.stabilize.check_interval:.3g} s, "
             f"{s.stabilize.max_time:.4g} s to certify a gain, a run of {self.run_length:.4g} s"
         )

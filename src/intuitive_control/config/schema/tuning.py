@@ -12,7 +12,14 @@ __all__ = ["TUNING_TABLES"]
 #: The settings tables, in the order of the reference.
 TUNING_TABLES: dict[str, dict[str, Field]] = {
     "stabilize": {
-        "T": Field("number", "seconds between exit tests", "1", low=0, low_open=True, high=1e6),
+        "T": Field(
+            "number",
+            "seconds between exit tests; omitted, it follows the time scale",
+            "1 x factor",
+            low=0,
+            low_open=True,
+            high=1e6,
+        ),
         "sigma": Field(
             "number", "the seed's test `∫|e|² dt >= sigma`", "none", low=0, low_open=True
         ),
@@ -36,8 +43,8 @@ TUNING_TABLES: dict[str, dict[str, Field]] = {
         "replacement_after": Field(
             "number",
             "seconds of refused MRAC gains after which the least-squares model's LQR gain is "
-            "offered to the certificate too",
-            "15",
+            "offered to the certificate too; omitted, it follows the time scale",
+            "15 x factor",
             low=0,
             high=1e7,
         ),
