@@ -7,6 +7,7 @@ import pytest
 
 from intuitive_control.checks import ConfigError
 from intuitive_control.config import load_scenario, parse_scenario
+from intuitive_control.config.limits import LIMITS
 from intuitive_control.experiments import build_controller
 from intuitive_control.experiments.suite import suite_case
 from intuitive_control.method.settings import TIME_SCALED, ControllerSettings
@@ -98,3 +99,24 @@ def test_a_plant_slower_than_the_run_allows_is_refused_in_one_line():
 def test_unknown_time_scaled_names_are_refused():
     with pytest.raises(ConfigError, match="do not follow the time scale"):
         ControllerSettings(time_scaled=("optimize.max_windows",))
+
+
+def test_a_run_beyond_the_memory_limits_is_shortened_to_what_they_allow():
+    """Without ``t_max`` the run asked for is cut to the longest the time series' limits
+    allow, as long as that still covers the time the stabilize stage may take to certify a
+    gain (half the run asked for); below it the plant is refused in one line."""
+    case = suite_case("default", 0, 3)
+    n, m = np.asarray(case["plant"]["B"]).shape
+    rate = np.abs(np.linalg.eigvals(np.asarray(case["reference"]["Am"]))).min()
+    per_sample = 8 * (2 * n + m + 2 + m * n)
+    allowed = min(LIMITS.max_samples, LIMITS.max_series_bytes / per_sample) / 1000.0  # s at 1 kHz
+    for share, runs in ((1.5, True), (2.5, False)):
+        factor = share * allowed / RUN_LENGTH  # the run asked for is share x the allowed one
+        slow = _slowed(case, factor * rate / REFERENCE_RATE)
+        if not runs:
+            with pytest.raises(ConfigError, match=r"needs t_final >= .* less than the "):
+                parse_scenario(slow)
+            continue
+        scenario = parse_scenario(slow)
+        assert RUN_LENGTH * factor == pytest.approx(share * allowed, rel=1e-9)
+        assert allowed * (1 - 1e-6) < scenario.longest_run <= allowed

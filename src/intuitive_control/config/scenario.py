@@ -60,6 +60,7 @@ Every key, with its range and default, is in :data:`intuitive_control.config.sch
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -196,7 +197,7 @@ class Scenario:
         sim = self.require_simulation()
         if sim.t_max is not None:
             return sim.t_max
-        return TimeScale.of(self.spec.settings, self.spec.reference.Am).run_length
+        return _default_run(self.spec, sim)[0]
 
     def require_simulation(self) -> Simulation:
         """The simulated plant and run.
@@ -415,6 +416,25 @@ def _disturbance(table, n: int) -> DisturbanceModel | None:
     return DisturbanceModel(_scaled(t, "intensity", "disturbance", n), G, t.get("seed", 0))
 
 
+def _series_width(n: int, m: int) -> int:
+    """Numbers recorded per sample: time, true state, measured state, input, stage, gain."""
+    return 2 * n + m + 2 + m * n
+
+
+def _default_run(spec: ControllerSpec, sim: Simulation) -> tuple[float, float, TimeScale]:
+    """The run without ``t_max``: the one the controller asks for (its time scale's
+    ``run_length``), shortened to the longest the time series' limits allow; with the run
+    asked for and the time scale. :func:`_check_run` refuses a run shortened below the time
+    the stabilize stage may take to certify a gain."""
+    scale = TimeScale.of(spec.settings, spec.reference.Am)
+    samples = min(
+        LIMITS.max_samples,
+        LIMITS.max_series_bytes / (8 * _series_width(sim.truth.n_states, sim.truth.n_inputs)),
+    )
+    asked = scale.run_length
+    return min(asked, (math.floor(samples) - 1) / spec.settings.sample_rate), asked, scale
+
+
 def _check_run(spec: ControllerSpec, sim: Simulation) -> None:
     """Refuse a simulated plant of another size than the spec, or a run that would exhaust
     memory or time, before anything is allocated."""
@@ -426,19 +446,24 @@ def _check_run(spec: ControllerSpec, sim: Simulation) -> None:
             f"{'known.B' if spec.known_B is not None else 'reference.Bm'})"
         )
     rate = spec.settings.sample_rate
-    scale = TimeScale.of(spec.settings, spec.reference.Am)
-    longest = sim.t_max if sim.t_max is not None else scale.run_length
+    width = _series_width(n, m)
+    if sim.t_max is None and sim.t_final is None:
+        longest, asked, scale = _default_run(spec, sim)
+        if longest < scale.settings.stabilize.max_time:
+            samples = asked * rate
+            raise ConfigError(
+                f"the plant is slower than the run allows: needs t_final >= {asked:.4g} s "
+                f"(its reference model's slowest mode is {scale.rate:.3g} rad/s): "
+                f"{samples:.3g} samples at {rate:g} Hz, beyond the limits of "
+                f"{LIMITS.max_samples:g} samples and {LIMITS.max_series_bytes / 1024**3:g} GiB, "
+                f"which allow {longest:.4g} s, less than the "
+                f"{scale.settings.stabilize.max_time:.4g} s the stabilize stage may take to "
+                "certify a gain"
+            )
+    else:
+        longest = sim.t_max if sim.t_max is not None else _default_run(spec, sim)[0]
     duration = sim.t_final if sim.t_final is not None else longest
     samples = duration * rate
-    width = 2 * n + m + 2 + m * n  # time, true state, measured state, input, stage, gain
-    too_long = samples > LIMITS.max_samples or samples * width * 8 > LIMITS.max_series_bytes
-    if too_long and sim.t_final is None and sim.t_max is None:
-        raise ConfigError(
-            f"the plant is slower than the run allows: needs t_final >= {duration:.4g} s "
-            f"(its reference model's slowest mode is {scale.rate:.3g} rad/s): "
-            f"{samples:.3g} samples at {rate:g} Hz, beyond the limits of "
-            f"{LIMITS.max_samples:g} samples and {LIMITS.max_series_bytes / 1024**3:g} GiB"
-        )
     if samples > LIMITS.max_samples:
         raise ConfigError(
             f"{'t_final' if sim.t_final is not None else 'simulation.t_max'} = "

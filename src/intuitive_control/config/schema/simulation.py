@@ -24,7 +24,9 @@ SIMULATION_TABLES: dict[str, dict[str, Field]] = {
             "number",
             f"longest run in seconds (`t_max * sample_rate <= {_L.max_samples:g}` samples; "
             "needs `[plant]`); when omitted, the run the controller asks for: 120 s times the "
-            'time factor of its reference model (docs/method.md, "Time scales")',
+            "time factor of its reference model, cut to what the limits on samples and memory "
+            "allow (refused when that is less than `[stabilize] max_time`; "
+            'docs/method.md, "Time scales")',
             "120 s x factor",
             low=0,
             low_open=True,
