@@ -30,6 +30,7 @@ from .recorder import WindowRecorder, recorder_for
 from .samples import SquareSum
 from .settings import ControllerSettings, WeightPair
 from .stabilize import MRAC
+from .transient import gentler_gain
 from .windows import WindowData
 
 __all__ = ["Checked", "HandOff", "StabilizeStage"]
@@ -233,7 +234,7 @@ class StabilizeStage:
         self._next = t + self.settings.stabilize.check_interval
         return _CHECK
 
-    def check(self, t: float) -> Callable[[], Checked]:
+    def check(self, t: float, x=None, limit: float = np.inf) -> Callable[[], Checked]:
         """The certificate check at ``t``, on the windows and the gain of now, as a solve.
 
         The returned function may run in another thread or, pickled, in another process while
@@ -249,12 +250,20 @@ class StabilizeStage:
         ----------
         t : float
             Sample time of the check.
+        x : ndarray, optional
+            The state at ``t``: where the windows' model predicts that the certified gain's
+            transient from it leaves ``limit``, a gentler certified gain is handed on
+            (:meth:`_gentle`).
+        limit : float
+            The supervisor's envelope (infinite: no prediction).
         """
         snapshot = copy.copy(self)
         snapshot.mrac, snapshot.excitation, snapshot._u_sq = None, None, None  # not sent along
         snapshot.recorder = self.recorder.frozen()
         snapshot.certificates, snapshot.certified_gain = [], None
-        return partial(snapshot._check, self.mrac.K.copy(), t - self.mrac.t_start, self._reason)
+        return partial(
+            snapshot._check, self.mrac.K.copy(), t - self.mrac.t_start, self._reason, x, limit
+        )
 
     def checked(self, answer: Checked) -> HandOff:
         """Keep the certificates of a check's answer (and a certified gain); its hand-off.
@@ -269,9 +278,33 @@ class StabilizeStage:
             self.certified_gain = answer.certified_gain
         return answer.handoff
 
-    def _check(self, K: np.ndarray, elapsed: float, why: str) -> Checked:
+    def _check(self, K: np.ndarray, elapsed: float, why: str, x=None, limit=np.inf) -> Checked:
         handoff = self._hand_off(K, elapsed, why)
+        if handoff.kind == "certified" and x is not None and np.isfinite(limit):
+            what = self._gentle(self.certified_gain, x, limit)
+            if what:
+                handoff = HandOff("certified", f"{handoff.reason}; {what}", handoff.data)
         return Checked(handoff, self.certificates, self.certified_gain)
+
+    def _gentle(self, K: np.ndarray, x: np.ndarray, limit: float) -> str:
+        """A gentler certified gain than ``K`` where the model predicts ``K`` to leave
+        ``limit`` (:func:`~.transient.gentler_gain`): what was done, or ``""``."""
+        if self.recorder.n_windows <= self.n + self.m:
+            return ""
+        est = integral_least_squares(self.recorder.data(), self.B)
+        period = self.settings.optimize.hold / self.settings.sample_rate  # the phases' hold
+        args = (est.A, est.B, K, self._Q, self._R, x, limit, period, self.shift)
+        gain, peak, gentle = gentler_gain(*args)
+        cert = None if gain is None else self._certify(self.recorder, gain)
+        if cert is not None and not cert.certified:
+            cert = self._certify(self.recorder, gain, model=True, estimate=est)
+        if cert is None or not cert.certified:
+            return ""
+        return (
+            f"its transient would reach |x| = {peak:.3g} (the envelope {limit:.3g}); handed on "
+            f"instead the model's LQR gain for the norm of |x|, predicted to {gentle:.3g}: "
+            f"{cert.reason}"
+        )
 
     def _hand_off(self, K: np.ndarray, elapsed: float, why: str) -> HandOff:
         recorder, stab = self.recorder, self.settings.stabilize

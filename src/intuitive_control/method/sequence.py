@@ -237,7 +237,8 @@ class StageSequence:
         if self._solver.waiting:
             return self._solver.poll(t, x, stab.input)
         if status.kind == "check":
-            return self._solver.request(stab.check(t), self._checked, t, x, stab.input)
+            check = stab.check(t, x, self.supervisor.envelope)
+            return self._solver.request(check, self._checked, t, x, stab.input)
         return stab.input(t, x)
 
     def _checked(self, t, x, answer):
