@@ -7,6 +7,7 @@ import pytest
 
 from intuitive_control.checks import ConfigError
 from intuitive_control.config import load_scenario, parse_scenario
+from intuitive_control.config.limits import LIMITS
 from intuitive_control.experiments import build_controller
 from intuitive_control.experiments.suite import suite_case
 from intuitive_control.method.settings import TIME_SCALED, ControllerSettings
@@ -57,8 +58,15 @@ def test_the_same_plant_in_a_longer_time_unit_gets_scaled_settings():
     assert s.excitation.max_frequency == pytest.approx(
         given.excitation.max_frequency / factor, rel=1e-12
     )
+    # the stabilize stage's exit tests and its wait for a replacement gain follow it too
+    assert s.stabilize.check_interval == pytest.approx(
+        given.stabilize.check_interval * factor, rel=1e-12
+    )
+    assert s.stabilize.replacement_after == pytest.approx(
+        given.stabilize.replacement_after * factor, rel=1e-12
+    )
     # what does not follow the time scale stays
-    assert s.stabilize.check_interval == given.stabilize.check_interval
+    assert s.stabilize.settle_ratio == given.stabilize.settle_ratio
     assert s.optimize.max_windows == given.optimize.max_windows
     assert slow.longest_run == pytest.approx(RUN_LENGTH * factor, rel=1e-12)
     assert "times slower than the defaults are made for" in ctrl.time_scale.note
@@ -67,14 +75,16 @@ def test_the_same_plant_in_a_longer_time_unit_gets_scaled_settings():
 def test_values_the_file_gives_win_over_the_time_scale():
     case = _slowed(suite_case("default", 0, 3), 1000.0)
     case["optimize"] = {"window": 0.05}
+    case["stabilize"] = {"T": 2.0}
     case["simulation"] = {"t_max": 300.0}
     scenario = parse_scenario(case)
     s = build_controller(scenario.spec).settings
     assert s.optimize.window == 0.05
+    assert s.stabilize.check_interval == 2.0
     assert s.stabilize.max_time > 60.0  # not given: scaled
     assert scenario.longest_run == 300.0
     assert scenario.spec.settings.time_scaled == tuple(
-        name for name in TIME_SCALED if name != "optimize.window"
+        name for name in TIME_SCALED if name not in ("optimize.window", "stabilize.check_interval")
     )
 
 
@@ -89,3 +99,24 @@ def test_a_plant_slower_than_the_run_allows_is_refused_in_one_line():
 def test_unknown_time_scaled_names_are_refused():
     with pytest.raises(ConfigError, match="do not follow the time scale"):
         ControllerSettings(time_scaled=("optimize.max_windows",))
+
+
+def test_a_run_beyond_the_memory_limits_is_shortened_to_what_they_allow():
+    """Without ``t_max`` the run asked for is cut to the longest the time series' limits
+    allow, as long as that still covers the time the stabilize stage may take to certify a
+    gain (half the run asked for); below it the plant is refused in one line."""
+    case = suite_case("default", 0, 3)
+    n, m = np.asarray(case["plant"]["B"]).shape
+    rate = np.abs(np.linalg.eigvals(np.asarray(case["reference"]["Am"]))).min()
+    per_sample = 8 * (2 * n + m + 2 + m * n)
+    allowed = min(LIMITS.max_samples, LIMITS.max_series_bytes / per_sample) / 1000.0  # s at 1 kHz
+    for share, runs in ((1.5, True), (2.5, False)):
+        factor = share * allowed / RUN_LENGTH  # the run asked for is share x the allowed one
+        slow = _slowed(case, factor * rate / REFERENCE_RATE)
+        if not runs:
+            with pytest.raises(ConfigError, match=r"needs t_final >= .* less than the "):
+                parse_scenario(slow)
+            continue
+        scenario = parse_scenario(slow)
+        assert RUN_LENGTH * factor == pytest.approx(share * allowed, rel=1e-9)
+        assert allowed * (1 - 1e-6) < scenario.longest_run <= allowed
