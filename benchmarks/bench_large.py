@@ -18,8 +18,9 @@ sample; its ratio compares the simulated time it reached.
 
 Usage: ``python benchmarks/bench_large.py [--cases 49 20 34] [--budget 300] [--baseline REV]``;
 ``--baseline none`` times this checkout alone. ``--profile INDEX`` instead runs case ``INDEX``
-with this checkout's code under ``cProfile`` (in this process, one BLAS thread) and prints
-the functions that took the most time, cumulative and own. Cases 49, 20 and 34 of seed 0 have
+with this checkout's code under ``cProfile`` (in this process, one BLAS thread, timed by the
+process's CPU time, which other jobs on a shared machine do not inflate) and prints the
+functions that took the most time, cumulative and own. Cases 49, 20 and 34 of seed 0 have
 ``n = 10, 20, 30``; the figures measured are in docs/method.md, "Solves that scale with n".
 """
 
@@ -104,13 +105,16 @@ def profile(index: int, seed: int, budget: float) -> None:
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from bench_robustness import run_case
 
-    profiler = cProfile.Profile()
+    profiler = cProfile.Profile(time.process_time)
     start = time.perf_counter()
     summary = profiler.runcall(run_case, "large", index, seed, None, budget)
     wall = time.perf_counter() - start
     print(f"case {index}: {summary['description']}")
-    print(f"{summary['class']}, simulated {summary['t_end']} s in {wall:.1f} s of wall time")
     stats = pstats.Stats(profiler)
+    print(
+        f"{summary['class']}, simulated {summary['t_end']} s in {wall:.1f} s of wall time, "
+        f"{stats.total_tt:.1f} s of CPU time (the times below are CPU times)"
+    )
     stats.sort_stats("cumulative").print_stats(40)
     stats.sort_stats("tottime").print_stats(20)
 

@@ -190,3 +190,52 @@ def test_iteration_that_stalls_at_its_precision_ends_unconverged():
     assert not result.converged
     assert 4 + STALLED <= result.iterations < 4 + 4 * STALLED
     assert np.linalg.norm(result.P - P_star) <= 3e-6 * np.linalg.norm(P_star)
+
+
+@pytest.mark.parametrize("n, m", [(3, 1), (6, 2)])
+def test_structured_rows_are_the_fresh_regression(n, m):
+    from intuitive_control.method.fresh import regression_rows
+
+    rng = np.random.default_rng(np.random.SeedSequence(2118, spawn_key=(n,)))
+    data, H = _fresh_windows(rng, n, m, 2 * n, 1.0)
+    Z = np.concatenate([data.Ixx, data.Iux], axis=1)
+    assert np.array_equal(regression_rows(Z), H)
+
+
+@pytest.mark.parametrize("apart", [1e-3, 1e-7, 1e-13])
+def test_updated_fresh_factor_is_the_one_of_all_windows(apart, monkeypatch):
+    from intuitive_control.method import fresh
+    from intuitive_control.method.validate import _determined_solution, _full_solution
+
+    rng = np.random.default_rng(np.random.SeedSequence(2119))
+    n, m = 5, 2
+    data, H = _fresh_windows(rng, n, m, 24, apart)
+    monkeypatch.setattr(fresh, "CHUNK_ROWS", 30)  # two windows of 15 rows a QR
+    factor = fresh.FreshFactor()
+    for count in (3, 7, 16, 24):  # checks as windows arrive, the factor updated
+        part, _ = _fresh_windows(np.random.default_rng(0), n, m, 1, 1.0)
+        part.Ixx, part.Iux, part.dxx = data.Ixx[:count], data.Iux[:count], data.dxx[:count]
+        R = factor.update(part)
+        assert factor.windows == count
+    # the singular values of the full regression, column-scaled, to its rounding
+    M = np.column_stack([H, data.dxx.ravel()])
+    norms = np.linalg.norm(M, axis=0)
+    s_full = np.linalg.svd(M / norms, compute_uv=False)
+    s_factor = np.linalg.svd(R / np.linalg.norm(R, axis=0), compute_uv=False)
+    assert np.max(np.abs(s_full - s_factor)) <= 5e-15 * s_full[0]
+    estimate = _full_solution(data, factor)
+    theta, determined = _determined_solution(H, data.dxx.ravel())
+    assert determined == (estimate is not None) == (apart > 1e-10)
+    if determined:
+        got = np.concatenate([a.ravel() for a in estimate])
+        norms = np.linalg.norm(H, axis=0)
+        s = np.linalg.svd(H / norms, compute_uv=False)
+        bound = 30 * s[0] / s[-1] * np.finfo(float).eps
+        assert np.linalg.norm(got - theta) <= bound * np.linalg.norm(theta)
+    # other windows than those factored: made afresh
+    other, H2 = _fresh_windows(rng, n, m, 24, 1.0)
+    R2 = factor.update(other)
+    assert factor.windows == 24
+    one = np.linalg.qr(np.column_stack([H2, other.dxx.ravel()]), mode="r")
+    signs = np.sign(np.diag(R2)) * np.sign(np.diag(one))  # the triangle up to row signs
+    assert np.linalg.norm(R2 * signs[:, None] - one) <= 1e-13 * np.linalg.norm(one)

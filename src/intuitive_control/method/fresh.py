@@ -15,8 +15,13 @@ triangle holds the rows' targets (off the diagonal halved). Where the Gram matri
 the column-scaled condition number (:data:`~.regression.GRAM_RESOLVED`, 1e6, far inside
 :data:`~.validate.DETERMINED`'s 1e10) it decides that the fresh windows determine ``(A, B)``
 and its normal equations, refined twice on the residuals of the structured rows (each step
-shrinks the error by about ``cond^2 eps``), give their least-squares estimate; elsewhere the
-caller builds the full regression.
+shrinks the error by about ``cond^2 eps``), give their least-squares estimate. Elsewhere the
+singular values come from a triangular factor of the full regression beside its target
+(:class:`FreshFactor`), updated with the windows closed since the last check rather than
+refactored: each window's rows are built from their structure (:func:`regression_rows`: row
+``(i, j)`` holds ``Z[:, j]`` in the block of row ``i`` of ``Theta`` and ``Z[:, i]`` in that of row
+``j``), a few windows at a time, and a QR of the factor above them replaces it. Over a
+validation the rows are factored once, whatever the number of checks.
 """
 
 from __future__ import annotations
@@ -26,10 +31,21 @@ import numpy as np
 from .regression import GRAM_RESOLVED, gram_condition
 from .windows import WindowData
 
-__all__ = ["REFINEMENTS", "gram_determines", "structured_estimate"]
+__all__ = [
+    "CHUNK_ROWS",
+    "REFINEMENTS",
+    "FreshFactor",
+    "gram_determines",
+    "regression_rows",
+    "structured_estimate",
+]
 
 #: Refinement steps of the normal equations' solution on the structured residuals.
 REFINEMENTS = 2
+
+#: Rows of the full fresh regression built and factored together by :class:`FreshFactor`
+#: (at least one window's): 8192 rows of 1021 columns (``n = 30``, ``m = 4``) are 67 MB.
+CHUNK_ROWS = 8192
 
 
 def _factors(data: WindowData) -> np.ndarray:
@@ -65,6 +81,68 @@ def _transposed(Z: np.ndarray, r: np.ndarray) -> np.ndarray:
     Y[:, iu[0], iu[1]] = np.where(iu[0] == iu[1], 1.0, 0.5) * r
     Y = Y + np.swapaxes(np.triu(Y, 1), 1, 2)
     return 2.0 * np.einsum("lij,lcj->ic", Y, Z)
+
+
+def regression_rows(Z: np.ndarray) -> np.ndarray:
+    """The full fresh regression of windows ``Z = [I_xx; I_xu]`` (shape ``(l, n + m, n)``):
+    a row per window and upper-triangle entry ``(i, j)`` of ``L = X + X'``, ``X = Theta Z``,
+    a column per entry of ``A`` and then of ``B`` (row by row), as
+    :func:`~.validate.fresh_regression` builds them one column at a time.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (l, n + m, n)
+        The windows' ``I_xx`` above their ``I_xu``.
+    """
+    windows, N, n = Z.shape
+    i, j = np.triu_indices(n)
+    r = np.arange(i.size)
+    H = np.zeros((windows, i.size, n, N))
+    H[:, r, i, :] = np.swapaxes(Z[:, :, j], 1, 2)  # dL_ij / dTheta[i, c] = Z[c, j]
+    H[:, r, j, :] += np.swapaxes(Z[:, :, i], 1, 2)  # dL_ij / dTheta[j, c] = Z[c, i]
+    H = H.reshape(windows * i.size, n, N)
+    return np.hstack([H[:, :, :n].reshape(-1, n * n), H[:, :, n:].reshape(-1, n * (N - n))])
+
+
+class FreshFactor:
+    """Triangular factor ``R`` of the full fresh regression beside its target, ``[H, y] =
+    Q R``, over a recorder's first windows, updated as windows arrive (see the module's
+    docstring).
+
+    ``R`` has the singular values and the column norms of ``[H, y]`` and solves its
+    least-squares problem. The columns are not scaled before the QR (Householder's QR is
+    column by column backward stable, so ``R D^-1`` is the factor of ``H D^-1`` to rounding):
+    the scaling changes as windows arrive, the factor does not.
+    """
+
+    def __init__(self):
+        self.R: np.ndarray | None = None
+        self.windows = 0
+        self._last: np.ndarray | None = None  # the last factored window's target row
+
+    def update(self, data: WindowData) -> np.ndarray:
+        """``R`` over every window of ``data``, whose first windows must be those factored
+        already (else it is made afresh).
+
+        Parameters
+        ----------
+        data : WindowData
+            The fresh windows, as learned from (clean: their own rows).
+        """
+        Z = _factors(data)
+        windows, nr = Z.shape[0], data.dxx.shape[1]
+        if self.windows and not (
+            self.windows <= windows and np.array_equal(data.dxx[self.windows - 1], self._last)
+        ):
+            self.R, self.windows = None, 0
+        chunk = max(1, CHUNK_ROWS // nr)
+        for lo in range(self.windows, windows, chunk):
+            hi = min(windows, lo + chunk)
+            M = np.column_stack([regression_rows(Z[lo:hi]), data.dxx[lo:hi].ravel()])
+            self.R = np.linalg.qr(M if self.R is None else np.vstack([self.R, M]), mode="r")
+        if windows > self.windows:
+            self.windows, self._last = windows, data.dxx[windows - 1].copy()
+        return self.R
 
 
 def _resolved(data: WindowData):

@@ -9,6 +9,7 @@ import copy
 import numpy as np
 
 from ..checks import ConfigError
+from .fresh import FreshFactor
 from .noise import covariance_from_moments, noise_to_signal, second_difference_moments
 from .quadrature import window_integrals
 from .rates import derived_states
@@ -304,6 +305,12 @@ class WindowRecorder:
             return regression_condition(self.data(upto), with_input=with_input)
         return singular_condition(self._s.triangular()[:k, :k], self._s.done)
 
+    def fresh_factor(self) -> FreshFactor:
+        """The triangular factor of validation's full fresh regression over this recorder's
+        windows (:class:`~.fresh.FreshFactor`), kept with its store so that each check
+        factors only the windows added since the last (a :meth:`start` begins a new one)."""
+        return self._s.fresh
+
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
 
@@ -443,6 +450,7 @@ class _Store:
         self.tri = np.zeros((0, nr + n * m))  # triangular factor of the first tri_rows rows
         self.tri_rows = 0
         self.bounds: dict[int, ConditionBound] = {}  # by the Gram block's size
+        self.fresh = FreshFactor()  # validation's full fresh regression, factored
 
     def bound(self, k: int) -> ConditionBound:
         """The kept eigenvectors of the Gram matrix's leading ``k x k`` block."""

@@ -40,7 +40,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_are, solve_triangular
 
 from .estimate import LinearEstimate, integral_least_squares
-from .fresh import structured_estimate
+from .fresh import FreshFactor, structured_estimate
 from .tails import chi2_quantile
 from .windows import WindowData, reduced_coeffs
 
@@ -342,45 +342,53 @@ def _determined_solution(H: np.ndarray, target: np.ndarray) -> tuple[np.ndarray,
     return z / norms, True
 
 
-def full_estimate(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+def full_estimate(
+    data: WindowData, factor: FreshFactor | None = None
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The fresh windows' least-squares ``(A, B)`` where the Gram matrix
     (:func:`~.fresh.structured_estimate`) or else the full regression (:func:`is_determined`)
     shows them determined, else ``None``.
 
-    The full regression ``H`` (:func:`fresh_regression`) is factored once, by a QR of
-    ``[H / norms, target]``, whose ``p x p`` triangle has the singular values of the
-    column-scaled ``H`` and solves the least-squares problem; the factor is kept with
-    ``data``: validation asks twice of the same windows, whether to stop collecting and then
-    for the estimate.
+    The full regression ``H`` (:func:`fresh_regression`) beside its target is reduced to its
+    triangular factor (:class:`~.fresh.FreshFactor`), whose ``p x p`` triangle, column-scaled,
+    has the singular values of the column-scaled ``H`` and solves the least-squares problem;
+    the answer is kept with ``data``: validation asks twice of the same windows, whether to
+    stop collecting and then for the estimate.
 
     Parameters
     ----------
     data : WindowData
         The fresh windows, as learned from (clean: their own rows).
+    factor : FreshFactor, optional
+        The factor of the first of these windows from an earlier check (updated in place
+        with the others); by default one made for ``data`` alone.
     """
     if data._fresh is None:
         estimate = structured_estimate(data)
-        data._fresh = (estimate if estimate is not None else _full_solution(data),)
+        if estimate is None:
+            estimate = _full_solution(data, FreshFactor() if factor is None else factor)
+        data._fresh = (estimate,)
     return data._fresh[0]
 
 
-def _full_solution(data: WindowData) -> tuple[np.ndarray, np.ndarray] | None:
+def _full_solution(
+    data: WindowData, factor: FreshFactor
+) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`full_estimate` from the full regression: ``None`` where it has fewer rows than
     columns, a zero column, a value that is not finite (as :func:`is_determined` refuses) or
     a singular value ratio within :data:`DETERMINED`."""
     _, m, n = data.Iux.shape
-    H, _ = fresh_regression(data, n, m)
-    norms = np.linalg.norm(H, axis=0)
-    target = data.dxx.ravel()
-    finite = np.all(np.isfinite(H)) and np.all(np.isfinite(target))
-    if H.shape[0] < H.shape[1] or not (finite and np.all(norms > 0)):
+    p = n * n + n * m
+    if data.dxx.size < p:
         return None
-    R = np.linalg.qr(np.column_stack([H / norms, target]), mode="r")
-    s = np.linalg.svd(R[:, :-1], compute_uv=False)
+    R = factor.update(data)
+    norms = np.linalg.norm(R[:, :p], axis=0)
+    if not (np.all(np.isfinite(R)) and np.all(norms > 0)):
+        return None
+    s = np.linalg.svd(R[:p, :p] / norms, compute_uv=False)
     if not s[-1] > DETERMINED * s[0]:
         return None
-    p = R.shape[1] - 1
-    theta = solve_triangular(R[:p, :p], R[:p, p]) / norms
+    theta = solve_triangular(R[:p, :p], R[:p, p])
     return theta[: n * n].reshape(n, n), theta[n * n :].reshape(n, m)
 
 

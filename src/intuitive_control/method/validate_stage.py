@@ -119,7 +119,7 @@ class ValidateStage:
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B
-            if full_estimate(data) is None:
+            if full_estimate(data, recorder.fresh_factor()) is None:
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each
