@@ -100,14 +100,17 @@ def profile(index: int, seed: int, budget: float) -> None:
     import cProfile
     import pstats
 
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, "1")  # before NumPy loads its BLAS
+    from threadpoolctl import threadpool_limits
+
     sys.path.insert(0, str(ROOT / "benchmarks"))
     from bench_robustness import run_case
 
     profiler = cProfile.Profile(time.process_time)
     start = time.perf_counter()
-    summary = profiler.runcall(run_case, "large", index, seed, None, budget)
+    # one BLAS thread (NumPy is loaded already: the environment would come too late); a
+    # second one spinning on a busy machine inflates the CPU time of every small product
+    with threadpool_limits(limits=1, user_api="blas"):
+        summary = profiler.runcall(run_case, "large", index, seed, None, budget)
     wall = time.perf_counter() - start
     print(f"case {index}: {summary['description']}")
     stats = pstats.Stats(profiler)
