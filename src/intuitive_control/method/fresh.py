@@ -135,11 +135,16 @@ class FreshFactor:
             self.windows <= windows and np.array_equal(data.dxx[self.windows - 1], self._last)
         ):
             self.R, self.windows = None, 0
-        chunk = max(1, CHUNK_ROWS // nr)
+        chunk, p = max(1, CHUNK_ROWS // nr), Z.shape[1] * Z.shape[2]
         for lo in range(self.windows, windows, chunk):
             hi = min(windows, lo + chunk)
-            M = np.column_stack([regression_rows(Z[lo:hi]), data.dxx[lo:hi].ravel()])
-            self.R = np.linalg.qr(M if self.R is None else np.vstack([self.R, M]), mode="r")
+            top = 0 if self.R is None else self.R.shape[0]
+            M = np.empty((top + (hi - lo) * nr, p + 1))  # [R; rows of the new windows]
+            if top:
+                M[:top] = self.R
+            M[top:, :p] = regression_rows(Z[lo:hi])
+            M[top:, p] = data.dxx[lo:hi].ravel()
+            self.R = np.linalg.qr(M, mode="r")
         if windows > self.windows:
             self.windows, self._last = windows, data.dxx[windows - 1].copy()
         return self.R
