@@ -222,7 +222,7 @@ def test_updated_fresh_factor_is_the_one_of_all_windows(apart, monkeypatch):
     norms = np.linalg.norm(M, axis=0)
     s_full = np.linalg.svd(M / norms, compute_uv=False)
     s_factor = np.linalg.svd(R / np.linalg.norm(R, axis=0), compute_uv=False)
-    assert np.max(np.abs(s_full - s_factor)) <= 5e-15 * s_full[0]
+    assert np.max(np.abs(s_full - s_factor)) <= 5e-15 * s_full[0]  # measured 6.5e-16
     estimate = _full_solution(data, factor)
     theta, determined = _determined_solution(H, data.dxx.ravel())
     assert determined == (estimate is not None) == (apart > 1e-10)
