@@ -24,7 +24,7 @@ from .regression import (
 from .samples import GrowingArray
 from .windows import WindowData
 
-__all__ = ["KEEP_BOUND", "WindowRecorder", "exceeds", "recorder_for"]
+__all__ = ["KEEP_BOUND", "WindowRecorder", "exceeds", "fresh_factor", "recorder_for"]
 
 #: :meth:`WindowRecorder.condition` keeps the Gram matrix's extreme eigenvectors for
 #: :func:`exceeds` when it finds a condition number beyond this factor times
@@ -305,12 +305,6 @@ class WindowRecorder:
             return regression_condition(self.data(upto), with_input=with_input)
         return singular_condition(self._s.triangular()[:k, :k], self._s.done)
 
-    def fresh_factor(self) -> FreshFactor:
-        """The triangular factor of validation's full fresh regression over this recorder's
-        windows (:class:`~.fresh.FreshFactor`), kept with its store so that each check
-        factors only the windows added since the last (a :meth:`start` begins a new one)."""
-        return self._s.fresh
-
     def data(self, upto: int | None = None) -> WindowData:
         """The first ``upto`` completed windows (all by default) as arrays.
 
@@ -360,6 +354,20 @@ def exceeds(recorder: WindowRecorder, *, with_input: bool = True, limit: float) 
     s = recorder._s
     k = s.gram.shape[0] if with_input else recorder.n * (recorder.n + 1) // 2
     return s.bound(k).exceeds(s.gram[:k, :k], limit)
+
+
+def fresh_factor(recorder: WindowRecorder) -> FreshFactor:
+    """The triangular factor of validation's full fresh regression over the windows of
+    ``recorder`` (:class:`~.fresh.FreshFactor`), kept with its store (a view shares it), so
+    that each check factors only the windows added since the last; a
+    :meth:`~WindowRecorder.start` begins a new one.
+
+    Parameters
+    ----------
+    recorder : WindowRecorder
+        The validation stage's recorder (or a frozen view of it).
+    """
+    return recorder._s.fresh
 
 
 def recorder_for(settings, n: int, m: int, hold: int, *, solved: bool = True) -> WindowRecorder:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .estimate import integral_least_squares
-from .recorder import WindowRecorder
+from .recorder import WindowRecorder, fresh_factor
 from .validate import FRESH_RATIO, ROWS_PER_REGRESSOR, estimate_relative_se, full_estimate
 from .windows import WindowData
 
@@ -119,7 +119,7 @@ class ValidateStage:
         n, data = recorder.n_windows, recorder.data()
         if n < self.max_windows and not data.noisy:
             # clean samples: collect until the fresh regression determines A and B
-            if full_estimate(data, recorder.fresh_factor()) is None:
+            if full_estimate(data, fresh_factor(recorder)) is None:
                 return None, int(np.ceil(1.25 * n))
         elif n < self.max_windows:
             # noisy samples: collect until the fresh estimates of A and of B are each
