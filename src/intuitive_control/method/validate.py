@@ -371,9 +371,7 @@ def full_estimate(
     return data._fresh[0]
 
 
-def _full_solution(
-    data: WindowData, factor: FreshFactor
-) -> tuple[np.ndarray, np.ndarray] | None:
+def _full_solution(data: WindowData, factor: FreshFactor) -> tuple[np.ndarray, np.ndarray] | None:
     """:func:`full_estimate` from the full regression: ``None`` where it has fewer rows than
     columns, a zero column, a value that is not finite (as :func:`is_determined` refuses) or
     a singular value ratio within :data:`DETERMINED`."""
