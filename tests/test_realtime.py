@@ -391,15 +391,15 @@ def test_the_loop_leaves_a_collector_switched_off_alone():
 
 def test_a_shared_store_made_in_a_samples_slack_is_the_next_recorders(monkeypatch):
     from intuitive_control import realtime
-    from intuitive_control.method import recorder
+    from intuitive_control.method import store
 
     first = WindowRecorder(3, 1, 0.01, 2, shared=True)  # a shared recorder of (3, 1) exists
-    recorder.refill_shared_stores()
-    (spare,) = recorder._SPARES[(3, 1)]
-    recorder.refill_shared_stores()  # one ahead is enough
-    assert recorder._SPARES[(3, 1)] == [spare]
+    store.refill_shared_stores()
+    (spare,) = store._SPARES[(3, 1)]
+    store.refill_shared_stores()  # one ahead is enough
+    assert store._SPARES[(3, 1)] == [spare]
     second = WindowRecorder(3, 1, 0.01, 2, shared=True)
-    assert second._s is spare and first._s is not spare and not recorder._SPARES[(3, 1)]
+    assert second._s is spare and first._s is not spare and not store._SPARES[(3, 1)]
     assert not WindowRecorder(3, 1, 0.01, 2)._s.t.shared  # private recorders make their own
     # the paced loop makes it in the slack after every sample (each takes 0.1 of 1 ms here)
     made = []

@@ -39,8 +39,8 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .checks import ConfigError
-from .method.recorder import refill_shared_stores
 from .method.solver import SOLVE_MODES
+from .method.store import refill_shared_stores
 
 __all__ = ["LoopStats", "run_realtime"]
 
@@ -107,7 +107,7 @@ def run_realtime(
     In the slack of a sample (while at least half a period is left) the loop makes the young
     garbage collections (``collect_in_slack``) and the shared-memory store that the next stage
     of a controller with its solves in a process will take
-    (:func:`~intuitive_control.method.recorder.refill_shared_stores`), which that stage's first
+    (:func:`~intuitive_control.method.store.refill_shared_stores`), which that stage's first
     sample made before.
 
     Parameters
