@@ -56,6 +56,10 @@ def test_gentler_gain_only_where_the_transient_leaves_the_limit():
     assert after == pytest.approx(predicted_peak(A, B, gain, x, 2e-3), rel=1e-12)
     assert 2.0 * after < peak  # smaller by the tie factor (5.7 against 15.4)
     assert gentler_gain(A, B, K, Q, R, x, 1.01 * peak, 2e-3)[0] is None  # within the limit
+    # a model that predicts the certified loop not to decay contradicts the certificate:
+    # it chooses no gain (on the rig's filtered rate, such a model led a run out of the envelope)
+    unstable = np.zeros((2, 2))
+    assert gentler_gain(A, B, unstable, Q, R, x, 2.0, 2e-3) == (None, math.inf, math.inf)
 
 
 @pytest.mark.parametrize("index", [4, 25])

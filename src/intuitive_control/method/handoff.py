@@ -294,11 +294,12 @@ class StabilizeStage:
         est = integral_least_squares(self.recorder.data(), self.B)
         period = self.settings.optimize.hold / self.settings.sample_rate  # the phases' hold
         args = (est.A, est.B, K, self._Q, self._R, x, limit, period, self.shift)
-        gain, peak, gentle = gentler_gain(*args)
+        (gain, peak, gentle), tried = gentler_gain(*args), len(self.certificates)
         cert = None if gain is None else self._certify(self.recorder, gain)
         if cert is not None and not cert.certified:
             cert = self._certify(self.recorder, gain, model=True, estimate=est)
         if cert is None or not cert.certified:
+            del self.certificates[tried:]  # the last certificate is the handed-on gain's
             return ""
         return (
             f"its transient would reach |x| = {peak:.3g} (the envelope {limit:.3g}); handed on "

@@ -89,7 +89,8 @@ def gentler_gain(A, B, K, Q, R, x, limit: float, period: float, shift: float = 0
     """A gain to hand on at ``x`` instead of ``K``, where the model ``(A, B)`` predicts that
     ``K`` carries ``|x|`` beyond ``limit``: of ``K`` and :func:`gentle_gains`, the first
     whose predicted peak (:func:`predicted_peak`) is within :data:`~.ties.TIE_FACTOR` of the
-    smallest; ``None`` when that is ``K``.
+    smallest; ``None`` when that is ``K``, and when the model predicts ``K``'s loop not to
+    decay at all (an infinite peak), which contradicts the certificate that proved it.
 
     Parameters
     ----------
@@ -117,7 +118,9 @@ def gentler_gain(A, B, K, Q, R, x, limit: float, period: float, shift: float = 0
     """
     A_run = A + shift * np.eye(A.shape[0])
     peak = predicted_peak(A_run, B, K, x, period)
-    if peak <= limit:
+    if peak <= limit or math.isinf(peak):
+        # an infinite peak says the certified loop does not decay: the model contradicts the
+        # certificate (on the rig's filtered rate it did), so it does not choose the gain
         return None, peak, peak
     gains = gentle_gains(A, B, Q, R, x, shift)
     peaks = [peak, *(predicted_peak(A_run, B, G, x, period) for G in gains)]
