@@ -200,10 +200,6 @@ class MRAC:
         """The reference model's state at the latest sample."""
         return self._xm if self._stacked is None else self._stacked.xm
 
-    @xm.setter
-    def xm(self, value) -> None:
-        self._xm = value
-
     @property
     def K(self) -> np.ndarray:
         """The adapted gain ``K_hat`` (a copy: it is kept negated, the control one product)."""
@@ -255,7 +251,7 @@ class MRAC:
         if self._stacked is not None:  # no reference input: one product per sample
             self._stacked.begin(self.reference.xm0, self._x)
             return
-        self.xm = self.reference.xm0.copy()
+        self._xm = self.reference.xm0.copy()
         self._Ge, self._xs, self._rs = np.zeros((2, m)), np.zeros((2, n)), np.zeros((2, m))
         self._Ge[0], self._xs[0], self._rs[0] = self._GP.dot(self._e), self._x, self._rv
         self._GeT = self._Ge.T  # a view
