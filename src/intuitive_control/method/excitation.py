@@ -67,6 +67,19 @@ class SumOfSines:
             angle += self.phase
         return self.amplitude * np.sin(angle, out=angle).sum(axis=1)
 
+    def at(self, ts: np.ndarray) -> np.ndarray:
+        """Signal values at an array of times, shape ``(len(ts), n_channels)``.
+
+        Parameters
+        ----------
+        ts : ndarray
+            Times in seconds.
+        """
+        angle = self.omega * np.asarray(ts, float)[:, None, None]
+        if self.random_phase:
+            angle += self.phase
+        return self.amplitude * np.sin(angle, out=angle).sum(axis=-1)
+
     @property
     def rms(self) -> float:
         """Root mean square of one channel over a long time (``amplitude * sqrt(n_sines/2)``)."""

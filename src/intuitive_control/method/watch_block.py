@@ -14,10 +14,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .excitation import SumOfSines
 from .watch_score import MAX_SCORE, ROWS_PER_INSTRUMENT, Reference, block_rows, departure_score
 
-__all__ = ["JOIN_SCORE", "WatchState", "next_state", "sines_at"]
+__all__ = ["JOIN_SCORE", "WatchState", "next_state"]
 
 #: Largest normal score of a block that joins the reference: under the null nearly every
 #: block does (the cut removes 0.13 % of them, too few to bias the noise fit, whose rows
@@ -54,24 +53,10 @@ class WatchState:
     last: tuple = ()
 
 
-def sines_at(sines: SumOfSines, ts: np.ndarray) -> np.ndarray:
-    """``sines`` at an array of times, shape ``(len, n_channels)``.
-
-    Parameters
-    ----------
-    sines : SumOfSines
-        The signal.
-    ts : ndarray
-        Times.
-    """
-    arg = sines.omega * ts[:, None, None] + sines.phase
-    return sines.amplitude * np.sin(arg).sum(axis=-1)
-
-
 def _instruments(data, F, G, sines, scale, z0) -> tuple:
     """Per window, the exploration and the model's closed-loop response to it, at the
     window's middle; the response at the block's end."""
-    d = scale * sines_at(sines, data.t0 + 0.5 * data.duration)
+    d = scale * sines.at(data.t0 + 0.5 * data.duration)
     z = np.empty((len(d) + 1, len(z0)))
     z[0] = z0
     for j, dj in enumerate(d):  # z_(j+1) = F z_j + G d_j
