@@ -172,23 +172,57 @@ def test_first_fresh_check_keeps_small_plants_and_caps_large_ones():
     assert first_check(2, 1, 2000, 2000) == 1000 and first_check(30, 4, 2000, 2000) == 1000
 
 
-def test_iteration_that_stalls_at_its_precision_ends_unconverged():
+def _kleinman_with_floor(rng, floor):
+    """Kleinman's steps on a fixed plant with a noise of relative size ``floor`` on each ``P``
+    (the rounding floor of an ill-conditioned regression)."""
+    from scipy.linalg import solve_continuous_lyapunov
+
+    A = np.array([[0.0, 1.0], [2.0, -1.0]])
+    B = np.array([[0.0], [1.0]])
+    Q, R = np.eye(2), np.eye(1)
+
+    def step(K):
+        Ac = A - B @ K
+        P = solve_continuous_lyapunov(Ac.T, -(Q + K.T @ R @ K))
+        noise = floor * np.linalg.norm(P) * rng.standard_normal((2, 2))
+        P = P + (noise + noise.T) / 2
+        return P, np.linalg.solve(R, B.T @ P), 1.0, (np.zeros((2, 2)), np.zeros_like(K), None)
+
+    return step, np.array([[10.0, 10.0]])
+
+
+def test_iteration_ends_at_its_precision_on_the_same_step_whatever_the_floor_noise():
+    from intuitive_control.method.optimize import _iterate
+
+    counts, errors = set(), []
+    for seed in range(10):
+        rng = np.random.default_rng(np.random.SeedSequence(2117, spawn_key=(seed,)))
+        step, K0 = _kleinman_with_floor(rng, 1e-6)
+        result = _iterate(step, K0, 1e-8, 50)
+        exact = _iterate(_kleinman_with_floor(rng, 0.0)[0], K0, 1e-8, 50)
+        assert exact.converged and not result.converged
+        counts.add(result.iterations)
+        errors.append(np.linalg.norm(result.P - exact.P) / np.linalg.norm(exact.P))
+    # exact changes 0.44, 0.17, 2.1e-2, 3.0e-4, 6.2e-8: the 6th evaluation lands on the floor
+    # (0.9e-6..6.4e-6 by seed), predicts a change far below tol, and the 7th ends it
+    assert counts == {7}
+    assert max(errors) <= 3e-6
+
+
+def test_iteration_that_never_shrinks_ends_by_the_stall_rule():
     from intuitive_control.method.optimize import STALLED, _iterate
 
-    rng = np.random.default_rng(np.random.SeedSequence(2117))
+    rng = np.random.default_rng(np.random.SeedSequence(2118))
     P_star = np.diag([2.0, 3.0])
-    steps = []
 
-    def step(K):  # converges to 1e-6 of P, then moves by rounding-like noise of that size
-        k = len(steps)
-        noise = 1e-6 * rng.standard_normal((2, 2)) if k > 3 else 10.0 ** -(k + 1)
-        steps.append(k)
-        P = P_star + (noise + np.transpose(noise)) / 2
+    def step(K):  # at its precision from the start: changes of 1e-6 that only jitter
+        noise = 1e-6 * rng.standard_normal((2, 2))
+        P = P_star + (noise + noise.T) / 2
         return P, K, 1.0, (np.zeros((2, 2)), np.zeros_like(K), np.eye(3))
 
     result = _iterate(step, np.zeros((1, 2)), 1e-8, 50)
     assert not result.converged
-    assert 4 + STALLED <= result.iterations < 4 + 4 * STALLED
+    assert 2 + STALLED <= result.iterations < 2 + 3 * STALLED
     assert np.linalg.norm(result.P - P_star) <= 3e-6 * np.linalg.norm(P_star)
 
 

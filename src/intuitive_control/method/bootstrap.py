@@ -1,6 +1,6 @@
 """Error bars of noisy runs by a block bootstrap over the test-function equations.
 
-The standard errors of one regression (:func:`~.optimize._lstsq`) describe that regression:
+The standard errors of one regression (:func:`~.regression.scaled_lstsq`) describe that regression:
 they leave out that a phase's gain comes out of an iteration on the same data, and that every
 phase of a noisy run learns from the same windows, so that the errors of the ``P_i`` are
 correlated and the identified ``A, B`` inherit that correlation. Over 100 seeded noisy

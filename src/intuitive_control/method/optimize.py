@@ -28,8 +28,7 @@ import numpy as np
 
 from ..checks import ConfigError
 from .compressed import CompressedRows
-from .linalg import thin_svd
-from .regression import batch_covariance
+from .regression import scaled_lstsq
 from .scaling import equilibrated
 from .windows import WindowData, reduced_coeffs, sym_from_reduced
 
@@ -133,11 +132,12 @@ class IterationResult:
         Condition number of the column-scaled regression at the first iteration.
     P_se, K_se : ndarray or None
         Standard errors of the entries of the final ``P`` and ``K`` from the last regression
-        (the batch sandwich of :func:`_lstsq`; ``K = R^-1 B'P`` propagates those of ``P``
-        when B is known).
+        (the batch sandwich of :func:`~.regression.scaled_lstsq`; ``K = R^-1 B'P``
+        propagates those of ``P`` when B is known).
     covariance : ndarray or None
         Covariance of the last regression's unknowns: ``[Pbar, K_next]`` (``K_next`` row by
-        row) for off-policy iteration, ``Pbar`` with the known B (:func:`_lstsq`).
+        row) for off-policy iteration, ``Pbar`` with the known B
+        (:func:`~.regression.scaled_lstsq`).
     modulated : bool
         Whether the iteration learned from test-function equations
         (:meth:`~.windows.WindowData.learning`: the samples were noisy).
@@ -162,47 +162,6 @@ class IterationResult:
     def iterations(self) -> int:
         """Number of policy evaluations."""
         return len(self.P_history)
-
-
-def _lstsq(
-    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True, rows: int | None = None
-) -> tuple[np.ndarray, float, np.ndarray | None]:
-    """Column-scaled least squares ``min |Theta p - Xi|``.
-
-    Returns ``(solution, condition, covariance of the solution)``; with ``rows``, of the
-    compressed rows of a regression of that many (:mod:`~.compressed`), without covariance.
-
-    With ``windows`` (rows that are the windows' own equations) the covariance is the batch
-    sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
-    contiguous batches ``g`` of about ``sqrt(l)`` rows (``a_j`` the rows of the scaled
-    regressor, ``r_j`` the residuals): consecutive windows share an end point, so the noise of
-    their ``delta_xx`` is a differenced white noise that the usual ``sigma^2 (A'A)^-1``
-    misstates. Test-function rows (``windows=False``) average the noise over their support
-    and keep the textbook figure: on 30 seeded noisy Harrier batches of 2000 windows its 95 %
-    intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
-    (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
-    """
-    compressed = rows is not None
-    rows, cols = (Theta.shape[0] if rows is None else rows), Theta.shape[1]
-    if rows == 0:
-        return np.full(cols, np.nan), np.inf, np.full((cols, cols), np.inf)
-    norms = np.linalg.norm(Theta, axis=0)
-    norms[norms == 0] = 1.0
-    A = Theta / norms
-    U, sv, Vt = thin_svd(A)
-    keep = sv > sv[0] * max(rows, cols) * np.finfo(float).eps
-    z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
-    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
-    if compressed:
-        return z / norms, cond, None
-    resid = Theta @ (z / norms) - Xi
-    dof = rows - int(keep.sum())
-    W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
-    if windows:
-        cov = batch_covariance(U[:, keep], resid, W, dof)
-    else:
-        cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
-    return z / norms, cond, cov / np.outer(norms, norms)
 
 
 def _se(cov: np.ndarray) -> np.ndarray:
@@ -296,20 +255,26 @@ def off_policy_iteration(
     return result
 
 
-#: Steps without a new smallest change of ``P`` that end an iteration, unconverged as at
-#: ``max_iterations``: Newton's steps shrink the change until the data's precision stops it
-#: above ``tol``, and the further steps only move ``P`` within that precision.
+#: Steps without a new smallest change of ``P`` that end an iteration, unconverged as at ``max_iterations``: Newton's steps shrink the change
+#: until the data's precision stops it above ``tol``, and the further steps only move ``P``
+#: within that precision (the backstop of the predicted stop in :func:`_iterate`).
 STALLED = 5
 
 
 def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
     ``P_k`` settles (or its change stalls, :data:`STALLED`); with ``last``, ``step`` gives no
-    errors (``None``) and the last step is made again by ``last``, which does."""
+    errors (``None``) and the last step is made again by ``last``, which does.
+
+    Newton's changes shrink as ``c_k+1 ~ c_k^3 / c_k-1^2``; when that prediction is below
+    ``tol`` and the next change is not, that change is the data's precision and the
+    iteration ends there, at the same step on every kernel (docs/method.md, "Decisions and
+    rounding")."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
     P_prev, smallest, since = None, np.inf, 0
+    previous, predicted = np.inf, np.inf
     for k in range(max_iterations):
         K_in = K
         P, K, cond, errors = step(K)
@@ -322,9 +287,15 @@ def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationR
             result.P_se, result.K_se, result.covariance = errors
         if P_prev is not None:  # the change with P at a unit diagonal: the same in any units
             change = float(np.linalg.norm(equilibrated(P - P_prev, P)))
-            if change <= tol * np.linalg.norm(equilibrated(P, P)):
+            bound = tol * float(np.linalg.norm(equilibrated(P, P)))
+            if change <= bound:
                 result.converged = True
                 break
+            if predicted <= bound:
+                break  # Newton predicted a change below tol: this one is the data's precision
+            if change < previous < np.inf:  # only a shrinking change predicts the next
+                predicted = change**3 / previous**2
+            previous = change
             smallest, since = (change, 0) if change < smallest else (smallest, since + 1)
             if since >= STALLED:
                 break  # at the precision of the data: more steps only move P by rounding
@@ -398,14 +369,14 @@ def known_b_iteration(
 
 def _off_policy_step(data: WindowData, dxx: np.ndarray, Q, R, K, rows: int | None = None):
     """One off-policy evaluation of ``K``: ``(P, K_next, condition, (se_P, se_K, covariance))``
-    (errors ``None`` for compressed rows, ``rows`` of :func:`_lstsq`)."""
+    (errors ``None`` for compressed rows, ``rows`` of :func:`~.regression.scaled_lstsq`)."""
     n = data.Ixx.shape[-1]
     m = data.Iux.shape[1]
     Qk = Q + K.T @ R @ K
     C = np.einsum("ab,lbj->laj", R, data.Iux + np.einsum("bi,lij->lbj", K, data.Ixx))
     Theta = np.hstack([dxx, -2.0 * C.reshape(data.n_windows, m * n)])
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    sol, cond, cov = _lstsq(Theta, Xi, windows=not data.span, rows=rows)
+    sol, cond, cov = scaled_lstsq(Theta, Xi, windows=not data.span, rows=rows)
     nr, se = n * (n + 1) // 2, None if cov is None else _se(cov)
     errors = None if se is None else (se_matrix(se[:nr], n), se[nr:].reshape(m, n), cov)
     return sym_from_reduced(sol[:nr], n), sol[nr:].reshape(m, n), cond, errors
@@ -491,10 +462,10 @@ def policy_evaluation(
 
 def _known_b_regression(data: WindowData, Q, R, K, B, shift: float, rows: int | None = None):
     """``(Pbar, condition, covariance of Pbar)`` of :func:`policy_evaluation`; ``rows``: see
-    :func:`_lstsq`."""
+    :func:`~.regression.scaled_lstsq`."""
     Qk = Q + K.T @ R @ K
     # M = int x (B (u + K x))' = (I_xu + I_xx K') B'
     M = (np.swapaxes(data.Iux, 1, 2) + data.Ixx @ K.T) @ B.T
     Theta = data.dxx + 2.0 * shift * reduced_coeffs(data.Ixx) - 2.0 * reduced_coeffs(M)
     Xi = -np.einsum("ij,lij->l", Qk, data.Ixx)
-    return _lstsq(Theta, Xi, windows=not data.span, rows=rows)
+    return scaled_lstsq(Theta, Xi, windows=not data.span, rows=rows)

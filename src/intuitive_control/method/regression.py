@@ -1,12 +1,13 @@
 """Conditioning and error bars of the windows' regressions: the rank test of the seed on the
-column-scaled ``[I_xx, I_xu]``, and the batch covariance of a least-squares solution whose
-rows share end points.
+column-scaled ``[I_xx, I_xu]``, the column-scaled least squares of the optimize stage's steps,
+and the batch covariance of a least-squares solution whose rows share end points.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .linalg import thin_svd
 from .windows import WindowData, reduced_coeffs
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "regression_condition",
     "singular_condition",
     "regressors",
+    "scaled_lstsq",
 ]
 
 
@@ -136,3 +138,55 @@ def singular_condition(M: np.ndarray, rows: int) -> tuple[int, float]:
     rank = int(np.sum(s > s[0] * max(rows, M.shape[1]) * np.finfo(float).eps))
     cond = float(s[0] / s[-1]) if len(s) == M.shape[1] and s[-1] > 0 else np.inf
     return rank, cond
+
+
+def scaled_lstsq(
+    Theta: np.ndarray, Xi: np.ndarray, *, windows: bool = True, rows: int | None = None
+) -> tuple[np.ndarray, float, np.ndarray | None]:
+    """Column-scaled least squares ``min |Theta p - Xi|``.
+
+    Returns ``(solution, condition, covariance of the solution)``; with ``rows``, of the
+    compressed rows of a regression of that many (:mod:`~.compressed`), without covariance.
+
+    Parameters
+    ----------
+    Theta : ndarray, shape (rows, p)
+        The regressor.
+    Xi : ndarray, shape (rows,)
+        The regressand.
+    windows : bool
+        Whether the rows are the windows' own equations (see below).
+    rows : int or None
+        The number of rows the compressed rows stand for, or ``None`` for the rows themselves.
+
+    With ``windows`` (rows that are the windows' own equations) the covariance is the batch
+    sandwich ``(A'A)^-1 (sum_g s_g s_g') (A'A)^-1`` with ``s_g = sum_{j in g} a_j r_j`` over
+    contiguous batches ``g`` of about ``sqrt(l)`` rows (``a_j`` the rows of the scaled
+    regressor, ``r_j`` the residuals): consecutive windows share an end point, so the noise of
+    their ``delta_xx`` is a differenced white noise that the usual ``sigma^2 (A'A)^-1``
+    misstates. Test-function rows (``windows=False``) average the noise over their support
+    and keep the textbook figure: on 30 seeded noisy Harrier batches of 2000 windows its 95 %
+    intervals held the true ``P`` in 95 % of cases, the batch sandwich over their ~250 rows
+    (16 batches for 18 unknowns) in 82 %. Fewer rows than unknowns give infinite errors.
+    """
+    compressed = rows is not None
+    rows, cols = (Theta.shape[0] if rows is None else rows), Theta.shape[1]
+    if rows == 0:
+        return np.full(cols, np.nan), np.inf, np.full((cols, cols), np.inf)
+    norms = np.linalg.norm(Theta, axis=0)
+    norms[norms == 0] = 1.0
+    A = Theta / norms
+    U, sv, Vt = thin_svd(A)
+    keep = sv > sv[0] * max(rows, cols) * np.finfo(float).eps
+    z = Vt[keep].T @ ((U[:, keep].T @ Xi) / sv[keep])
+    cond = float(sv[0] / sv[-1]) if rows >= cols and sv[-1] > 0 else np.inf
+    if compressed:
+        return z / norms, cond, None
+    resid = Theta @ (z / norms) - Xi
+    dof = rows - int(keep.sum())
+    W = Vt[keep].T / sv[keep]  # (A'A)^-1 A' = V S^-1 U'
+    if windows:
+        cov = batch_covariance(U[:, keep], resid, W, dof)
+    else:
+        cov = (W @ W.T) * (resid @ resid / dof if dof > 0 else np.inf)
+    return z / norms, cond, cov / np.outer(norms, norms)
