@@ -206,9 +206,9 @@ def test_the_block_test_keeps_its_false_alarm_bound_on_noisy_samples():
     assert 0.1 / 10 < alarms / blocks <= 0.1  # the bound holds, within 10x of what happens
 
 
-def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10)):
+def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10), block=0.6):
     """The two-state plant of the Monte Carlo above, its model ``misfit`` off in A, with
-    ``rate`` false alarms per hour allowed."""
+    ``rate`` false alarms per hour allowed, blocks of ``block`` seconds."""
     from intuitive_control.method.excitation import SumOfSines
     from intuitive_control.method.recorder import WindowRecorder
     from intuitive_control.method.watch import IdentifiedModel, WatchStage
@@ -216,7 +216,7 @@ def _toy_watch(solver=None, misfit=0.0, rate=3600 / (0.6 * 10)):
     A, B = np.array([[-0.5, 1.0], [-1.0, -0.8]]), np.array([[0.0], [1.0]])
     K = np.array([[0.4, 0.9]])
     sines = SumOfSines(1, amplitude=0.05, n_sines=20, max_frequency=2.0, seed=3)
-    settings = WatchSettings(block=0.6, calibration=1.2, false_alarm_rate=rate)
+    settings = WatchSettings(block=block, calibration=2 * block, false_alarm_rate=rate)
     model = IdentifiedModel(0.0, A + misfit * np.array([[0.3, -0.5], [0.8, 0.2]]), B, K, "riccati")
     stage = WatchStage(
         WindowRecorder(2, 1, window=0.04, hold=2), model, sines, settings, sines, solver=solver
@@ -272,3 +272,31 @@ def test_a_model_off_by_its_misfit_raises_no_alarm_on_the_unchanged_plant():
     scores = np.array(scores)
     assert alarms == 0 and len(scores) == 798
     assert abs(scores.mean()) < 0.25 and abs(scores.std() - 1.0) < 0.12
+
+
+def test_a_process_disturbance_and_a_biased_model_raise_no_alarm():
+    """The two-state plant pushed by white noise on both states (exact increments), measured
+    exactly, its model 20 % off in A, 400 blocks of 1.2 s: the disturbance's noise lies in
+    the slow rows, where the reference's misfit took degrees of freedom; counted, the block
+    scores stay standard normal and no alarm comes at the default rate (counted over the
+    rows' full blocks, as before, the scores read mean 0.18-0.28 and spread 1.19-1.21 and
+    three alarms came on two seeds of three)."""
+    from intuitive_control.sim.disturbance import discrete_covariance
+
+    A, B, stage = _toy_watch(misfit=0.2, rate=WatchSettings().false_alarm_rate, block=1.2)
+    h = 1 / 50.0
+    F, G = zoh_discretize(A, B, h)
+    root = np.linalg.cholesky(discrete_covariance(A, 0.05**2 * np.eye(2), h))
+    rng = np.random.default_rng(np.random.SeedSequence(13))
+    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
+    stage.start(0.0, x)
+    for k in range(1, 24_001):
+        x = F @ x + G @ u + root @ rng.standard_normal(2)
+        blocks = stage.blocks
+        u, changed = stage.step(k * h, x, u)
+        if stage.blocks > blocks and stage.state.last:
+            scores.append(stage.state.last[1])
+        alarms += bool(changed)
+    scores = np.array(scores)
+    assert alarms == 0 and len(scores) == 398
+    assert abs(scores.mean()) < 0.15 and abs(scores.std() - 1.0) < 0.08

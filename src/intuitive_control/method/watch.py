@@ -11,8 +11,10 @@ block of windows (``block`` seconds, from ``t_0`` over ``D``) is tested (docs/me
   ``r_k = -int phi_k' y - A_hat int phi_k y - B_hat int phi_k u`` are the model's misfit and
   noise. Each row is scaled by its white-noise shape ``sqrt(int phi_k'^2)``;
 * the noise is not flat over the rows (the model's ``A_hat int phi_k e`` and a process
-  disturbance's ``int phi_k dw`` weigh the slow sines more): each state's row variance is
-  fitted as ``a_i + b_i / k^2`` over the reference blocks, and the rows are whitened by it;
+  disturbance's ``int phi_k dw`` weigh the slow sines more): each row's covariance across
+  the states is fitted as ``S_0 + S_1 / k^2`` over the reference blocks (each row counted
+  over its blocks less its leverage in the reference's misfit), and the rows are whitened
+  by it;
 * per state ``i`` the whitened residuals are projected on ``q`` instruments that the noise
   does not enter: the exploration ``d`` and the model's closed-loop response to it, under
   the same test functions. Along them the residuals are ``W theta_i`` plus noise: ``theta``

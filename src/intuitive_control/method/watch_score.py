@@ -27,6 +27,10 @@ __all__ = [
 #: Largest normal score of one block (a changed plant's F statistic underflows its tail).
 MAX_SCORE = 40.0
 
+#: Passes of the rows' noise fit (:meth:`Reference.fit`): unweighted, then weighed by the
+#: fitted noise.
+FIT_PASSES = 3
+
 #: Sine test functions per block and instrument (:func:`block_rows`): the rows beyond the
 #: instruments' fix the noise's shape over the rows.
 ROWS_PER_INSTRUMENT = 3
@@ -180,12 +184,15 @@ class Reference:
         return Reference(self.WW + one.WW, self.Wr + one.Wr, self.rr + one.rr, self.blocks + 1)
 
     def fit(self) -> tuple:
-        """``(S, G_plus, theta, dof)``: each row's noise covariance across the states
-        ``(count, n, n)`` (``S_0 + S_1 / k^2``, fitted to the residuals the misfit leaves),
-        the generalized least-squares misfit ``theta`` ``(q, n)`` along the instruments with
-        the pseudo-inverse of its normal matrix, and ``(blocks, hat)``: the blocks' worth of
-        rows the misfit leaves and the shape fit's hat matrix over the rows (a row's fitted
-        noise has ``blocks / hat_kk`` degrees of freedom)."""
+        """``(S, G_plus, theta, spread)``: each row's noise covariance across the states
+        ``(count, n, n)`` (``S_0 + S_1 / k^2``, fitted to the residuals the misfit leaves,
+        each row's counted over the blocks less its leverage in the misfit's fit and
+        weighed by its precision), the generalized least-squares misfit ``theta`` ``(q, n)``
+        along the instruments with the pseudo-inverse of its normal matrix, and
+        ``spread`` ``(count, count)``: row ``k``'s fitted noise, relative to its own, as a
+        sum of the rows' samples, each in units of its own relative standard deviation
+        over ``sqrt(2)`` (a weighted mean ``rho`` of the rows' fitted noise has
+        ``1 / |rho' spread|^2`` degrees of freedom)."""
         if not self._fit:
             self._fit.append(_fit(self))
         return self._fit[0]
@@ -205,22 +212,33 @@ def _fit(ref: Reference) -> tuple:
     k = orders(count)
     X = np.column_stack([np.ones(count), 1.0 / k**2])
     S_inv = np.broadcast_to(np.eye(n), (count, n, n))
-    _, theta = _misfit(ref, S_inv)  # unweighted first, then weighed by the fit
-    rows = ref.blocks * count
-    # the blocks' worth of rows left by the misfit, shared by the shape's two unknowns
-    hat = X @ np.linalg.solve(X.T @ X, X.T)
-    dof = ref.blocks * (count - q) / count, hat
-    for _ in range(2):
+    scale = np.ones(count)  # each row's noise scale (for the weights of the shape's fit)
+    G_plus, theta = _misfit(ref, S_inv)  # unweighted first, then weighed by the fit
+    for _ in range(FIT_PASSES):
         Wt = np.einsum("kqi,qj->kij", ref.Wr, theta)
         left = ref.rr - Wt - Wt.transpose(0, 2, 1)
         left = left + np.einsum("qi,kqp,pj->kij", theta, ref.WW, theta)
-        # per block; the misfit was fitted to the same rows, which read low by its share
-        left = left / ref.blocks * rows / max(rows - q, 1)
-        coef = np.linalg.lstsq(X, left.reshape(count, -1), rcond=None)[0].reshape(2, n, n)
-        S0, S1 = _semidefinite(coef[0]), _semidefinite(coef[1])
+        # the misfit was fitted to these rows, and it lies where the instruments do: each
+        # row's residuals keep the blocks less its leverage, sum_b (W_bk' (x) I) G^+ (W_bk (x)
+        # I) in units of its noise (per state)
+        share = np.einsum("kqp,qipj->kij", ref.WW, G_plus.reshape(q, n, q, n))
+        rest = ref.blocks - np.einsum("kij,kji->k", share, S_inv) / n
+        rest = np.maximum(rest, 1e-3 * ref.blocks)
+        left = left / rest[:, None, None]
+        # a row's sample covariance spreads as its noise squared over its rows left
+        weight = np.sqrt(rest) / scale
+        Xw = X * weight[:, None]
+        hat = X @ np.linalg.solve(Xw.T @ Xw, Xw.T) * weight[None, :]
+        coef = np.linalg.lstsq(Xw, left.reshape(count, -1) * weight[:, None], rcond=None)[0]
+        S0, S1 = _semidefinite(coef[0].reshape(n, n)), _semidefinite(coef[1].reshape(n, n))
         S = _positive(S0[None] + S1[None] / k[:, None, None] ** 2, np.trace(left, axis1=1, axis2=2))
         S_inv = np.linalg.inv(S)
         G_plus, theta = _misfit(ref, S_inv)
+        scale = np.trace(S, axis1=1, axis2=2)
+        scale = scale / scale.max()
+    # each row's fitted noise relative to its own, as a sum of the rows' samples (each
+    # spread as its noise over its rows left)
+    dof = hat * scale[None, :] / scale[:, None] / np.sqrt(rest)[None, :]
     return S, G_plus, theta, dof
 
 
@@ -272,7 +290,10 @@ def departure_score(
     at the instruments' rows, a mean of the rows' fitted noise with their share ``rho`` of
     the instruments as weights, whose degrees of freedom are ``blocks / (rho' H rho)`` (``H``
     the shape fit's hat matrix; Satterthwaite): about one per block where the instruments
-    lie in the slowest row, whose noise the ``1 / k^2`` term fits alone.
+    lie in the slowest row, whose noise the ``1 / k^2`` term fits alone. The reference's
+    misfit was fitted to the instruments' rows and took their degrees of freedom: each
+    row's noise is counted over its blocks less its leverage there (without that, a
+    process disturbance, whose noise lies in the slow rows alone, read 100x low there).
     """
     S, G_plus, theta, dof = reference.fit()
     count, n = r.shape
@@ -293,7 +314,8 @@ def departure_score(
     # the noise the statistic reads is the fit's at the instruments' rows: its degrees of
     # freedom those of that weighted mean (Satterthwaite), the rows' weights rho
     rho = (U**2).reshape(count, n, P).sum(axis=(1, 2)) / P
-    dof = dof[0] / float(rho @ dof[1] @ rho)
+    spread = rho @ dof
+    dof = 1.0 / float(spread @ spread)
     d = U.T @ z - L @ theta.reshape(-1)
     M = np.eye(P) + L @ G_plus @ L.T
     c = float((np.linalg.solve(np.linalg.cholesky(M), d) ** 2).sum()) / P
