@@ -24,9 +24,10 @@ Usage: ``python benchmarks/bench_sweep.py [--runs 10] [--workers 2] [--baseline 
 instead splits the CPU time of one run of ``--scenario`` as a sweep's worker runs it (in this
 process, this checkout's code, one BLAS thread): timers of thread CPU time around the rig's
 integration, its real-time loop (sensors, feedforward, noise), the controller's ``step()`` and,
-within it, the solves and the bootstrap; the simulator's own loop is the rest of the run's CPU
+within it, each stage, the recorders and the solves (certificates, phase conclusions with the
+bootstrap, validation); the simulator's own loop is the rest of the run's CPU
 time measured without timers (each part is net of its timers' own cost, calibrated on an empty
-call). The full sweep
+call, and of the timers nested in them). The full sweep
 (10 runs per setting, 50 runs) took 301 s on two cores before; the ratios measured are in
 docs/helicopter.md, "Sweep wall time".
 """
@@ -151,13 +152,22 @@ def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
     from intuitive_control.config.scenario import load_scenario
     from intuitive_control.experiments.record import result_to_dict
     from intuitive_control.experiments.run import run_scenario
-    from intuitive_control.method import conclude, controller, solver
+    from intuitive_control.method import (
+        conclude,
+        controller,
+        handoff,
+        phases,
+        recorder,
+        sequence,
+        solver,
+        watch,
+    )
     from intuitive_control.plants.helicopter import loop, rig
     from intuitive_control.sweep.store import pack_series
 
-    spent: dict[str, list] = {}
+    spent: dict[str, list] = {}  # part: [ns, calls]
 
-    def wrap(owner, name: str, part: str) -> None:
+    def wrap(owner, name: str, part: str):
         inner = getattr(owner, name)
         tally = spent.setdefault(part, [0, 0])
 
@@ -170,6 +180,7 @@ def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
                 tally[1] += 1
 
         setattr(owner, name, timed)
+        return inner
 
     def cpu(fn):
         start = thread_time_ns()
@@ -181,15 +192,6 @@ def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
 
     run()  # first-call costs (imports inside functions, caches) out of the way
     untimed = min(cpu(run)[1] for _ in range(repeat))
-    parts = {
-        "rig integration (advance)": (rig.FeedforwardPitchRig, "advance"),
-        "rig loop (sensors, feedforward, noise)": (loop.RealTimeLoop, "__call__"),
-        "controller step()": (controller.HybridController, "step"),
-        "  of it, solves (inline)": (solver.Solver, "submit"),
-        "    of them, the bootstrap": (conclude, "bootstrap_errors"),
-    }
-    for part, (owner, name) in parts.items():
-        wrap(owner, name, part)
 
     class Empty:
         def call(self):
@@ -200,14 +202,42 @@ def _timed_parts(scenario: str, repeat: int) -> list[tuple[str, float, int]]:
     for _ in range(100_000):
         empty.call()
     cost = spent.pop("calibration")[0] / 100_000  # ns per timed call, timer included
+    # Passes of parts whose per-sample timers are not nested in one another's (a timer inside
+    # a timed part costs it more than the calibration says); the solves are a few calls.
+    passes = [
+        {
+            "rig integration (advance)": (rig.FeedforwardPitchRig, "advance"),
+            "rig loop (sensors, feedforward, noise)": (loop.RealTimeLoop, "__call__"),
+            "controller step()": (controller.HybridController, "step"),
+            "  of it, solves (inline)": (solver.Solver, "submit"),
+            "    of them, hand-off certificates": (handoff.StabilizeStage, "_check"),
+            "    of them, phase conclusions": (conclude, "_phase_conclusion"),
+            "      of them, the bootstrap": (conclude, "bootstrap_errors"),
+            "    of them, validation": (conclude, "_validation"),
+        },
+        {
+            "  of it, stabilize stage": (sequence.StageSequence, "_stabilize_step"),
+            "  of it, optimize stage": (phases.OptimizeStage, "step"),
+            "  of it, validate stage": (sequence.StageSequence, "_validate_step"),
+            "  of it, identified stage (watch)": (watch.WatchStage, "step"),
+        },
+        {"  of the stages, the recorders' add": (recorder.WindowRecorder, "add")},
+    ]
     least: dict[str, tuple[float, int]] = {}
-    for _ in range(repeat):
-        for tally in spent.values():
-            tally[:] = [0, 0]
-        result, _ = cpu(run)
-        for p, (ns, n) in spent.items():
-            net = max(ns - cost * n, 0.0) / 1e9
-            least[p] = min(least.get(p, (net, n)), (net, n))
+    for timed_parts in passes:
+        kept = [
+            (owner, name, wrap(owner, name, part)) for part, (owner, name) in timed_parts.items()
+        ]
+        for _ in range(repeat):
+            for tally in spent.values():
+                tally[:] = [0, 0]
+            result, _ = cpu(run)
+            for p, (ns, n) in spent.items():
+                net = max(ns - cost * n, 0.0) / 1e9
+                least[p] = min(least.get(p, (net, n)), (net, n))
+        for owner, name, inner in kept:
+            setattr(owner, name, inner)
+        spent.clear()
     rows = [(p, t, n) for p, (t, n) in least.items()]
     top = sum(t for p, t, _ in rows if not p.startswith(" "))
     rows.append(("simulator loop (the rest)", untimed - top, len(result.simulation.t)))
