@@ -15,7 +15,8 @@ every phase again from each resample from the same starting gain, identifies ``A
 the resampled phases together, and fits the integral least-squares baseline to the same
 resample; the standard errors are the standard deviations over the resamples. Each resample
 learns a phase the way the phase was learned (the iteration or the model's LQR,
-:func:`~.phase.learn`). On the same batches, and on 100 more at noise 1e-2, its 95 % intervals
+:func:`~.phase.learn`; the model's Riccati equation by Newton's method from the first
+resample's gain, :mod:`~.riccati`: resamples differ by the error bars). On the same batches, and on 100 more at noise 1e-2, its 95 % intervals
 held the truth in 92.1-98.7 % of the entries of every quantity with the stopping rule
 (:data:`BOOTSTRAP_PRECISION`), and in 91.9-98.8 % with all 100 resamples (table in
 docs/method.md).
@@ -203,6 +204,7 @@ def bootstrap_errors(
     draws["P"] = [[] for _ in weights]
     draws["K"] = [[] for _ in weights]
     how = [False] * len(weights) if model_based is None else list(model_based)
+    near: list = [None] * len(weights)  # a resample's LQR gain per phase, to start Newton from
     drawn = 0
     while drawn < replicates:
         if drawn >= BOOTSTRAP_FIRST and (drawn - BOOTSTRAP_FIRST) % BOOTSTRAP_BATCH == 0:
@@ -226,9 +228,12 @@ def bootstrap_errors(
                     model_based=mb,
                     estimate=base,
                     errors=False,
+                    near=near[i],
                 )
             except (ValueError, np.linalg.LinAlgError):
                 res = None
+            if near[i] is None and res is not None and np.all(np.isfinite(res.K)):
+                near[i] = res.K
             learned.append(res)
             draws["P"][i].append(None if res is None else res.P)
             draws["K"][i].append(None if res is None else res.K)

@@ -27,10 +27,11 @@ cancel at the optimum), and ``dK = R^-1 (dB'P + B'dP)``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve, solve_continuous_are, solve_continuous_lyapunov
+from scipy.linalg import lu_factor, lu_solve, solve_continuous_lyapunov
 
 from .estimate import LinearEstimate, integral_least_squares
 from .optimize import IterationResult
+from .riccati import riccati_near
 from .windows import WindowData
 
 __all__ = ["model_cost", "model_iteration"]
@@ -87,6 +88,7 @@ def model_iteration(
     shift: float = 0.0,
     estimate: LinearEstimate | None = None,
     errors: bool = True,
+    near: np.ndarray | None = None,
 ) -> IterationResult:
     """The LQR of the integral least-squares model of ``data``, as a phase's result.
 
@@ -108,6 +110,9 @@ def model_iteration(
     errors : bool
         Propagate the model's standard errors to ``P`` and ``K`` (a resample that keeps only
         ``P`` and ``K`` leaves them out: ``P_se``, ``K_se`` are then ``None``).
+    near : ndarray, optional
+        A gain near the answer (another bootstrap resample's): the Riccati equation is solved
+        by Newton's method from it (:func:`~.riccati.riccati_near`).
     """
     rows = data.learning()
     est = integral_least_squares(rows, B) if estimate is None else estimate
@@ -119,7 +124,7 @@ def model_iteration(
     P0 = _cost(est, Q, R, K0, shift)
     A = est.A + shift * np.eye(n)
     try:
-        P = solve_continuous_are(A, est.B, Q, R)
+        P = riccati_near(A, est.B, Q, R, near)
     except (ValueError, np.linalg.LinAlgError):
         nan = np.full((n, n), np.nan)
         return IterationResult(nan, K0.copy(), [P0], [K0.copy()], condition=est.condition)

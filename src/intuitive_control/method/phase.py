@@ -52,6 +52,7 @@ def learn(
     model_based: bool | None = False,
     estimate: LinearEstimate | None = None,
     errors: bool = True,
+    near: np.ndarray | None = None,
 ) -> IterationResult:
     """One phase learned from ``data``: off-policy iteration, policy iteration with the known B,
     or the LQR of the windows' least-squares model (:mod:`~intuitive_control.method.certainty`).
@@ -87,15 +88,23 @@ def learn(
         is biased behind a small standard error (on the Harrier pushed by 1 % of its states'
         RMS per square root of a second, a second phase's iteration was 4.3e-2 off behind a
         standard error below the model's).
-    estimate, errors : optional
+    estimate, errors, near : optional
         For the model's LQR (``model_based=True``): the model of ``data`` when the caller has
-        it, and whether to propagate its errors
-        (:func:`~intuitive_control.method.certainty.model_iteration`).
+        it, whether to propagate its errors, and a gain near the answer to solve its Riccati
+        equation from (:func:`~intuitive_control.method.certainty.model_iteration`).
     """
     common = dict(tol=settings.tol, max_iterations=settings.max_iterations, shift=shift)
     if model_based and A is None and not shift:
         return model_iteration(
-            data, weights.Q, weights.R, K_start, B=B, shift=shift, estimate=estimate, errors=errors
+            data,
+            weights.Q,
+            weights.R,
+            K_start,
+            B=B,
+            shift=shift,
+            estimate=estimate,
+            errors=errors,
+            near=near,
         )
     if B is None:
         res = off_policy_iteration(data, weights.Q, weights.R, K_start, **common)
