@@ -42,11 +42,14 @@ def predicted_peak(A: np.ndarray, B: np.ndarray, K: np.ndarray, x: np.ndarray, p
     steps = math.ceil(HORIZON / max(-math.log(radius), 1e-300))  # slowest time constants
     stride = max(1, math.ceil(steps / MAX_STEPS))
     M = np.linalg.matrix_power(M, stride)
-    z, peak = np.array(x, dtype=float), float(np.linalg.norm(x))
+    z = np.array(x, dtype=float).ravel()
+    # the largest z'z, then its root: np.linalg.norm's figure (the root of z.dot(z)), bit for
+    # bit, as the root is monotonic and correctly rounded
+    top = float(z.dot(z))
     for _ in range(min(steps // stride + 1, MAX_STEPS)):
         z = M @ z
-        peak = max(peak, float(np.linalg.norm(z)))
-    return peak
+        top = max(top, float(z.dot(z)))
+    return math.sqrt(top)
 
 
 #: Weights of the Euclidean norm tried by :func:`gentle_gains`, from ``1e-4`` of the cost's

@@ -47,7 +47,10 @@ class Encoders:
             True pitch and yaw (rad).
         """
         q_p, q_y = self.resolution
-        return q_p * _nearest(theta / q_p), q_y * _nearest(psi / q_y)
+        try:  # round() of a float is an int, converted exactly in the product (the same float)
+            return q_p * round(theta / q_p), q_y * round(psi / q_y)
+        except (ValueError, OverflowError):  # a NaN or infinite angle
+            return q_p * _nearest(theta / q_p), q_y * _nearest(psi / q_y)
 
 
 def _nearest(counts: float) -> float:
