@@ -322,13 +322,11 @@ class WindowRecorder:
             Number of windows; by default every closed one.
         """
         upto = self._integrate(upto)
-        n, m, rows = self.n, self.m, self._s.rows[:upto]
+        n, m = self.n, self.m
         shapes = [(n * (n + 1) // 2,), (n, n), (m, n), (n,), (n,), (m,)]
         shapes += [(n, n), (m, n), (n,), (m,), (), ()]
-        cols = [
-            np.array([r[i + 1] for r in rows], dtype=float).reshape((-1,) + shape)
-            for i, shape in enumerate(shapes)
-        ]
+        stacked = self._s.columns(upto, len(shapes))
+        cols = [c.reshape((-1,) + shape) for c, shape in zip(stacked, shapes, strict=True)]
         return WindowData(
             *cols[:6],
             self.noise_covariance(upto),

@@ -94,6 +94,8 @@ class _Store:
         n, m = self.n, self.m
         self.rows: list[tuple] = []  # integrated windows, in order
         self.done = 0  # windows integrated into rows
+        self.stacked: list[np.ndarray] = []  # the rows' fields as arrays (stacked_rows rows)
+        self.stacked_rows = 0
         # moments of the second differences d and their regressors z = [y_k, u_after, u_before]
         self.dd_sum = np.zeros((2 * n + 2 * m, 2 * n + 2 * m))
         self.dd_count = 0
@@ -118,6 +120,20 @@ class _Store:
             self.tri = np.linalg.qr(np.vstack([self.tri, M]), mode="r")
             self.tri_rows = self.done
         return self.tri
+
+    def columns(self, upto: int, fields: int) -> list[np.ndarray]:
+        """Each of the ``fields`` entries after a row's index, stacked over the first ``upto``
+        integrated rows (copies): the rows added since the last call are stacked and appended,
+        the others were stacked before (the same floats as stacking them all again)."""
+        if self.stacked_rows < upto:
+            new = self.rows[self.stacked_rows : upto]
+            fresh = [np.array([r[i + 1] for r in new], dtype=float) for i in range(fields)]
+            if self.stacked_rows:
+                fresh = [np.concatenate([a, b]) for a, b in zip(self.stacked, fresh, strict=True)]
+            self.stacked, self.stacked_rows = fresh, upto
+        if not self.stacked:
+            return [np.empty(0) for _ in range(fields)]
+        return [c[:upto].copy() for c in self.stacked]
 
     def __getstate__(self):
         keep = ("n", "m", "t", "x", "u", "windows", "pending", "runs")
