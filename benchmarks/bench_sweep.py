@@ -49,9 +49,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The main branch before the second pass over the sweep's runs (issue 23, item 3); the first
-#: pass started from ecd65c3.
-BASELINE = "d535e94"
+#: The main branch before the third pass over the sweep's runs (issue 23, item 3); the first
+#: pass started from ecd65c3, the second from d535e94.
+BASELINE = "95405fd"
 
 
 def _extract(rev: str, into: Path) -> Path:
