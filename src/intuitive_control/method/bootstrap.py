@@ -16,10 +16,10 @@ the resampled phases together, and fits the integral least-squares baseline to t
 resample; the standard errors are the standard deviations over the resamples. Each resample
 learns a phase the way the phase was learned (the iteration or the model's LQR,
 :func:`~.phase.learn`; the model's Riccati equation by Newton's method from the first
-resample's gain, :mod:`~.riccati`: resamples differ by the error bars). On the same batches, and on 100 more at noise 1e-2, its 95 % intervals
-held the truth in 92.1-98.7 % of the entries of every quantity with the stopping rule
-(:data:`BOOTSTRAP_PRECISION`), and in 91.9-98.8 % with all 100 resamples (table in
-docs/method.md).
+resample's gain, :mod:`~.riccati`: resamples differ by the error bars). On the same batches,
+and on 100 more at noise 1e-2, its 95 % intervals held the truth in 92.1-98.7 % of the
+entries of every quantity with the stopping rule (:data:`BOOTSTRAP_PRECISION`), and in
+91.9-98.8 % with all 100 resamples (table in docs/method.md).
 """
 
 from __future__ import annotations

@@ -250,7 +250,8 @@ class WindowRecorder:
         s.gram += R.T @ R
         fields = [r[f] for f in ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")]
         fields += list(r["moments"]) + [r["t0"], r["duration"]]
-        return list(zip((s.done + int(j) for j in sel), *fields))  # row k: (index, f[k]...)
+        # row k: (its window's index, f[k] for every field f)
+        return list(zip((s.done + int(j) for j in sel), *fields, strict=True))
 
     def relative_noise(self, upto: int | None = None) -> float:
         """:attr:`~.windows.WindowData.relative_noise` of the first ``upto`` windows (all by
