@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import io
 import json
 import os
 import signal
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import time
 import types
+import zipfile
 from importlib import resources
 
 import numpy as np
@@ -231,6 +233,33 @@ def test_store_round_trip(tmp_path):
         with sweep.ResultStore(tmp_path) as store:
             store.add({**ok, "run_id": "n", "result": float("nan")})
     assert len(sweep.read_records(tmp_path)) == 2
+
+
+def test_series_that_do_not_compress_are_stored_as_they_are():
+    """Noise-like series (a noisy run's states and inputs) are stored, regular ones (times,
+    stages, zeros) deflated; all read back exactly, and the stored ones barely grow the file."""
+    rng = np.random.default_rng(np.random.SeedSequence(23))
+    k = 20000
+    sim = types.SimpleNamespace(
+        t=np.arange(k) * 1e-3,
+        x=rng.normal(size=(k, 4)),
+        u=rng.normal(size=(k, 1)),
+        stage=np.array(["stabilize"] * (k // 2) + ["optimize"] * (k // 2)),
+        y=np.zeros((k, 2)),
+    )
+    packed = sweep.pack_series(sim)
+    kinds = {i.filename: i.compress_type for i in zipfile.ZipFile(io.BytesIO(packed)).infolist()}
+    stored, deflated = zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED
+    assert kinds == {
+        "t.npy": deflated, "x.npy": stored, "u.npy": stored,
+        "stage.npy": deflated, "y.npy": deflated,
+    }  # fmt: skip
+    with np.load(io.BytesIO(packed), allow_pickle=False) as data:
+        for key in ("t", "x", "u", "stage", "y"):
+            assert data[key].dtype == getattr(sim, key).dtype
+            np.testing.assert_array_equal(data[key], getattr(sim, key))
+    noise = sim.x.nbytes + sim.u.nbytes
+    assert noise < len(packed) < 1.08 * noise  # the others add 7 % (the times' 28 %)
 
 
 # ----------------------------------------------------------------------------- running

@@ -14,7 +14,9 @@ from __future__ import annotations
 import io
 import json
 import sqlite3
+import time
 import zipfile
+import zlib
 from collections.abc import Collection, Mapping
 from pathlib import Path
 
@@ -43,10 +45,19 @@ CREATE TABLE IF NOT EXISTS runs (
 #: in 0.095 s instead of 0.14 s (a loaded 2-core machine).
 SERIES_COMPRESSION = 1
 
+#: A series whose first :data:`SERIES_PROBE` bytes deflate to more than this fraction of their
+#: size is stored as it is: a noisy run's states and inputs hardly compress (a
+#: ``helicopter-pitch`` run's ``x`` to 94 % of its 2.0 MB in 67 ms, ``u`` to 96 % in 16 ms of
+#: the 0.12 s that packing the run took), its times and stages do (to 28 % and 1 %).
+SERIES_STORED_ABOVE = 0.9
+SERIES_PROBE = 65536
+
 
 def pack_series(simulation) -> bytes:
-    """A run's time series as compressed ``.npz`` bytes (what ``numpy.savez_compressed``
-    writes, at zlib level :data:`SERIES_COMPRESSION`).
+    """A run's time series as ``.npz`` bytes (what ``numpy.savez_compressed`` writes, at zlib
+    level :data:`SERIES_COMPRESSION`, except the series that a probe of their first bytes shows
+    not to compress, stored as they are: :data:`SERIES_STORED_ABOVE`); ``numpy.load`` reads
+    both kinds of member.
 
     Parameters
     ----------
@@ -58,9 +69,23 @@ def pack_series(simulation) -> bytes:
         buffer, "w", zipfile.ZIP_DEFLATED, compresslevel=SERIES_COMPRESSION
     ) as archive:
         for key in _SERIES:
-            with archive.open(f"{key}.npy", "w", force_zip64=True) as member:
-                np.lib.format.write_array(member, np.asanyarray(getattr(simulation, key)))
+            array = np.asanyarray(getattr(simulation, key))
+            name = f"{key}.npy"
+            if not _compresses(array):
+                name = zipfile.ZipInfo(name, date_time=time.localtime(time.time())[:6])
+                name.compress_type = zipfile.ZIP_STORED
+            with archive.open(name, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, array)
     return buffer.getvalue()
+
+
+def _compresses(array: np.ndarray) -> bool:
+    """Whether the first :data:`SERIES_PROBE` bytes of ``array`` deflate to at most
+    :data:`SERIES_STORED_ABOVE` of their size."""
+    probe = memoryview(np.ascontiguousarray(array).reshape(-1).view(np.uint8))[:SERIES_PROBE]
+    if len(probe) == 0:
+        return True
+    return len(zlib.compress(probe, SERIES_COMPRESSION)) <= SERIES_STORED_ABOVE * len(probe)
 
 
 class ResultStore:
