@@ -250,7 +250,8 @@ class WindowRecorder:
         s.gram += R.T @ R
         fields = [r[f] for f in ("dxx", "Ixx", "Iux", "dx", "Ix", "Iu")]
         fields += list(r["moments"]) + [r["t0"], r["duration"]]
-        return [(s.done + int(j),) + tuple(f[k] for f in fields) for k, j in enumerate(sel)]
+        # row k: (its window's index, f[k] for every field f)
+        return list(zip((s.done + int(j) for j in sel), *fields, strict=True))
 
     def relative_noise(self, upto: int | None = None) -> float:
         """:attr:`~.windows.WindowData.relative_noise` of the first ``upto`` windows (all by
@@ -322,13 +323,11 @@ class WindowRecorder:
             Number of windows; by default every closed one.
         """
         upto = self._integrate(upto)
-        n, m, rows = self.n, self.m, self._s.rows[:upto]
+        n, m = self.n, self.m
         shapes = [(n * (n + 1) // 2,), (n, n), (m, n), (n,), (n,), (m,)]
         shapes += [(n, n), (m, n), (n,), (m,), (), ()]
-        cols = [
-            np.array([r[i + 1] for r in rows], dtype=float).reshape((-1,) + shape)
-            for i, shape in enumerate(shapes)
-        ]
+        stacked = self._s.columns(upto, len(shapes))
+        cols = [c.reshape((-1,) + shape) for c, shape in zip(stacked, shapes, strict=True)]
         return WindowData(
             *cols[:6],
             self.noise_covariance(upto),
