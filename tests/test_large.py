@@ -192,6 +192,29 @@ def test_iteration_that_stalls_at_its_precision_ends_unconverged():
     assert np.linalg.norm(result.P - P_star) <= 3e-6 * np.linalg.norm(P_star)
 
 
+def test_newton_steps_far_from_the_solution_are_not_a_stall():
+    """Kleinman's steps from a gain 2000x too strong for a plant of 1e-4 rad/s (slow case 5
+    of seed 0) halve P for 10 steps; each change relative to its own P stays near 1, which
+    ended the iteration after 8 steps with P 1.58 off."""
+    from scipy.linalg import solve_continuous_are, solve_continuous_lyapunov
+
+    from intuitive_control.method.optimize import _iterate
+
+    A = np.array([[3.0714e-05, 2.0963e-04], [-1.3072e-04, -1.4885e-05]])
+    B = np.array([[1.5098e-05], [6.4151e-07]])
+    Q, R = np.eye(2), np.eye(1)
+
+    def step(K):  # the exact policy evaluation and improvement
+        Ak = A - B @ K
+        P = solve_continuous_lyapunov(Ak.T, -(Q + K.T @ R @ K))
+        return P, np.linalg.solve(R, B.T @ P), 1.0, (np.zeros((2, 2)), np.zeros_like(K), None)
+
+    result = _iterate(step, np.array([[1468.0, 165.4]]), 1e-8, 50)
+    P_star = solve_continuous_are(A, B, Q, R)
+    assert result.converged and result.iterations > 12
+    assert np.linalg.norm(result.P - P_star) <= 1e-10 * np.linalg.norm(P_star)
+
+
 @pytest.mark.parametrize("n, m", [(3, 1), (6, 2)])
 def test_structured_rows_are_the_fresh_regression(n, m):
     from intuitive_control.method.fresh import regression_rows

@@ -296,20 +296,19 @@ def off_policy_iteration(
     return result
 
 
-#: Steps without a new smallest change of ``P`` that end an iteration, unconverged as at
-#: ``max_iterations``: Newton's steps shrink the change until the data's precision stops it
-#: above ``tol``, and the further steps only move ``P`` within that precision.
+#: Steps without a new smallest change of ``P`` (in the newest ``P``'s scale: far off, Newton
+#: halves ``P`` and its change alike) that end an iteration, unconverged: the data's precision
+#: stops the change above ``tol``, and the further steps only move ``P`` within it.
 STALLED = 5
 
 
 def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationResult:
     """Policy iteration ``K_k -> (P_k, K_k+1, condition, (se_P, se_K, covariance))`` until
-    ``P_k`` settles (or its change stalls, :data:`STALLED`); with ``last``, ``step`` gives no
-    errors (``None``) and the last step is made again by ``last``, which does."""
+    ``P_k`` settles or stalls (:data:`STALLED`); ``last`` redoes the last step with errors."""
     K = np.array(K0, dtype=float)
     n = K.shape[1]
     result = IterationResult(P=np.full((n, n), np.nan), K=K.copy(), K_history=[K.copy()])
-    P_prev, smallest, since = None, np.inf, 0
+    P_prev, smallest, since = None, np.full((n, n), np.inf), 0
     for k in range(max_iterations):
         K_in = K
         P, K, cond, errors = step(K)
@@ -325,9 +324,10 @@ def _iterate(step, K0, tol: float, max_iterations: int, last=None) -> IterationR
             if change <= tol * np.linalg.norm(equilibrated(P, P)):
                 result.converged = True
                 break
-            smallest, since = (change, 0) if change < smallest else (smallest, since + 1)
-            if since >= STALLED:
-                break  # at the precision of the data: more steps only move P by rounding
+            new = change < np.linalg.norm(equilibrated(smallest, P))
+            smallest, since = (P - P_prev, 0) if new else (smallest, since + 1)
+            if since >= STALLED:  # at the data's precision: more steps only move P by rounding
+                break
         P_prev = P
     if last is not None and result.P_history:
         P, K, _, (result.P_se, result.K_se, result.covariance) = last(K_in)
