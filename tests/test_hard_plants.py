@@ -64,21 +64,40 @@ def test_stiff_phase_ends_when_the_kept_estimate_is_determined():
     assert max(p["P_error_relative"] for p in d["optimize"]) < 1e-8
 
 
-def test_growth_over_all_restarts_is_capped():
-    # a wrong sgn(L*) makes every restart grow; with checks 30 s apart no replacement gain is
-    # offered before the growth passes failure_factor^2 times the first error: failed there
+def _wrong_sign(condition: float):
+    """A wrong sgn(L*): every restart of MRAC grows; checks 30 s apart."""
     from intuitive_control import ControllerSettings, HybridController, simulate
+    from intuitive_control.method.settings import SupervisorSettings
     from intuitive_control.plants import LinearPlant
 
     A, B = np.array([[0.5, 1.0], [0.0, 0.3]]), np.array([[0.0], [1.0]])
     stab = StabilizeSettings(max_time=60.0, check_interval=30.0)
+    sup = SupervisorSettings(certificate_condition=condition)
     ctl = HybridController(
         reference=ReferenceModel(np.array([[0.0, 1.0], [-4.0, -4.0]]), B),
         weights=[(np.eye(2), np.eye(1))],
         sign_L=-1,
-        settings=ControllerSettings(stabilize=stab),
+        settings=ControllerSettings(stabilize=stab, supervisor=sup),
     )
-    result = simulate(LinearPlant(A, B), ctl, [1.0, 0.0], t_final=3.0)
+    return simulate(LinearPlant(A, B), ctl, [1.0, 0.0], t_final=3.0), ctl
+
+
+def test_growth_is_answered_by_a_certificate_at_once():
+    # the growth excited the plant: its windows are offered to the certificates at the next
+    # sample, not one check interval (here 30 s) later, while MRAC with the cut gain, of the
+    # wrong sign, would grow on
+    result, ctl = _wrong_sign(1e8)
+    cut = next(e.t for e in ctl.events if "restarting MRAC" in e.reason)
+    handed = next(e.t for e in ctl.events if e.stage.value == "optimize")
+    assert 0 < handed - cut <= 1.5 / ctl.settings.sample_rate
+    peak = np.linalg.norm(result.x, axis=1).max()
+    assert peak < 1.5 * np.linalg.norm(result.x[result.t <= handed], axis=1).max()  # 1.10
+
+
+def test_growth_over_all_restarts_is_capped():
+    # where no gain can be certified (no data are conditioned within 1.01), the growth
+    # passes failure_factor^2 times the first error: failed there
+    result, ctl = _wrong_sign(1.01)
     reasons = [e.reason for e in ctl.events]
     assert sum("restarting MRAC" in r for r in reasons) == 1
     assert ctl.stage.value == "failed" and "over all restarts" in reasons[-1]

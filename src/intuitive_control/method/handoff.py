@@ -164,7 +164,8 @@ class StabilizeStage:
         """Start MRAC again from its initial gain with a smaller adaptation gain.
 
         The recorder keeps its windows (the growth excited the plant: they serve the
-        replacement gain and the certificate, offered at every check interval from now on).
+        replacement gain and the certificate, offered at the next sample and at every check
+        interval from then on: MRAC with the smaller gain need not hold an unstable plant).
         """
         self._cuts += 1
         cut = self.settings.stabilize.gain_cut
@@ -172,7 +173,7 @@ class StabilizeStage:
         start = self.certified_gain if self.certified_gain is not None else self._K_initial
         self.mrac.K = start.copy()
         self.mrac.reset(t, x, cap=self._cap)
-        self._reason, self._next = grew, t + self.settings.stabilize.check_interval
+        self._reason, self._next = grew, t
         if not self.exploring:
             self.explore_on()
         return HandOff(
