@@ -62,13 +62,16 @@ def test_gentler_gain_only_where_the_transient_leaves_the_limit():
     assert gentler_gain(A, B, unstable, Q, R, x, 2.0, 2e-3) == (None, math.inf, math.inf)
 
 
-@pytest.mark.parametrize("index", [4, 25])
-def test_scaled_plants_hold_the_hand_off_rule(index):
+@pytest.mark.parametrize("index, gentle", [(4, True), (25, False), (37, False)])
+def test_scaled_plants_hold_the_hand_off_rule(index, gentle):
     # scaled 4 (the model's LQR gain carried |x| 14x above its hand-off value, 4.4x the
-    # stabilize peak, and the run ended incomplete) and 25 (handed on at the peak of a growth,
-    # 2.39x): the gentler gain keeps both within twice the peak, and both are identified
+    # stabilize peak, and the run ended incomplete): the gentler gain keeps it within twice
+    # the peak (0.235); 25 and 37 (handed on 1 s after a gain cut, their unstable modes grown
+    # meanwhile: 2.39x and 3.22x, 25 still 1.91x with the gentler gain) are handed on at the
+    # sample after the cut, within it (1.37, 1.00); all three are identified
     result = run_scenario(parse_scenario(suite_case("scaled", 0, index)))
     reasons = [e.reason for e in result.controller.events]
-    assert any("handed on instead the model's LQR gain for the norm" in r for r in reasons)
+    gentler = "handed on instead the model's LQR gain for the norm"
+    assert any(gentler in r for r in reasons) == gentle
     assert run_metrics(result)["handoff_ratio"] <= 2.0
     assert result.controller.stage.value == "identified", reasons[-1]
