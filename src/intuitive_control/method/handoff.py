@@ -164,8 +164,7 @@ class StabilizeStage:
         """Start MRAC again from its initial gain with a smaller adaptation gain.
 
         The recorder keeps its windows (the growth excited the plant: they serve the
-        replacement gain and the certificate, offered at the next sample and at every check
-        interval from then on: MRAC with the smaller gain need not hold an unstable plant).
+        certificates, offered at the next sample and every check interval from then on).
         """
         self._cuts += 1
         cut = self.settings.stabilize.gain_cut
