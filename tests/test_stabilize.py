@@ -152,8 +152,10 @@ def test_stable_plant_with_tiny_error_ends_by_settling():
     assert "settled" in ctl.events[1].reason
 
 
-def test_wrong_sign_fails_instead_of_handing_on():
-    """With sgn(L*) wrong the error never settles: the stage reports failure."""
+def test_wrong_sign_hands_on_only_a_certified_replacement():
+    """With sgn(L*) wrong MRAC's error grows 1000x and its own gain is refused; the growth's
+    windows certify the least-squares model's gain at the next sample, which stabilizes.
+    (Where no gain can be certified the stage fails: ``test_hard_plants.py``.)"""
     A = np.array([[0.5, 1.0], [0.0, 0.3]])
     B = np.array([[0.0], [1.0]])
     ctl = HybridController(
@@ -162,12 +164,11 @@ def test_wrong_sign_fails_instead_of_handing_on():
         sign_L=-1,
         settings=ControllerSettings(stabilize=StabilizeSettings(gamma=1.0, max_time=3.0)),
     )
-    try:
-        simulate(LinearPlant(A, B), ctl, [1.0, 0.0], t_final=4.0)
-    except FloatingPointError:
-        pass
-    assert ctl.stage.value == "failed"
-    assert ctl.stabilizing_gain is None
+    simulate(LinearPlant(A, B), ctl, [1.0, 0.0], t_final=4.0)
+    handed = next(e for e in ctl.events if e.stage.value == "optimize")
+    assert "grew" in handed.reason and "MRAC's gain refused" in handed.reason
+    assert np.linalg.eigvals(A - B @ ctl.stabilizing_gain).real.max() < -0.9  # -0.948
+    assert ctl.stage.value == "identified"
 
 
 # ------------------------------------------------------------------ reference input (L-hat)
