@@ -194,3 +194,17 @@ def test_the_worker_is_scheduled_as_a_batch_process_below_the_sampling_process()
         assert worker.submit(partial(abs, -3)).result() == 3  # it has set itself up
         assert os.sched_getscheduler(worker.pid) == os.SCHED_BATCH
         assert os.getpriority(os.PRIO_PROCESS, worker.pid) > os.getpriority(os.PRIO_PROCESS, 0)
+
+
+def test_an_interrupt_of_the_process_group_leaves_the_worker_serving():
+    with SolveProcess() as worker:
+        assert worker.submit(partial(abs, -3)).result() == 3  # it has set itself up
+        os.kill(worker.pid, signal.SIGINT)  # as Ctrl-C in a terminal or a notebook's stop
+        time.sleep(0.2)
+        assert worker.submit(partial(abs, -4)).result() == 4
+        pid = worker.pid
+    assert worker.pid is None
+    with pytest.raises(ProcessLookupError):  # closing still stops it
+        for _ in range(100):
+            os.kill(pid, 0)
+            time.sleep(0.05)

@@ -20,6 +20,7 @@ import mmap
 import os
 import pickle
 import select
+import signal
 import socket
 import subprocess
 import sys
@@ -248,6 +249,10 @@ def _serve(connection, counter_fd: int | None = None) -> None:
     counting the messages sent in the memory of ``counter_fd`` (:class:`_AnswerCounter`)."""
     from . import conclude  # noqa: F401  (the solves' modules, imported before the first)
 
+    # Ctrl-C reaches the whole process group; the process that owns the worker stops it (a
+    # request to stop, or the end of the connection), so the worker neither dies of it while
+    # a run goes on nor prints the interrupt's traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(os, "nice"):
         os.nice(WORKER_NICENESS)  # the scheduler prefers the sampling process
     if hasattr(os, "sched_setscheduler"):  # Linux: a request's arrival wakes the worker
