@@ -252,24 +252,33 @@ def test_the_block_test_decides_the_same_off_the_sampling_path():
     assert alarms2 == [k + 4 for k in alarms]  # the next sample asks, 3 samples later applied
 
 
+def _watched(stage, A, B, *, push=None, sensor=None, rate=50.0, samples=24_000):
+    """Run ``stage`` on the exactly sampled plant ``(A, B)`` from rest for ``samples``
+    samples, the state pushed by ``push()`` after each step and measured with ``sensor()``
+    added; returns the alarms and each closed block's score."""
+    F, G = zoh_discretize(A, B, 1 / rate)
+    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
+    stage.start(0.0, x)
+    for k in range(1, samples + 1):
+        x = F @ x + G @ u
+        if push is not None:
+            x = x + push()
+        blocks = stage.blocks
+        u, changed = stage.step(k / rate, x if sensor is None else x + sensor(), u)
+        if stage.blocks > blocks and stage.state.last:
+            scores.append(stage.state.last[1])
+        alarms += bool(changed)
+    return alarms, np.array(scores)
+
+
 def test_a_model_off_by_its_misfit_raises_no_alarm_on_the_unchanged_plant():
     """A model 20 % off in A, watched on noisy samples of the unchanged plant for 800 blocks:
     the reference takes the misfit for the model's own, so the block scores stay standard
     normal and no alarm comes at the default rate (0.01 per hour); compared with zero, as
     the test did before, the misfit scores every block far above the drift."""
     A, B, stage = _toy_watch(misfit=0.2, rate=WatchSettings().false_alarm_rate)
-    F, G = zoh_discretize(A, B, 1 / 50.0)
     rng = np.random.default_rng(np.random.SeedSequence(11))
-    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
-    stage.start(0.0, x)
-    for k in range(1, 24_001):
-        x = F @ x + G @ u
-        blocks = stage.blocks
-        u, changed = stage.step(k / 50.0, x + 0.02 * rng.standard_normal(2), u)
-        if stage.blocks > blocks and stage.state.last:
-            scores.append(stage.state.last[1])
-        alarms += bool(changed)
-    scores = np.array(scores)
+    alarms, scores = _watched(stage, A, B, sensor=lambda: 0.02 * rng.standard_normal(2))
     assert alarms == 0 and len(scores) == 798
     assert abs(scores.mean()) < 0.25 and abs(scores.std() - 1.0) < 0.12
 
@@ -284,19 +293,8 @@ def test_a_process_disturbance_and_a_biased_model_raise_no_alarm():
     from intuitive_control.sim.disturbance import discrete_covariance
 
     A, B, stage = _toy_watch(misfit=0.2, rate=WatchSettings().false_alarm_rate, block=1.2)
-    h = 1 / 50.0
-    F, G = zoh_discretize(A, B, h)
-    root = np.linalg.cholesky(discrete_covariance(A, 0.05**2 * np.eye(2), h))
+    root = np.linalg.cholesky(discrete_covariance(A, 0.05**2 * np.eye(2), 1 / 50.0))
     rng = np.random.default_rng(np.random.SeedSequence(13))
-    x, u, alarms, scores = np.zeros(2), np.zeros(1), 0, []
-    stage.start(0.0, x)
-    for k in range(1, 24_001):
-        x = F @ x + G @ u + root @ rng.standard_normal(2)
-        blocks = stage.blocks
-        u, changed = stage.step(k * h, x, u)
-        if stage.blocks > blocks and stage.state.last:
-            scores.append(stage.state.last[1])
-        alarms += bool(changed)
-    scores = np.array(scores)
+    alarms, scores = _watched(stage, A, B, push=lambda: root @ rng.standard_normal(2))
     assert alarms == 0 and len(scores) == 398
     assert abs(scores.mean()) < 0.15 and abs(scores.std() - 1.0) < 0.08
