@@ -30,6 +30,7 @@ import numpy as np
 from scipy.linalg import lu_factor, lu_solve, solve_continuous_lyapunov
 
 from .estimate import LinearEstimate, integral_least_squares
+from .linalg import lyapunov_operator
 from .optimize import IterationResult
 from .riccati import riccati_near
 from .windows import WindowData
@@ -157,8 +158,7 @@ def _propagated(est, Ac, P, K, R, *, known_B: bool, with_gain: bool = True):
     G = est.unit_covariance
     if not (np.all(np.isfinite(s2)) and np.all(np.isfinite(G))):
         return np.full((n, n), np.inf), np.full((m, n), np.inf)
-    # vec (column-major) of Ac'X + X Ac is (I kron Ac' + Ac' kron I) vec X
-    L = np.kron(np.eye(n), Ac.T) + np.kron(Ac.T, np.eye(n))
+    L = lyapunov_operator(Ac)
     M = np.einsum("ai,qb->iqab", P, C)  # M[i, q] = P[:, i] C[q, :]
     rhs = -(M + np.swapaxes(M, -1, -2))  # (n, p, n, n)
     dP = lu_solve(lu_factor(L), rhs.reshape(n * p, n * n).T).T.reshape(n, p, n, n)

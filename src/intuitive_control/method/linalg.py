@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
-__all__ = ["thin_svd"]
+__all__ = ["lyapunov_operator", "thin_svd"]
 
 
 def thin_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -25,3 +25,16 @@ def thin_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return np.linalg.svd(A, full_matrices=False)
     except np.linalg.LinAlgError:
         return scipy.linalg.svd(A, full_matrices=False, lapack_driver="gesvd")
+
+
+def lyapunov_operator(Ac: np.ndarray) -> np.ndarray:
+    """The matrix of ``X -> Ac'X + X Ac`` on ``vec X``: the Kronecker sum
+    ``I kron Ac' + Ac' kron I``, the same for row- and column-major ``vec``.
+
+    Parameters
+    ----------
+    Ac : ndarray, shape (n, n)
+        The closed-loop matrix.
+    """
+    eye = np.eye(Ac.shape[0])
+    return np.kron(eye, Ac.T) + np.kron(Ac.T, eye)

@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
+from .linalg import lyapunov_operator
+
 __all__ = ["NEWTON_STATES", "NEWTON_STEPS", "riccati_near"]
 
 #: Largest state count solved by Newton's method (its Lyapunov systems have ``n^2`` unknowns).
@@ -66,15 +68,12 @@ def _newton(A, B, Q, R, K) -> np.ndarray | None:
     n = A.shape[0]
     if not np.all(np.linalg.eigvals(A - B @ K).real < 0):
         return None
-    eye = np.eye(n)
     P_last = None
     for _ in range(NEWTON_STEPS):
-        AcT = (A - B @ K).T
-        # vec (row-major) of Ac'P + P Ac is (Ac' kron I + I kron Ac') vec P
-        L = (AcT[:, None, :, None] * eye[None, :, None, :]).reshape(n * n, n * n)
-        L += (eye[:, None, :, None] * AcT[None, :, None, :]).reshape(n * n, n * n)
         try:
-            P = np.linalg.solve(L, -(Q + K.T @ R @ K).reshape(n * n)).reshape(n, n)
+            P = np.linalg.solve(
+                lyapunov_operator(A - B @ K), -(Q + K.T @ R @ K).reshape(n * n)
+            ).reshape(n, n)
         except np.linalg.LinAlgError:
             return None
         P = 0.5 * (P + P.T)
